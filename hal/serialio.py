@@ -1,0 +1,275 @@
+"""Byte streams and the frame-synchronising reader every driver is built on.
+
+A *stream* is anything with ``read(n) -> bytes``, ``write(data) -> int`` and an
+``in_waiting`` property (bytes readable without blocking): a pyserial port, the device
+side of a pseudo-terminal, or an in-process :class:`PipeEnd`.  Drivers only ever read
+``in_waiting`` bytes, so a poll never blocks.
+
+:class:`FrameReader` holds the resynchronisation logic shared by the XBus, NMEA, SBUS
+and Maestro readers: find a sync byte, ask the protocol how long the frame is, parse
+it, and on any :class:`FrameError` count the frame bad and resume one byte later.
+Accounting (``StreamStats``):
+
+* ``frames_ok`` - frames that parsed;
+* ``frames_bad`` - failed candidates (bad checksum, bad header, truncated) that do not
+  start inside the declared extent of an already-counted bad candidate, so one corrupt
+  frame counts once even if its body happens to contain sync bytes;
+* ``bytes_skipped`` - every byte discarded outside a good frame (garbage and bad frames).
+"""
+from __future__ import annotations
+
+import abc
+import fcntl
+import os
+import termios
+import time
+import tty
+from collections.abc import Iterator
+from typing import Any, Protocol
+
+import serial
+
+from hal.interfaces import StreamStats
+
+
+class FrameError(ValueError):
+    """Base of the documented parse errors of every protocol module."""
+
+
+class ByteStream(Protocol):
+    @property
+    def in_waiting(self) -> int: ...
+
+    def read(self, size: int = 1) -> bytes: ...
+
+    def write(self, data: bytes) -> int | None: ...
+
+
+# --------------------------------------------------------------------------- reader
+class FrameReader(abc.ABC):
+    """Non-blocking reader of one framed protocol over a byte stream.
+
+    Subclasses define ``SYNC`` (the byte every frame starts with), ``frame_length``
+    (from the header) and the static ``parse`` (whole frame -> immutable message).
+    ``poll()`` returns ``[(raw, message), ...]`` for every complete good frame; it never
+    raises for bad bytes, and stream I/O errors are recorded in ``stats.last_error``.
+    """
+
+    SYNC: int
+    MAX_BUFFER = 65536   # bytes kept while waiting for a frame to complete
+
+    def __init__(self, stream: ByteStream | None = None) -> None:
+        self.stream = stream
+        self.stats = StreamStats()
+        self._buf = bytearray()
+        self._bad_until = 0   # buffer index up to which failed candidates are one bad frame
+
+    @abc.abstractmethod
+    def frame_length(self, buf: bytearray, start: int) -> int | None:
+        """Length of the frame starting at ``buf[start]`` (== SYNC), or None if more
+        bytes are needed to tell.  Raises FrameError if the header is impossible."""
+
+    @staticmethod
+    @abc.abstractmethod
+    def parse(frame: bytes) -> Any:
+        """Parse one whole frame; raises the protocol's FrameError subclass only."""
+
+    def kind(self, message: Any) -> str:
+        """Name under which a good frame is counted in ``stats.by_type``."""
+        return type(message).__name__
+
+    def poll(self) -> list[tuple[bytes, Any]]:
+        """Read what the stream has and return the complete good frames."""
+        if self.stream is not None:
+            try:
+                n = self.stream.in_waiting
+                if n:
+                    self._buf += self.stream.read(n)
+            except (OSError, ValueError) as err:   # port closed or unplugged
+                self.stats.last_error = f"stream error: {err}"
+        return self._extract()
+
+    def feed(self, data: bytes) -> list[tuple[bytes, Any]]:
+        """Parse bytes handed over directly (logs, tests) instead of read from a stream."""
+        self._buf += data
+        return self._extract()
+
+    def __iter__(self) -> Iterator[tuple[bytes, Any]]:
+        """pynmeagps/pyubx2 style: iterate over the frames available now."""
+        return iter(self.poll())
+
+    def _extract(self) -> list[tuple[bytes, Any]]:
+        buf, stats, out = self._buf, self.stats, []
+        pos = good_end = 0   # scan position; end of the last good frame
+        while True:
+            start = buf.find(self.SYNC, pos)
+            if start < 0:
+                pos = len(buf)
+                break
+            pos = start
+            try:
+                length = self.frame_length(buf, start)
+                if length is None or len(buf) - start < length:
+                    break
+                frame = bytes(buf[start:start + length])
+                message = self.parse(frame)
+            except FrameError as err:
+                if start >= self._bad_until:
+                    stats.count_bad(str(err))
+                    self._bad_until = start + max(1, getattr(err, "extent", 1))
+                pos = start + 1
+                continue
+            stats.bytes_skipped += start - good_end
+            out.append((frame, message))
+            stats.count_ok(self.kind(message))
+            pos = good_end = start + length
+        stats.bytes_skipped += pos - good_end
+        del buf[:pos]
+        self._bad_until = max(0, self._bad_until - pos)
+        if len(buf) > self.MAX_BUFFER:
+            dropped = len(buf) - self.MAX_BUFFER
+            stats.bytes_skipped += dropped
+            del buf[:dropped]
+            self._bad_until = max(0, self._bad_until - dropped)
+        return out
+
+
+def bad_frame(error_class: type[FrameError], reason: str, extent: int = 1) -> FrameError:
+    """A FrameError that tells the reader how many bytes the bad frame claims."""
+    err = error_class(reason)
+    err.extent = extent
+    return err
+
+
+# --------------------------------------------------------------------------- pipes
+class PipeEnd:
+    """One end of an in-process, bidirectional byte pipe (see :func:`pipe_pair`)."""
+
+    def __init__(self, rx: bytearray, tx: bytearray) -> None:
+        self._rx, self._tx = rx, tx
+        self.bytes_written = 0
+        self.closed = False
+
+    @property
+    def in_waiting(self) -> int:
+        return len(self._rx)
+
+    def read(self, size: int = 1) -> bytes:
+        data = bytes(self._rx[:size])
+        del self._rx[:size]
+        return data
+
+    def write(self, data: bytes) -> int:
+        if self.closed:
+            raise OSError("write to a closed pipe")
+        self._tx += data
+        self.bytes_written += len(data)
+        return len(data)
+
+    def reset_input_buffer(self) -> None:
+        self._rx.clear()
+
+    def close(self) -> None:
+        self.closed = True
+
+
+def pipe_pair() -> tuple[PipeEnd, PipeEnd]:
+    """Two connected ends: what one writes, the other reads."""
+    a_to_b, b_to_a = bytearray(), bytearray()
+    return PipeEnd(rx=b_to_a, tx=a_to_b), PipeEnd(rx=a_to_b, tx=b_to_a)
+
+
+# --------------------------------------------------------------------------- pty
+class PtyMaster:
+    """The device side of a pseudo-terminal: non-blocking reads and writes on the master."""
+
+    def __init__(self, fd: int) -> None:
+        self.fd = fd
+        os.set_blocking(fd, False)
+        self.bytes_written = 0
+        self.bytes_read = 0
+        self.bytes_dropped = 0   # kernel buffer full (the reader is not keeping up)
+
+    @property
+    def in_waiting(self) -> int:
+        return int.from_bytes(fcntl.ioctl(self.fd, termios.FIONREAD, b"\0\0\0\0"), "little")
+
+    def read(self, size: int = 1) -> bytes:
+        try:
+            data = os.read(self.fd, size)
+        except BlockingIOError:
+            return b""
+        self.bytes_read += len(data)
+        return data
+
+    def write(self, data: bytes) -> int:
+        try:
+            n = os.write(self.fd, data)
+        except BlockingIOError:
+            n = 0
+        self.bytes_written += n
+        self.bytes_dropped += len(data) - n
+        return n
+
+    def close(self) -> None:
+        os.close(self.fd)
+
+
+class CountingSerial(serial.Serial):
+    """A pyserial port that counts the bytes it moved (used to keep a pty in lockstep)."""
+
+    bytes_read = 0
+    bytes_written = 0
+
+    def read(self, size: int = 1) -> bytes:
+        data = super().read(size)
+        self.bytes_read += len(data)
+        return data
+
+    def write(self, data: bytes) -> int | None:
+        n = super().write(data)
+        self.bytes_written += len(data) if n is None else n
+        return n
+
+
+class PtyLink:
+    """A real pseudo-terminal: ``port`` is a pyserial port on the slave (what a driver
+    opens on the vehicle), ``device`` the master side the simulated sensor uses.
+
+    ``sync()`` waits (bounded, wall clock) until the kernel has delivered every byte
+    written on either side, so a lockstep SITL over ptys stays deterministic.
+    """
+
+    SYNC_TIMEOUT_S = 0.5
+
+    def __init__(self, baudrate: int = 115200, **serial_kwargs: Any) -> None:
+        master_fd, slave_fd = os.openpty()
+        tty.setraw(slave_fd)
+        self.name = os.ttyname(slave_fd)
+        self.device = PtyMaster(master_fd)
+        self.port = CountingSerial(self.name, baudrate=baudrate, timeout=0, write_timeout=0,
+                                   **serial_kwargs)
+        os.close(slave_fd)   # pyserial holds its own descriptor on the slave
+
+    def _in_flight(self) -> tuple[int, int]:
+        to_port = self.device.bytes_written - self.port.bytes_read - self.port.in_waiting
+        to_device = self.port.bytes_written - self.device.bytes_read - self.device.in_waiting
+        return to_port, to_device
+
+    def sync(self) -> bool:
+        """Wait until no byte is in flight; False if the bound expired first."""
+        deadline = time.monotonic() + self.SYNC_TIMEOUT_S
+        while self._in_flight() != (0, 0):
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0)
+        return True
+
+    def close(self) -> None:
+        self.port.close()
+        self.device.close()
+
+
+def open_serial_port(device: str, baudrate: int, **kwargs: Any) -> serial.Serial:
+    """A real serial port opened for non-blocking polling (timeout=0)."""
+    return serial.Serial(device, baudrate=baudrate, timeout=0, write_timeout=0.1, **kwargs)

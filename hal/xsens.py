@@ -1,0 +1,464 @@
+"""XSENS MTi-G over the XBus protocol: framing, MTData2, configuration, ImuGps backend.
+
+Frame: ``FA BID MID LEN [LENH LENL] DATA... CS`` - preamble 0xFA, bus identifier
+(0xFF, "master", on a serial link), message identifier, length (0..254; 0xFF announces
+an extended length in the next two bytes, big-endian, at most 2048 here), data and a
+checksum chosen so that the sum of every byte after the preamble is 0 modulo 256.
+All multi-byte values are big-endian.
+
+MTData2 (MID 0x36) is a list of ``(data id: u16, size: u8, data)`` elements.  A data
+id's low nibble selects the format: bits 0-1 the precision (0 float32, 3 float64; the
+fixed-point formats are not used here) and bits 2-3 the coordinate system of
+orientation/velocity outputs (0 ENU, 1 NED, 2 NWU).
+
+Axis conventions (Xsens MTi User Manual, "Orientation data"; MTi Family Reference
+Manual section 4.2.3) and how we convert them to our NED / body-FRD frames:
+
+* Sensor frame S (calibrated rate of turn, acceleration): x forward, y left, z up.
+  FRD body axes: (x, y, z)_FRD = (x, -y, -z)_S.
+* Default local frame L = ENU; Euler angles are aerospace Z-Y'-X'' from L to S, yaw
+  measured from East, positive counter-clockwise (a vehicle pointing north has yaw 90).
+  Heading (NED, clockwise from north) = 90 deg - yaw_ENU; pitch_NED = -pitch_ENU
+  (nose-up positive); roll unchanged.  In NWU: heading = -yaw.  In NED: unchanged.
+* VelocityXYZ in ENU: (v_east, v_north, v_up); in NED (v_north, v_east, v_down);
+  in NWU (v_north, v_west, v_up).
+* StatusWord (0xE020, u32): bit 0 self-test, bit 1 filter valid, bit 2 GNSS fix.
+"""
+from __future__ import annotations
+
+import enum
+import math
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from hal.interfaces import Clock, GpsFix, ImuGps, ImuSample
+from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
+
+PREAMBLE = 0xFA
+BUS_ID = 0xFF
+MAX_DATA_LEN = 2048
+
+
+class Mid(enum.IntEnum):
+    """XBus message identifiers used here; an acknowledgement is MID + 1."""
+
+    GO_TO_MEASUREMENT = 0x10
+    GO_TO_MEASUREMENT_ACK = 0x11
+    GO_TO_CONFIG = 0x30
+    GO_TO_CONFIG_ACK = 0x31
+    MTDATA2 = 0x36
+    ERROR = 0x42
+    SET_OUTPUT_CONFIGURATION = 0xC0
+    SET_OUTPUT_CONFIGURATION_ACK = 0xC1
+
+
+class DataId(enum.IntEnum):
+    """MTData2 data identifiers (format nibble zero)."""
+
+    PACKET_COUNTER = 0x1020
+    SAMPLE_TIME_FINE = 0x1060
+    QUATERNION = 0x2010
+    EULER_ANGLES = 0x2030
+    ACCELERATION = 0x4020
+    ALTITUDE_ELLIPSOID = 0x5020
+    LAT_LON = 0x5040
+    RATE_OF_TURN = 0x8020
+    VELOCITY_XYZ = 0xD010
+    STATUS_WORD = 0xE020
+
+
+FLOAT64 = 0x3          # precision bits of a data id
+COORD_ENU, COORD_NED, COORD_NWU = 0x0, 0x4, 0x8
+STATUS_GNSS_FIX = 1 << 2
+STATUS_FILTER_VALID = 1 << 1
+
+
+class XbusParseError(FrameError):
+    """The only exception the XBus parsers raise: the frame or its MTData2 is malformed."""
+
+
+class XbusTimeoutError(TimeoutError):
+    """The device did not acknowledge a configuration message after all retries."""
+
+
+class XbusDeviceError(RuntimeError):
+    """The device answered a configuration message with an Error (0x42) message."""
+
+
+# --------------------------------------------------------------------------- frames
+@dataclass(frozen=True, slots=True)
+class XbusMessage:
+    """A checked XBus frame: message id and data (MTData2 frames decode further)."""
+
+    mid: int
+    data: bytes
+    bus_id: int = BUS_ID
+
+
+def checksum(body: bytes) -> int:
+    """Checksum byte for ``body`` = BID..last data byte (sum of all == 0 mod 256)."""
+    return (-sum(body)) & 0xFF
+
+
+def encode_xbus(mid: int, data: bytes = b"", bus_id: int = BUS_ID) -> bytes:
+    n = len(data)
+    if n > MAX_DATA_LEN:
+        raise ValueError(f"XBus data of {n} bytes exceeds {MAX_DATA_LEN}")
+    head = bytes((bus_id, mid, n)) if n < 0xFF else bytes((bus_id, mid, 0xFF, n >> 8, n & 0xFF))
+    body = head + data
+    return b"\xfa" + body + bytes((checksum(body),))
+
+
+def frame_length(buf: bytes | bytearray, start: int = 0) -> int | None:
+    """Total length of the XBus frame at ``buf[start]`` or None if the header is incomplete."""
+    if len(buf) - start < 4:
+        return None
+    if buf[start + 1] != BUS_ID:
+        raise bad_frame(XbusParseError, f"bus id 0x{buf[start + 1]:02X} is not 0xFF")
+    n = buf[start + 3]
+    if n != 0xFF:
+        return 4 + n + 1
+    if len(buf) - start < 6:
+        return None
+    n = (buf[start + 4] << 8) | buf[start + 5]
+    if n > MAX_DATA_LEN:
+        raise bad_frame(XbusParseError, f"extended length {n} exceeds {MAX_DATA_LEN}")
+    return 6 + n + 1
+
+
+def parse_xbus(frame: bytes) -> XbusMessage | MtData2:
+    """Parse one whole frame (checksum checked); MTData2 frames decode to MtData2."""
+    length = frame_length(frame) if frame[:1] == b"\xfa" else -1
+    if length is None or length != len(frame):
+        raise bad_frame(XbusParseError, f"frame of {len(frame)} bytes: bad preamble or length")
+    if sum(frame[1:]) & 0xFF:
+        raise bad_frame(XbusParseError, "XBus checksum mismatch", extent=length)
+    data = frame[6:-1] if frame[3] == 0xFF else frame[4:-1]
+    if frame[2] == Mid.MTDATA2:
+        return MtData2.decode(data)
+    return XbusMessage(frame[2], bytes(data), frame[1])
+
+
+class XbusReader(FrameReader):
+    """Reads XBus frames (``XbusMessage`` / ``MtData2``) from a stream, skipping bad ones."""
+
+    SYNC = PREAMBLE
+
+    def frame_length(self, buf: bytearray, start: int) -> int | None:
+        return frame_length(buf, start)
+
+    @staticmethod
+    def parse(frame: bytes) -> XbusMessage | MtData2:
+        return parse_xbus(frame)
+
+    def kind(self, message: XbusMessage | MtData2) -> str:
+        return "MTData2" if isinstance(message, MtData2) else f"MID 0x{message.mid:02X}"
+
+
+# --------------------------------------------------------------------------- MTData2
+@dataclass(frozen=True, slots=True)
+class MtData2:
+    """Decoded MTData2 in the device's conventions (see module docstring); None = absent."""
+
+    packet_counter: int | None = None
+    sample_time_fine: int | None = None
+    euler_deg: tuple[float, float, float] | None = None        # roll, pitch, yaw
+    quaternion: tuple[float, float, float, float] | None = None  # q0 (w), q1, q2, q3
+    rate_of_turn_rad_s: tuple[float, float, float] | None = None  # sensor frame S
+    acceleration_m_s2: tuple[float, float, float] | None = None   # sensor frame S
+    lat_lon_deg: tuple[float, float] | None = None
+    altitude_m: float | None = None
+    velocity_m_s: tuple[float, float, float] | None = None
+    status_word: int | None = None
+    orientation_frame: int = COORD_ENU   # coordinate bits of the orientation output
+    velocity_frame: int = COORD_ENU
+
+    @property
+    def gnss_fix(self) -> bool:
+        return self.status_word is not None and bool(self.status_word & STATUS_GNSS_FIX)
+
+    @staticmethod
+    def decode(data: bytes) -> MtData2:
+        """Decode MTData2 data; unknown data ids are skipped, malformed ones raise."""
+        fields: dict[str, object] = {}
+        i, n = 0, len(data)
+        while i < n:
+            if n - i < 3:
+                raise XbusParseError(f"MTData2 element header truncated at byte {i}")
+            data_id, size = struct.unpack_from(">HB", data, i)
+            i += 3
+            if i + size > n:
+                raise XbusParseError(f"MTData2 element 0x{data_id:04X} of {size} bytes overruns the data")
+            _decode_element(fields, data_id & 0xFFF0, data_id & 0x000F, data, i, size)
+            i += size
+        return MtData2(**fields)
+
+
+def _floats(data_id: int, fmt_bits: int, data: bytes, i: int, size: int, count: int) -> tuple:
+    width = 8 if fmt_bits & 0x3 == FLOAT64 else 4
+    if fmt_bits & 0x3 not in (0, FLOAT64):
+        raise XbusParseError(f"MTData2 0x{data_id:04X}: fixed-point precision not supported")
+    if size != width * count:
+        raise XbusParseError(f"MTData2 0x{data_id:04X}: {size} bytes, expected {width * count}")
+    values = struct.unpack_from(">" + ("d" if width == 8 else "f") * count, data, i)
+    if not all(math.isfinite(v) for v in values):
+        raise XbusParseError(f"MTData2 0x{data_id:04X}: non-finite value")
+    return values
+
+
+def _integer(data_id: int, data: bytes, i: int, size: int, fmt: str) -> int:
+    if size != struct.calcsize(fmt):
+        raise XbusParseError(f"MTData2 0x{data_id:04X}: {size} bytes, expected {struct.calcsize(fmt)}")
+    return struct.unpack_from(fmt, data, i)[0]
+
+
+def _decode_element(fields: dict, data_id: int, fmt_bits: int, data: bytes, i: int, size: int) -> None:
+    coord = fmt_bits & 0xC
+    if coord not in (COORD_ENU, COORD_NED, COORD_NWU):
+        raise XbusParseError(f"MTData2 0x{data_id | fmt_bits:04X}: unknown coordinate system")
+    if data_id == DataId.PACKET_COUNTER:
+        fields["packet_counter"] = _integer(data_id, data, i, size, ">H")
+    elif data_id == DataId.SAMPLE_TIME_FINE:
+        fields["sample_time_fine"] = _integer(data_id, data, i, size, ">I")
+    elif data_id == DataId.STATUS_WORD:
+        fields["status_word"] = _integer(data_id, data, i, size, ">I")
+    elif data_id == DataId.EULER_ANGLES:
+        fields["euler_deg"] = _floats(data_id, fmt_bits, data, i, size, 3)
+        fields["orientation_frame"] = coord
+    elif data_id == DataId.QUATERNION:
+        fields["quaternion"] = _floats(data_id, fmt_bits, data, i, size, 4)
+        fields["orientation_frame"] = coord
+    elif data_id == DataId.RATE_OF_TURN:
+        fields["rate_of_turn_rad_s"] = _floats(data_id, fmt_bits, data, i, size, 3)
+    elif data_id == DataId.ACCELERATION:
+        fields["acceleration_m_s2"] = _floats(data_id, fmt_bits, data, i, size, 3)
+    elif data_id == DataId.LAT_LON:
+        fields["lat_lon_deg"] = _floats(data_id, fmt_bits, data, i, size, 2)
+    elif data_id == DataId.ALTITUDE_ELLIPSOID:
+        fields["altitude_m"] = _floats(data_id, fmt_bits, data, i, size, 1)[0]
+    elif data_id == DataId.VELOCITY_XYZ:
+        fields["velocity_m_s"] = _floats(data_id, fmt_bits, data, i, size, 3)
+        fields["velocity_frame"] = coord
+
+
+# --------------------------------------------------------------------------- encoder
+_IMU_LAYOUT = ">HBH HBI HB3f HB3f HB3f HBI"
+_GNSS_LAYOUT = ">HB2d HBd HB3f"
+_IMU_STRUCT = struct.Struct(_IMU_LAYOUT)
+_IMU_GNSS_STRUCT = struct.Struct(_IMU_LAYOUT + _GNSS_LAYOUT[1:])
+_IMU_HEAD = bytes((BUS_ID, Mid.MTDATA2, _IMU_STRUCT.size))
+_IMU_GNSS_HEAD = bytes((BUS_ID, Mid.MTDATA2, _IMU_GNSS_STRUCT.size))
+
+
+def encode_mtdata2(packet_counter: int, sample_time_fine: int,
+                   euler_deg: Sequence[float], rate_of_turn_rad_s: Sequence[float],
+                   acceleration_m_s2: Sequence[float], status_word: int,
+                   lat_lon_deg: Sequence[float] | None = None, altitude_m: float = 0.0,
+                   velocity_enu_m_s: Sequence[float] = (0.0, 0.0, 0.0)) -> bytes:
+    """One MTData2 frame as the MTi-G sends it (ENU Euler angles, sensor-frame inertial
+    data, status word; float64 LatLon/altitude and ENU velocity when ``lat_lon_deg`` is
+    given).  Precomputed struct layouts keep this cheap at 100 Hz."""
+    values = [DataId.PACKET_COUNTER, 2, packet_counter & 0xFFFF,
+              DataId.SAMPLE_TIME_FINE, 4, sample_time_fine & 0xFFFFFFFF,
+              DataId.EULER_ANGLES, 12, *euler_deg,
+              DataId.RATE_OF_TURN, 12, *rate_of_turn_rad_s,
+              DataId.ACCELERATION, 12, *acceleration_m_s2,
+              DataId.STATUS_WORD, 4, status_word]
+    if lat_lon_deg is None:
+        body = _IMU_HEAD + _IMU_STRUCT.pack(*values)
+    else:
+        values += [DataId.LAT_LON | FLOAT64, 16, *lat_lon_deg,
+                   DataId.ALTITUDE_ELLIPSOID | FLOAT64, 8, altitude_m,
+                   DataId.VELOCITY_XYZ, 12, *velocity_enu_m_s]
+        body = _IMU_GNSS_HEAD + _IMU_GNSS_STRUCT.pack(*values)
+    return b"\xfa" + body + bytes((checksum(body),))
+
+
+def encode_output_configuration(outputs: Sequence[tuple[int, int]]) -> bytes:
+    """SetOutputConfiguration data: (data id, rate Hz) pairs, u16 each."""
+    return b"".join(struct.pack(">HH", data_id, rate_hz) for data_id, rate_hz in outputs)
+
+
+def decode_output_configuration(data: bytes) -> tuple[tuple[int, int], ...]:
+    if len(data) % 4:
+        raise XbusParseError(f"output configuration of {len(data)} bytes is not a list of u16 pairs")
+    return tuple(struct.iter_unpack(">HH", data))
+
+
+# The configuration our driver asks for (matches what encode_mtdata2 produces).
+DEFAULT_OUTPUTS: tuple[tuple[int, int], ...] = (
+    (DataId.PACKET_COUNTER, 0xFFFF), (DataId.SAMPLE_TIME_FINE, 0xFFFF),
+    (DataId.EULER_ANGLES, 100), (DataId.RATE_OF_TURN, 100), (DataId.ACCELERATION, 100),
+    (DataId.STATUS_WORD, 0xFFFF), (DataId.LAT_LON | FLOAT64, 4),
+    (DataId.ALTITUDE_ELLIPSOID | FLOAT64, 4), (DataId.VELOCITY_XYZ, 4),
+)
+
+
+# --------------------------------------------------------------------------- conventions
+def wrap_pi(angle_rad: float) -> float:
+    return math.atan2(math.sin(angle_rad), math.cos(angle_rad))
+
+
+def euler_to_ned(euler_deg: tuple[float, float, float], frame: int) -> tuple[float, float, float]:
+    """MTi Euler angles (deg, in ``frame``) -> roll, pitch, heading (rad, NED / FRD)."""
+    roll, pitch, yaw = (math.radians(a) for a in euler_deg)
+    if frame == COORD_ENU:
+        return roll, -pitch, wrap_pi(math.pi / 2.0 - yaw)
+    if frame == COORD_NWU:
+        return roll, -pitch, wrap_pi(-yaw)
+    return roll, pitch, wrap_pi(yaw)
+
+
+def quaternion_to_euler_deg(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
+    """Unit quaternion (w, x, y, z) -> aerospace Z-Y'-X'' roll, pitch, yaw in degrees."""
+    w, x, y, z = q
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
+
+
+def velocity_to_ned(v: tuple[float, float, float], frame: int) -> tuple[float, float]:
+    """MTi VelocityXYZ in ``frame`` -> (v_north, v_east) m/s."""
+    if frame == COORD_ENU:
+        return v[1], v[0]
+    if frame == COORD_NWU:
+        return v[0], -v[1]
+    return v[0], v[1]
+
+
+# --------------------------------------------------------------------------- backend
+class XsensImuGps(ImuGps):
+    """ImuGps backend for the MTi-G: ``ImuSample`` per MTData2 frame with inertial data,
+    ``GpsFix`` once per new GNSS sample (LatLon present, status word says fix, and
+    position or velocity changed since the last fix)."""
+
+    def __init__(self, stream: ByteStream, clock: Clock, hacc_m: float = 2.0) -> None:
+        self.stream = stream
+        self.clock = clock
+        self.hacc_m = hacc_m
+        self._reader = XbusReader(stream)
+        self.stats = self._reader.stats
+        self._last_gnss: tuple | None = None
+        self._replies: list[XbusMessage] = []
+
+    def poll(self) -> tuple[list[ImuSample], list[GpsFix]]:
+        imu: list[ImuSample] = []
+        fixes: list[GpsFix] = []
+        now = self.clock.now()
+        for _raw, msg in self._reader.poll():
+            if isinstance(msg, XbusMessage):
+                self._replies.append(msg)
+                continue
+            sample = self._imu_sample(now, msg)
+            if sample is not None:
+                imu.append(sample)
+            fix = self._gps_fix(now, msg)
+            if fix is not None:
+                fixes.append(fix)
+        return imu, fixes
+
+    @staticmethod
+    def _imu_sample(t_s: float, m: MtData2) -> ImuSample | None:
+        if m.rate_of_turn_rad_s is None or m.acceleration_m_s2 is None:
+            return None
+        euler = m.euler_deg
+        if euler is None and m.quaternion is not None:
+            euler = quaternion_to_euler_deg(m.quaternion)
+        if euler is None:
+            return None
+        roll, pitch, heading = euler_to_ned(euler, m.orientation_frame)
+        gx, gy, gz = m.rate_of_turn_rad_s
+        ax, ay, az = m.acceleration_m_s2
+        return ImuSample(t_s, roll, pitch, heading, gx, -gy, -gz, ax, -ay, -az,
+                         packet_counter=m.packet_counter or 0,
+                         sample_time_fine=m.sample_time_fine or 0)
+
+    def _gps_fix(self, t_s: float, m: MtData2) -> GpsFix | None:
+        if m.lat_lon_deg is None or not m.gnss_fix:
+            return None
+        v_n, v_e = velocity_to_ned(m.velocity_m_s, m.velocity_frame) if m.velocity_m_s else (0.0, 0.0)
+        key = (m.lat_lon_deg, v_n, v_e)
+        if key == self._last_gnss:
+            return None
+        self._last_gnss = key
+        return GpsFix(t_s, m.lat_lon_deg[0], m.lat_lon_deg[1], m.altitude_m or 0.0, v_n, v_e,
+                      fix_ok=True, hacc_m=self.hacc_m, source="xsens")
+
+    # ------------------------------------------------------------- configuration
+    def configure(self, outputs: Sequence[tuple[int, int]] = DEFAULT_OUTPUTS,
+                  timeout_s: float = 0.5, retries: int = 3, poll_s: float = 0.01) -> None:
+        """GoToConfig -> SetOutputConfiguration -> GoToMeasurement, each acknowledged.
+
+        Each message is sent up to ``retries`` times, waiting ``timeout_s`` on the HAL
+        clock for its acknowledgement (MID + 1).  Raises XbusTimeoutError if no ack
+        arrives, XbusDeviceError if the device answers with an Error message.
+        """
+        self.request(Mid.GO_TO_CONFIG, b"", timeout_s, retries, poll_s)
+        self.request(Mid.SET_OUTPUT_CONFIGURATION, encode_output_configuration(outputs),
+                     timeout_s, retries, poll_s)
+        self.request(Mid.GO_TO_MEASUREMENT, b"", timeout_s, retries, poll_s)
+
+    def request(self, mid: int, data: bytes, timeout_s: float, retries: int, poll_s: float) -> XbusMessage:
+        """Send one message and wait for its acknowledgement (frames meanwhile are dropped)."""
+        name = Mid(mid).name if mid in Mid._value2member_map_ else f"0x{mid:02X}"
+        for _attempt in range(max(1, retries)):
+            self._replies.clear()
+            self.stream.write(encode_xbus(mid, data))
+            deadline = self.clock.now() + timeout_s
+            while True:
+                self.poll()
+                for reply in self._replies:
+                    if reply.mid == mid + 1:
+                        return reply
+                    if reply.mid == Mid.ERROR:
+                        code = reply.data[0] if reply.data else -1
+                        raise XbusDeviceError(f"XSENS answered {name} with error code {code}")
+                now = self.clock.now()
+                if now >= deadline:
+                    break
+                self.clock.sleep_until(min(deadline, now + poll_s))
+        raise XbusTimeoutError(f"XSENS did not acknowledge {name} after {retries} attempts of {timeout_s} s")
+
+
+# --------------------------------------------------------------------------- device side
+class XbusDevice:
+    """The MTi's side of the configuration handshake (used by the SITL).
+
+    Reads the host's messages from ``stream`` and acknowledges GoToConfig,
+    SetOutputConfiguration (echoing the accepted configuration) and GoToMeasurement;
+    anything else gets an Error message (code 4, "invalid message").  While in
+    configuration mode ``measuring`` is False and the SITL sends no MTData2.
+    """
+
+    ERROR_INVALID_MESSAGE = 0x04
+
+    def __init__(self, stream: ByteStream, measuring: bool = True) -> None:
+        self.stream = stream
+        self.measuring = measuring
+        self.outputs: tuple[tuple[int, int], ...] = DEFAULT_OUTPUTS
+        self._reader = XbusReader(stream)
+        self.stats = self._reader.stats
+        self.mute = False   # fault injection: ignore the host entirely
+
+    def service(self) -> None:
+        for _raw, msg in self._reader.poll():
+            if self.mute or not isinstance(msg, XbusMessage):
+                continue
+            self.stream.write(self._answer(msg))
+
+    def _answer(self, msg: XbusMessage) -> bytes:
+        if msg.mid == Mid.GO_TO_CONFIG:
+            self.measuring = False
+        elif msg.mid == Mid.GO_TO_MEASUREMENT:
+            self.measuring = True
+        elif msg.mid == Mid.SET_OUTPUT_CONFIGURATION and not self.measuring:
+            try:
+                self.outputs = decode_output_configuration(msg.data)
+            except XbusParseError:
+                return encode_xbus(Mid.ERROR, bytes((self.ERROR_INVALID_MESSAGE,)))
+            return encode_xbus(Mid.SET_OUTPUT_CONFIGURATION_ACK, encode_output_configuration(self.outputs))
+        else:
+            return encode_xbus(Mid.ERROR, bytes((self.ERROR_INVALID_MESSAGE,)))
+        return encode_xbus(msg.mid + 1)
