@@ -1,0 +1,321 @@
+"""The vehicle configuration file (TOML), validated on load.
+
+``load_config(path)`` returns an :class:`AutopilotConfig` or raises :class:`ConfigError`
+whose message is one line naming the file and the field (or the line, for a syntax error).
+Unknown sections or keys, wrong types and out-of-range values are all errors: a typo never
+silently falls back to a default.  Relative paths are taken from the file's directory.
+``config/usv-autopilot.toml`` documents every field.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from autopilot.errors import ConfigError
+
+CONDITIONS = ("slick", "lightship", "full")
+FS_ACTIONS = {"none": 0, "hold": 2, "disarm": 5}       # ArduPilot Rover FS_ACTION values
+ENDPOINT_RE = re.compile(r"^(udpout|udpin|udp|tcp|tcpin):[^:\s]+:\d{1,5}$|^serial:[^:\s]+:\d+$")
+
+
+@dataclass(frozen=True)
+class SerialPort:
+    port: str
+    baud: int
+    options: dict[str, Any] = field(default_factory=dict)   # device-specific extras
+
+
+@dataclass(frozen=True)
+class VehicleConfig:
+    vessel_file: str | None = None        # None = the packaged vessel/wamv14.toml
+    condition: str = "lightship"          # displacement the controllers are tuned to
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    controller: str = ""                  # "" = autopilot.control.DEFAULT_CONTROLLER
+    gains: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LoopConfig:
+    rate_hz: int = 50
+
+
+@dataclass(frozen=True)
+class SensorsConfig:
+    sitl: bool = False                    # sensors = "sitl": the simulated HAL
+    xsens: SerialPort | None = None
+    compass: SerialPort | None = None
+    gps: SerialPort | None = None         # optional NMEA fallback GPS
+    sbus: SerialPort | None = None
+    maestro: SerialPort | None = None
+
+
+@dataclass(frozen=True)
+class FailsafeConfig:
+    action: str = "hold"
+    timeout_s: float = 1.5
+    rc_enable: bool = True
+    rc_timeout_s: float = 0.5
+    gcs_enable: bool = False
+    gcs_timeout_s: float = 5.0
+    ekf_enable: bool = True
+    loop_timeout_s: float = 0.5
+
+
+@dataclass(frozen=True)
+class EstimationConfig:
+    origin_lat_deg: float | None = None   # None = the first good GPS fix
+    origin_lon_deg: float | None = None
+
+
+@dataclass(frozen=True)
+class LogConfig:
+    enabled: bool = True
+    dir: str = "logs"
+    rate_hz: float = 0.0                  # 0 = every loop tick
+    max_bytes: int = 20_000_000
+    max_files: int = 20
+
+
+@dataclass(frozen=True)
+class MavlinkConfig:
+    endpoints: tuple[str, ...] = ("udpout:127.0.0.1:14550",)
+    system_id: int = 1
+    signing_key_file: str | None = None
+    secure_endpoints: tuple[str, ...] = ()
+    tlog_dir: str | None = None
+
+
+@dataclass(frozen=True)
+class ParamsConfig:
+    file: str | None = None               # persisted parameters (.parm); None = not persisted
+    values: dict[str, float] = field(default_factory=dict)   # boot values by name
+
+
+@dataclass(frozen=True)
+class AutopilotConfig:
+    path: str = "<defaults>"
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    loop: LoopConfig = field(default_factory=LoopConfig)
+    sensors: SensorsConfig = field(default_factory=lambda: SensorsConfig(sitl=True))
+    failsafe: FailsafeConfig = field(default_factory=FailsafeConfig)
+    estimation: EstimationConfig = field(default_factory=EstimationConfig)
+    log: LogConfig = field(default_factory=LogConfig)
+    mavlink: MavlinkConfig = field(default_factory=MavlinkConfig)
+    params: ParamsConfig = field(default_factory=ParamsConfig)
+
+    def param_values(self) -> dict[str, float]:
+        """Boot values of parameters implied by the file (then [params] values on top)."""
+        fs = self.failsafe
+        values = {
+            "LOOP_RATE_HZ": self.loop.rate_hz,
+            "FS_ACTION": FS_ACTIONS[fs.action], "FS_TIMEOUT": fs.timeout_s,
+            "FS_THR_ENABLE": fs.rc_enable, "FS_RC_TIMEOUT": fs.rc_timeout_s,
+            "FS_GCS_ENABLE": fs.gcs_enable, "FS_GCS_TIMEOUT": fs.gcs_timeout_s,
+            "FS_EKF_ENABLE": fs.ekf_enable, "FS_LOOP_TIMEOUT": fs.loop_timeout_s,
+        }
+        values.update(self.params.values)
+        return {name: float(value) for name, value in values.items()}
+
+
+# --------------------------------------------------------------------------- checkers
+class _Field:
+    """One key: a type check and an optional range/choice check, both with clear text."""
+
+    def __init__(self, kind: type | tuple[type, ...], check: Callable[[Any], str] | None = None):
+        self.kind = kind
+        self.check = check
+
+    def validate(self, value: Any) -> str:
+        kinds = self.kind if isinstance(self.kind, tuple) else (self.kind,)
+        if isinstance(value, bool) and bool not in kinds:
+            return f"expected {_kind_names(kinds)}, got {value!r}"
+        if not isinstance(value, kinds):
+            return f"expected {_kind_names(kinds)}, got {type(value).__name__} {value!r}"
+        if isinstance(value, float) and not math.isfinite(value):
+            return f"expected a finite number, got {value!r}"
+        return self.check(value) if self.check else ""
+
+
+def _kind_names(kinds: tuple[type, ...]) -> str:
+    names = {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+             list: "a list", dict: "a table"}
+    return " or ".join(names.get(k, k.__name__) for k in kinds if not (k is int and float in kinds))
+
+
+def _within(lo: float, hi: float) -> Callable[[Any], str]:
+    return lambda v: "" if lo <= v <= hi else f"{v!r} outside {lo:g}..{hi:g}"
+
+
+def _one_of(choices) -> Callable[[Any], str]:
+    return lambda v: "" if v in choices else f"{v!r} not one of {', '.join(map(str, choices))}"
+
+
+def _endpoints(values: list) -> str:
+    for value in values:
+        if not isinstance(value, str) or not ENDPOINT_RE.match(value):
+            return (f"bad endpoint {value!r} (expected udpout:HOST:PORT, udpin:HOST:PORT, "
+                    f"tcp:HOST:PORT or serial:DEVICE:BAUD)")
+    return ""
+
+
+def _latitude(v: float) -> str:
+    return _within(-90.0, 90.0)(v)
+
+
+def _longitude(v: float) -> str:
+    return _within(-180.0, 180.0)(v)
+
+
+NUMBER = (int, float)
+_SCHEMA: dict[str, dict[str, _Field]] = {
+    "vehicle": {"vessel_file": _Field(str), "condition": _Field(str, _one_of(CONDITIONS))},
+    "control": {"controller": _Field(str), "gains": _Field(dict)},
+    "loop": {"rate_hz": _Field(int, _within(1, 200))},
+    "failsafe": {
+        "action": _Field(str, _one_of(tuple(FS_ACTIONS))),
+        "timeout_s": _Field(NUMBER, _within(0.0, 30.0)),
+        "rc_enable": _Field(bool), "rc_timeout_s": _Field(NUMBER, _within(0.05, 5.0)),
+        "gcs_enable": _Field(bool), "gcs_timeout_s": _Field(NUMBER, _within(1.0, 120.0)),
+        "ekf_enable": _Field(bool), "loop_timeout_s": _Field(NUMBER, _within(0.05, 10.0)),
+    },
+    "estimation": {"origin_lat_deg": _Field(NUMBER, _latitude),
+                   "origin_lon_deg": _Field(NUMBER, _longitude)},
+    "log": {"enabled": _Field(bool), "dir": _Field(str), "rate_hz": _Field(NUMBER, _within(0, 200)),
+            "max_bytes": _Field(int, _within(10_000, 10**12)),
+            "max_files": _Field(int, _within(1, 10_000))},
+    "mavlink": {"endpoints": _Field(list, _endpoints), "system_id": _Field(int, _within(1, 255)),
+                "signing_key_file": _Field(str), "secure_endpoints": _Field(list, _endpoints),
+                "tlog_dir": _Field(str)},
+    "params": {"file": _Field(str), "values": _Field(dict)},
+}
+_PORT_SCHEMA = {"port": _Field(str), "baud": _Field(int, _within(1200, 4_000_000))}
+_SENSOR_NAMES = ("xsens", "compass", "gps", "sbus", "maestro")
+_PORT_OPTIONS = {   # device-specific extras, passed to the HAL backend as they are
+    "maestro": {"channels": _Field(list), "off_us": _Field(int, _within(500, 2500)),
+                "min_us": _Field(int, _within(500, 2500)), "max_us": _Field(int, _within(500, 2500))},
+}
+
+
+class _Checker:
+    def __init__(self, path: str) -> None:
+        self.path = path
+
+    def fail(self, where: str, message: str) -> ConfigError:
+        return ConfigError(f"{self.path}: {where}: {message}")
+
+    def table(self, where: str, value: Any, schema: dict[str, _Field]) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(where, f"expected a table, got {value!r}")
+        for key, item in value.items():
+            if key not in schema:
+                raise self.fail(f"{where}.{key}", f"unknown key (known: {', '.join(schema)})")
+            message = schema[key].validate(item)
+            if message:
+                raise self.fail(f"{where}.{key}", message)
+        return value
+
+    def resolve(self, file_path: str | None) -> str | None:
+        if file_path is None or os.path.isabs(file_path) or self.path == "<defaults>":
+            return file_path
+        return os.path.join(os.path.dirname(os.path.abspath(self.path)), file_path)
+
+    def numbers(self, where: str, table: dict) -> dict[str, float]:
+        for key, value in table.items():
+            message = _Field(NUMBER).validate(value)
+            if message:
+                raise self.fail(f"{where}.{key}", message)
+        return {key: float(value) for key, value in table.items()}
+
+
+# --------------------------------------------------------------------------- loading
+def load_config(path: str | os.PathLike) -> AutopilotConfig:
+    """Read and validate a configuration file (ConfigError naming file and field)."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as stream:
+            document = tomllib.load(stream)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        match = re.search(r"\(at line (\d+), column \d+\)", str(exc))
+        line = f":{match.group(1)}" if match else ""
+        message = re.sub(r"\s*\(at line.*\)$|\s*\(at end of document\)$", "", str(exc))
+        raise ConfigError(f"{path}{line}: TOML syntax error: {message}") from None
+    return parse_config(document, path)
+
+
+def parse_config(document: dict[str, Any], path: str = "<defaults>") -> AutopilotConfig:
+    check = _Checker(path)
+    known = (*_SCHEMA, "sensors")
+    for section in document:
+        if section not in known:
+            raise check.fail(f"[{section}]", f"unknown section (known: {', '.join(known)})")
+    sections = {name: check.table(f"[{name}]", document.get(name, {}), schema)
+                for name, schema in _SCHEMA.items()}
+
+    vehicle = sections["vehicle"]
+    control = sections["control"]
+    log = sections["log"]
+    mav = sections["mavlink"]
+    params = sections["params"]
+    estimation = sections["estimation"]
+    if ("origin_lat_deg" in estimation) != ("origin_lon_deg" in estimation):
+        raise check.fail("[estimation]", "origin_lat_deg and origin_lon_deg go together")
+    for name in mav.get("secure_endpoints", []):
+        if name not in mav.get("endpoints", MavlinkConfig.endpoints):
+            raise check.fail("[mavlink].secure_endpoints", f"{name!r} is not in endpoints")
+
+    return AutopilotConfig(
+        path=path,
+        vehicle=VehicleConfig(vessel_file=check.resolve(vehicle.get("vessel_file")),
+                              condition=vehicle.get("condition", "lightship")),
+        control=ControlConfig(controller=control.get("controller", ""),
+                              gains=check.numbers("[control].gains", control.get("gains", {}))),
+        loop=LoopConfig(**sections["loop"]),
+        sensors=_sensors(check, document.get("sensors", "sitl")),
+        failsafe=FailsafeConfig(**sections["failsafe"]),
+        estimation=EstimationConfig(**estimation),
+        log=LogConfig(enabled=log.get("enabled", True), dir=check.resolve(log.get("dir", "logs")),
+                      rate_hz=float(log.get("rate_hz", 0.0)),
+                      max_bytes=log.get("max_bytes", LogConfig.max_bytes),
+                      max_files=log.get("max_files", LogConfig.max_files)),
+        mavlink=MavlinkConfig(
+            endpoints=tuple(mav.get("endpoints", MavlinkConfig.endpoints)),
+            system_id=mav.get("system_id", 1),
+            signing_key_file=check.resolve(mav.get("signing_key_file")),
+            secure_endpoints=tuple(mav.get("secure_endpoints", ())),
+            tlog_dir=check.resolve(mav.get("tlog_dir"))),
+        params=ParamsConfig(file=check.resolve(params.get("file")),
+                            values=check.numbers("[params].values", params.get("values", {}))),
+    )
+
+
+def _sensors(check: _Checker, value: Any) -> SensorsConfig:
+    if value == "sitl":
+        return SensorsConfig(sitl=True)
+    if not isinstance(value, dict):
+        raise check.fail("sensors", f'expected "sitl" or a [sensors] table, got {value!r}')
+    ports = {}
+    for name, table in value.items():
+        if name not in _SENSOR_NAMES:
+            raise check.fail(f"[sensors.{name}]",
+                             f"unknown sensor (known: {', '.join(_SENSOR_NAMES)})")
+        schema = {**_PORT_SCHEMA, **_PORT_OPTIONS.get(name, {})}
+        check.table(f"[sensors.{name}]", table, schema)
+        for key in _PORT_SCHEMA:
+            if key not in table:
+                raise check.fail(f"[sensors.{name}].{key}", "missing")
+        options = {k: v for k, v in table.items() if k not in _PORT_SCHEMA}
+        ports[name] = SerialPort(table["port"], table["baud"], options)
+    for required in ("xsens", "maestro"):
+        if required not in ports:
+            raise check.fail(f"[sensors.{required}]", "missing (required on the vehicle)")
+    return SensorsConfig(sitl=False, **ports)

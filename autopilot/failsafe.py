@@ -1,0 +1,137 @@
+"""Failsafe conditions and their actions (anchor: ArduPilot Rover).
+
+Conditions checked every tick from the times of the last good inputs:
+
+=========  ==================================================  ===========================
+name       condition                                            action
+=========  ==================================================  ===========================
+rc         no valid RC frame for FS_RC_TIMEOUT (0.5 s) or the   FS_ACTION (HOLD) once it has
+           receiver's failsafe flag; FS_THR_ENABLE, once RC     lasted FS_TIMEOUT (1.5 s)
+           was seen (or ARMING_RC_REQ)
+gcs        no GCS heartbeat for FS_GCS_TIMEOUT (5 s), once one  FS_ACTION once it has lasted
+           was seen; FS_GCS_ENABLE (off by default)             FS_TIMEOUT
+ekf        EKF unhealthy (FS_EKF_ENABLE)                        HOLD at once
+imu        no IMU sample for FS_IMU_TIMEOUT (0.2 s)             HOLD at once
+compass    no compass heading for FS_CMP_TIMEOUT (1 s)          HOLD at once
+gps        no GPS fix for FS_GPS_TIMEOUT (2 s)                  none (EKF dead-reckons; health)
+loop       no tick for FS_LOOP_TIMEOUT (0.5 s): loop stalled    motors off this tick, HOLD
+nan        a NaN/inf in the estimate or the controller output   idle output this tick, HOLD
+task       a loop task raised                                   HOLD
+=========  ==================================================  ===========================
+
+Actions apply only while armed and outside HOLD (in HOLD the motors already idle).
+Recovery (as in Rover): when a condition clears, the failsafe clears and is logged, but
+the vehicle stays in HOLD until the operator selects a mode again (RC switch moved, or a
+mode command).  FS_ACTION 5 disarms.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from autopilot.params import FS_ACTION_DISARM, FS_ACTION_HOLD, FS_ACTION_NONE, ParamRegistry
+
+HOLD, DISARM, NONE = "HOLD", "DISARM", "none"
+NAMES = ("rc", "gcs", "ekf", "imu", "compass", "gps", "loop", "nan", "task")
+FAULT_HOLD_S = 1.0    # a one-off fault (stall, NaN, task error) stays reported this long
+_ACTION_OF_FS = {FS_ACTION_NONE: NONE, FS_ACTION_HOLD: HOLD, FS_ACTION_DISARM: DISARM}
+
+
+@dataclass(frozen=True, slots=True)
+class Transition:
+    """A failsafe became active (``active=True``) or cleared; ``action`` is what to do now."""
+
+    name: str
+    active: bool
+    action: str       # HOLD | DISARM | none
+    detail: str
+
+
+class FailsafeMonitor:
+    """Tracks the time of the last good input of every kind and reports transitions."""
+
+    def __init__(self, params: ParamRegistry, t0_s: float = 0.0) -> None:
+        self.params = params
+        self.t0_s = t0_s
+        self.last_rc_s: float | None = None
+        self.rc_flag = False
+        self.last_gcs_s: float | None = None
+        self.last_imu_s = t0_s
+        self.last_compass_s = t0_s
+        self.last_gps_s = t0_s
+        self.ekf_healthy = True
+        self.active: dict[str, bool] = dict.fromkeys(NAMES, False)
+        self.counts: dict[str, int] = dict.fromkeys(NAMES, 0)
+        self._faults: dict[str, tuple[float, str]] = {}   # name -> (last time, detail)
+        self._rc_flag_since: float | None = None
+
+    # ----------------------------------------------------------------- inputs
+    def rc_frame(self, t_s: float, valid: bool, failsafe_flag: bool) -> None:
+        if failsafe_flag and not self.rc_flag:
+            self._rc_flag_since = t_s
+        self.rc_flag = failsafe_flag
+        if valid and not failsafe_flag:
+            self.last_rc_s = t_s
+
+    def gcs_heartbeat(self, t_s: float) -> None:
+        self.last_gcs_s = t_s
+
+    def fault(self, t_s: float, name: str, detail: str) -> None:
+        """A fault found by the core (loop stall, NaN, task error); active for FAULT_HOLD_S."""
+        self._faults[name] = (t_s, detail)
+
+    def rc_present(self, now: float) -> bool:
+        return self._rc_lost_since(now) is None and self.last_rc_s is not None
+
+    def active_names(self) -> tuple[str, ...]:
+        return tuple(name for name in NAMES if self.active[name])
+
+    # ----------------------------------------------------------------- evaluation
+    def _rc_lost_since(self, now: float) -> float | None:
+        """When the RC was lost (the moment it started), or None while it is present."""
+        if self.rc_flag:
+            return self._rc_flag_since
+        if self.last_rc_s is None:
+            return self.t0_s if self.params.get_bool("ARMING_RC_REQ") else None
+        lost_at = self.last_rc_s + self.params.get("FS_RC_TIMEOUT")
+        return lost_at if now > lost_at else None
+
+    def _gcs_lost_since(self, now: float) -> float | None:
+        if not self.params.get_bool("FS_GCS_ENABLE") or self.last_gcs_s is None:
+            return None
+        lost_at = self.last_gcs_s + self.params.get("FS_GCS_TIMEOUT")
+        return lost_at if now > lost_at else None
+
+    def update(self, now: float) -> list[Transition]:
+        """Evaluate every condition at ``now``; returns the transitions (usually none)."""
+        p = self.params
+        fs_action = _ACTION_OF_FS[p.get_int("FS_ACTION")]
+        sensor_action = HOLD if p.get_bool("FS_EKF_ENABLE") else NONE
+        rc_since = self._rc_lost_since(now) if p.get_bool("FS_THR_ENABLE") else None
+        gcs_since = self._gcs_lost_since(now)
+        delay_s = p.get("FS_TIMEOUT")
+        conditions = {
+            "rc": (rc_since is not None and now - rc_since >= delay_s, fs_action,
+                   "receiver failsafe" if self.rc_flag else "no valid RC frame"),
+            "gcs": (gcs_since is not None and now - gcs_since >= delay_s, fs_action,
+                    "no GCS heartbeat"),
+            "ekf": (not self.ekf_healthy, sensor_action, "EKF unhealthy"),
+            "imu": (now - self.last_imu_s > p.get("FS_IMU_TIMEOUT"), sensor_action, "IMU stale"),
+            "compass": (now - self.last_compass_s > p.get("FS_CMP_TIMEOUT"), sensor_action,
+                        "compass stale"),
+            "gps": (now - self.last_gps_s > p.get("FS_GPS_TIMEOUT"), NONE,
+                    "GPS stale, dead reckoning"),
+        }
+        for name in ("loop", "nan", "task"):
+            t_fault, detail = self._faults.get(name, (-math.inf, ""))
+            conditions[name] = (now - t_fault < FAULT_HOLD_S, HOLD, detail)
+
+        transitions = []
+        for name, (is_active, action, detail) in conditions.items():
+            if is_active != self.active[name]:
+                self.active[name] = is_active
+                if is_active:
+                    self.counts[name] += 1
+                transitions.append(Transition(name, is_active, action if is_active else NONE,
+                                              detail if is_active else "cleared"))
+        return transitions

@@ -1,0 +1,269 @@
+"""Typed run-time parameters (ArduPilot style), persisted in MAVProxy's ``.parm`` format.
+
+Every parameter has a type (float, int or bool), a default, bounds, units and a one-line
+description.  Over MAVLink every value travels as a REAL32 float, so ``get`` always returns a
+float.  ``set`` validates and raises :class:`ParameterError` naming the parameter and its
+bounds; the old value is kept.
+
+The ``.parm`` text format is the one of MAVProxy's ``param save`` / ``param load``: one
+``NAME VALUE`` per line, ``#`` starts a comment (also at the end of a line), a comma may
+separate name and value, values may be hex (``0x1F``).  ``save_parm`` writes atomically
+(temporary file in the same directory, flush, fsync, rename, fsync of the directory), so a
+crash at any moment leaves either the complete old file or the complete new one.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from typing import Callable, Iterable, Iterator
+
+from autopilot.errors import ParameterError
+
+NAME_MAX_CHARS = 16   # MAVLink param_id is char[16]
+KINDS = ("float", "int", "bool")
+
+
+@dataclass(frozen=True, slots=True)
+class ParamSpec:
+    name: str
+    default: float
+    lo: float
+    hi: float
+    kind: str = "float"        # "float" | "int" | "bool"
+    units: str = ""
+    description: str = ""
+    choices: tuple[int, ...] = ()   # allowed values of an enumerated int (empty = any in bounds)
+    reboot: bool = False            # takes effect at the next start only
+
+    def __post_init__(self) -> None:
+        if not (0 < len(self.name) <= NAME_MAX_CHARS) or self.name != self.name.upper():
+            raise ValueError(f"parameter name {self.name!r}: 1..{NAME_MAX_CHARS} upper-case chars")
+        if self.kind not in KINDS:
+            raise ValueError(f"parameter {self.name}: kind {self.kind!r} not one of {KINDS}")
+        if self.kind == "bool" and (self.lo, self.hi) != (0, 1):
+            raise ValueError(f"parameter {self.name}: bool bounds must be 0..1")
+        self.check(self.default)
+
+    def bounds_text(self) -> str:
+        if self.choices:
+            return "one of " + ", ".join(str(c) for c in self.choices)
+        return f"{self.lo:g}..{self.hi:g}"
+
+    def check(self, value: float) -> float:
+        """The value coerced to this parameter's type; ParameterError if it does not fit."""
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"parameter {self.name}: value {value!r} is not a number") from None
+        if not math.isfinite(value):
+            raise ParameterError(f"parameter {self.name}: value {value} is not finite")
+        if self.kind != "float":
+            if value != round(value):
+                raise ParameterError(f"parameter {self.name}: {value:g} is not an integer "
+                                     f"(allowed {self.bounds_text()})")
+            value = float(round(value))
+        if not self.lo <= value <= self.hi or (self.choices and int(value) not in self.choices):
+            raise ParameterError(f"parameter {self.name}: {value:g} outside "
+                                 f"{self.bounds_text()}{' ' + self.units if self.units else ''}")
+        return value
+
+
+class ParamRegistry:
+    """The vehicle's parameters, in a fixed order (the MAVLink param_index)."""
+
+    def __init__(self, specs: Iterable[ParamSpec] = ()) -> None:
+        self._specs: dict[str, ParamSpec] = {}
+        self._values: dict[str, float] = {}
+        self._order: list[str] = []
+        self._listeners: list[Callable[[str, float], None]] = []
+        for spec in specs:
+            self.register(spec)
+
+    # ------------------------------------------------------------------ definition
+    def register(self, spec: ParamSpec) -> None:
+        if spec.name in self._specs:
+            raise ValueError(f"parameter {spec.name} registered twice")
+        self._specs[spec.name] = spec
+        self._values[spec.name] = float(spec.default)
+        self._order.append(spec.name)
+
+    def on_change(self, listener: Callable[[str, float], None]) -> None:
+        """Call ``listener(name, value)`` after every accepted change."""
+        self._listeners.append(listener)
+
+    # ------------------------------------------------------------------ access
+    def __len__(self) -> int:
+        return len(self._order)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._specs
+
+    def names(self) -> list[str]:
+        return list(self._order)
+
+    def spec(self, name: str) -> ParamSpec:
+        try:
+            return self._specs[name]
+        except KeyError:
+            raise ParameterError(f"unknown parameter {name!r}") from None
+
+    def get(self, name: str) -> float:
+        self.spec(name)
+        return self._values[name]
+
+    def get_int(self, name: str) -> int:
+        return int(self.get(name))
+
+    def get_bool(self, name: str) -> bool:
+        return self.get(name) != 0.0
+
+    def index(self, name: str) -> int:
+        self.spec(name)
+        return self._order.index(name)
+
+    def items(self) -> Iterator[tuple[str, float]]:
+        return ((name, self._values[name]) for name in self._order)
+
+    def set(self, name: str, value: float) -> float:
+        """Validate and store; returns the stored value.  ParameterError keeps the old one."""
+        checked = self.spec(name).check(value)
+        if checked != self._values[name]:
+            self._values[name] = checked
+            for listener in self._listeners:
+                listener(name, checked)
+        return checked
+
+    def set_many(self, values: dict[str, float]) -> None:
+        """All or nothing: every value is checked before any is stored."""
+        checked = {name: self.spec(name).check(value) for name, value in values.items()}
+        for name, value in checked.items():
+            self.set(name, value)
+
+    def reset_defaults(self) -> None:
+        self.set_many({name: spec.default for name, spec in self._specs.items()})
+
+    # ------------------------------------------------------------------ .parm files
+    def format_parm(self) -> str:
+        lines = ["# usv-autopilot parameters (MAVProxy .parm format)"]
+        for name, value in self.items():
+            text = repr(value) if self._specs[name].kind == "float" else str(int(value))
+            lines.append(f"{name:<{NAME_MAX_CHARS}} {text}")
+        return "\n".join(lines) + "\n"
+
+    def save_parm(self, path: str | os.PathLike) -> None:
+        """Write every parameter atomically (temp file, fsync, rename, fsync dir)."""
+        write_atomic(path, self.format_parm().encode("ascii"))
+
+    def load_parm(self, path: str | os.PathLike, ignore_unknown: bool = False) -> int:
+        """Load a ``.parm`` file; all or nothing.  Returns the number of values applied.
+
+        A malformed line, an unknown name (unless ``ignore_unknown``) or a value out of
+        bounds raises ParameterError naming the file and line, and changes nothing.
+        """
+        with open(path, encoding="ascii", errors="replace") as stream:
+            text = stream.read()
+        values = {}
+        for line_no, raw in enumerate(text.splitlines(), start=1):
+            where = f"{os.fspath(path)}:{line_no}"
+            fields = raw.split("#")[0].replace(",", " ").split()
+            if not fields:
+                continue
+            if len(fields) != 2:
+                raise ParameterError(f"{where}: expected 'NAME VALUE', got {raw.strip()!r}")
+            name, text_value = fields
+            if name not in self._specs:
+                if ignore_unknown:
+                    continue
+                raise ParameterError(f"{where}: unknown parameter {name!r}")
+            try:
+                value = parse_parm_value(text_value)
+                values[name] = self._specs[name].check(value)
+            except ParameterError as exc:
+                raise ParameterError(f"{where}: {exc}") from None
+        self.set_many(values)
+        return len(values)
+
+
+def parse_parm_value(text: str) -> float:
+    """A value as MAVProxy writes it: decimal, exponent or ``0x`` hex."""
+    try:
+        if text.lower().startswith("0x"):
+            return float(int(text[2:], 16))
+        return float(text)
+    except ValueError:
+        raise ParameterError(f"value {text!r} is not a number") from None
+
+
+def write_atomic(path: str | os.PathLike, data: bytes) -> None:
+    """Replace ``path`` by ``data`` so that readers only ever see the old or the new file."""
+    path = os.fspath(path)
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp_path = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".tmp",
+                                    dir=directory)
+    try:
+        with os.fdopen(fd, "wb") as tmp:
+            tmp.write(data)
+            tmp.flush()
+            os.fsync(tmp.fileno())
+        os.replace(tmp_path, path)
+    except BaseException:
+        if os.path.exists(tmp_path):
+            os.unlink(tmp_path)
+        raise
+    dir_fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def _p(name, default, lo, hi, kind="float", units="", description="", choices=(), reboot=False):
+    return ParamSpec(name, default, lo, hi, kind, units, description, tuple(choices), reboot)
+
+
+# Documented defaults.  Failsafe names and meanings follow ArduPilot Rover.
+FS_ACTION_NONE, FS_ACTION_HOLD, FS_ACTION_DISARM = 0, 2, 5
+
+VEHICLE_PARAMS: tuple[ParamSpec, ...] = (
+    _p("LOOP_RATE_HZ", 50, 1, 200, "int", "Hz", "control loop rate", reboot=True),
+    _p("CRUISE_SPEED", 1.0, 0.0, 3.0, units="m/s", description="AUTO surge speed setpoint"),
+    _p("SPEED_MAX", 2.8, 0.1, 3.0, units="m/s", description="largest accepted speed setpoint"),
+    _p("ARMING_CHECK", 1, 0, 1, "bool", description="run pre-arm checks (0 = skip, unsafe)"),
+    _p("ARMING_RC_REQ", 1, 0, 1, "bool", description="RC must be present to arm"),
+    _p("FS_ACTION", FS_ACTION_HOLD, 0, 5, "int", description="failsafe action: 0 none, 2 HOLD, "
+       "5 disarm", choices=(FS_ACTION_NONE, FS_ACTION_HOLD, FS_ACTION_DISARM)),
+    _p("FS_TIMEOUT", 1.5, 0.0, 30.0, units="s", description="RC/GCS loss lasts this long "
+       "before FS_ACTION"),
+    _p("FS_THR_ENABLE", 1, 0, 1, "bool", description="RC-loss failsafe enabled"),
+    _p("FS_RC_TIMEOUT", 0.5, 0.05, 5.0, units="s", description="no valid RC frame this long = "
+       "RC lost"),
+    _p("FS_GCS_ENABLE", 0, 0, 1, "bool", description="ground-station heartbeat failsafe enabled"),
+    _p("FS_GCS_TIMEOUT", 5.0, 1.0, 120.0, units="s", description="no GCS heartbeat this long = "
+       "GCS lost"),
+    _p("FS_EKF_ENABLE", 1, 0, 1, "bool", description="EKF unhealthy or sensor stale -> HOLD"),
+    _p("FS_IMU_TIMEOUT", 0.2, 0.01, 5.0, units="s", description="IMU stale after this long"),
+    _p("FS_CMP_TIMEOUT", 1.0, 0.05, 10.0, units="s", description="compass stale after this long"),
+    _p("FS_GPS_TIMEOUT", 2.0, 0.1, 30.0, units="s", description="GPS stale after this long "
+       "(EKF dead-reckons; health only)"),
+    _p("FS_LOOP_TIMEOUT", 0.5, 0.05, 10.0, units="s", description="loop stalled this long -> "
+       "motors off"),
+    _p("RCMAP_THROTTLE", 3, 1, 16, "int", description="RC channel of throttle"),
+    _p("RCMAP_STEER", 1, 1, 16, "int", description="RC channel of steering"),
+    _p("MODE_CH", 5, 1, 16, "int", description="RC channel of the MANUAL/AUTO switch"),
+    _p("RC_MIN", 172, 0, 2047, "int", description="SBUS value at stick minimum"),
+    _p("RC_MAX", 1811, 0, 2047, "int", description="SBUS value at stick maximum"),
+    _p("RC_DZ", 0.05, 0.0, 0.5, description="stick dead zone, fraction of half travel"),
+    _p("MAN_THR_MAX", 1.0, 0.0, 1.0, description="largest jet command in MANUAL"),
+    _p("TEST_TYPE", 0, 0, 1, "int", description="TEST manoeuvre: 0 acceleration, 1 zig-zag",
+       choices=(0, 1)),
+    _p("TEST_THR", 1.0, 0.0, 1.0, description="jet command of the TEST manoeuvres"),
+    _p("TEST_DURATION", 60.0, 1.0, 600.0, units="s", description="TEST length, then HOLD"),
+    _p("TEST_ZZ_HALF", 7.0, 0.5, 60.0, units="s", description="zig-zag: time per side"),
+)
+
+
+def default_registry(extra: Iterable[ParamSpec] = ()) -> ParamRegistry:
+    """The vehicle parameters plus ``extra`` (e.g. the controller gains)."""
+    return ParamRegistry((*VEHICLE_PARAMS, *extra))
