@@ -1,0 +1,176 @@
+"""The plant: vessel + waterjets + environment, integrated with fixed-step RK4.
+
+The simulator owns the true state and one random generator (seeded), nothing of the
+controller.  Inputs are the two jet commands 0..1; ``step()`` advances one ``dt_s``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vessel import Vehicle, hydro_for, load_vehicle
+from sim.environment import Environment, TowedBody, Wind
+from sim.thrust import WaterjetTruth
+from sim.vessel import VesselDynamics, kinematics, thrust_tau
+
+
+@dataclass(frozen=True, slots=True)
+class TrueState:
+    t_s: float
+    north_m: float
+    east_m: float
+    psi_rad: float          # wrapped to [0, 2 pi)
+    u_m_s: float            # body-axis velocity over ground
+    v_m_s: float
+    r_rad_s: float
+    u_dot_m_s2: float
+    v_dot_m_s2: float
+    r_dot_rad_s2: float
+    cmd_port: float         # jet commands after the motor lag
+    cmd_stbd: float
+    thrust_port_N: float
+    thrust_stbd_N: float
+    condition: str
+    tow_tension_N: float
+
+
+class Simulator:
+    def __init__(self, vehicle: Vehicle | None = None, condition: str = "lightship",
+                 env: Environment | None = None, seed: int = 0, dt_s: float = 0.01,
+                 u0_m_s: float = 0.0, psi0_rad: float = 0.0, motor_lag: bool = True):
+        if not (0.0 < dt_s <= 0.05):
+            raise ValueError(f"dt_s={dt_s} must be in (0, 0.05] s")
+        self.vehicle = vehicle or load_vehicle()
+        self.env = env or Environment()
+        self.rng = np.random.default_rng(seed)
+        self.dt_s = dt_s
+        self.t_s = 0.0
+        self._steps = 0
+        self.x = [0.0, 0.0, psi0_rad, u0_m_s, 0.0, 0.0]        # N, E, psi, u, v, r
+        veh = self.vehicle
+        self.jet = WaterjetTruth(0.5 * veh.T_max_N, veh.k1_jet_N_per_m_s, veh.k2_jet_N_per_m2_s2)
+        self.tau_motor_s = veh.motor_tau_s if motor_lag else 0.0
+        self.cmd = [0.0, 0.0]       # commanded
+        self.applied = [0.0, 0.0]   # after the motor lag
+        self._set_condition(condition)
+        cur = self.env.current
+        self.current_ne = ((cur.speed_m_s * math.cos(math.radians(cur.toward_deg)),
+                            cur.speed_m_s * math.sin(math.radians(cur.toward_deg))) if cur else (0.0, 0.0))
+        self.wind = (Wind(self.env.wind, veh.windage, veh.rho_air_kg_m3, veh.L_oa_m, self.rng)
+                     if self.env.wind and self.env.wind.speed_m_s > 0 else None)
+        self.tow = (TowedBody(self.env.tow.drag_at_1_m_s_N, veh.tow["line_length_m"], veh.tow["tow_point_from_cg_m"])
+                    if self.env.tow else None)
+        self._events = sorted(self.env.payload_events, key=lambda e: e.t_s)
+        self._tow_attached = False
+        self._x_dot = None
+        if u0_m_s:   # start under way: jets already at the speed's trim command
+            c = self.trim_command(u0_m_s)
+            self.cmd = [c, c]
+            self.applied = [c, c]
+
+    # ------------------------------------------------------------------ inputs / events
+    def set_command(self, port: float, stbd: float) -> None:
+        """Jet commands, clipped to [0, 1] (forward thrust only); NaN counts as 0."""
+        self.cmd[0] = min(1.0, max(0.0, port)) if port == port else 0.0
+        self.cmd[1] = min(1.0, max(0.0, stbd)) if stbd == stbd else 0.0
+
+    def _set_condition(self, condition: str) -> None:
+        self.condition = condition
+        self.dyn = VesselDynamics(hydro_for(self.vehicle, condition))
+
+    def trim_command(self, u_m_s: float) -> float:
+        """Equal jet command holding surge speed u in calm water (for starts under way)."""
+        drag = self.dyn.hy.surge_drag_N(u_m_s)
+        lo, hi = 0.0, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            if 2.0 * self.jet.thrust_N(mid, u_m_s) < drag:
+                lo = mid
+            else:
+                hi = mid
+        return hi
+
+    def _apply_events(self) -> None:
+        while self._events and self.t_s >= self._events[0].t_s - 1e-9:
+            self._set_condition(self._events.pop(0).condition)
+        if self.tow and not self._tow_attached and self.t_s >= self.env.tow.attach_t_s - 1e-9:
+            self.tow.attach(self.x[0], self.x[1], self.x[2])
+            self._tow_attached = True
+
+    # ------------------------------------------------------------------ dynamics
+    def derivatives(self, x: list[float], ext: tuple[float, float, float]) -> tuple[float, ...]:
+        """x_dot for x = [N, E, psi, u, v, r]; ext = environment loads held over the step."""
+        _, _, psi, u, v, r = x
+        c, s = math.cos(psi), math.sin(psi)
+        cn, ce = self.current_ne
+        uc, vc = cn * c + ce * s, -cn * s + ce * c
+        ur, vr = u - uc, v - vc
+        hb = self.dyn.half_B
+        t_port = self.jet.thrust_N(self.applied[0], ur + r * hb)
+        t_stbd = self.jet.thrust_N(self.applied[1], ur - r * hb)
+        X, Y, N = thrust_tau(t_port, t_stbd, self.dyn.hy.B_m)
+        du, dv, dr = self.dyn.nu_r_dot(ur, vr, r, X + ext[0], Y + ext[1], N + ext[2])
+        dn, de, dpsi = kinematics(psi, u, v, r)
+        return dn, de, dpsi, du + r * vc, dv - r * uc, dr
+
+    def _env_loads(self) -> tuple[float, float, float]:
+        X = Y = N = 0.0
+        if self.wind:
+            psi, u, v = self.x[2], self.x[3], self.x[4]
+            wx, wy, wn = self.wind.loads(psi, u, v)
+            X, Y, N = X + wx, Y + wy, N + wn
+        if self.tow and self._tow_attached:
+            tx, ty, tn = self.tow.force
+            X, Y, N = X + tx, Y + ty, N + tn
+        return X, Y, N
+
+    def step(self) -> None:
+        """One RK4 step of dt_s (environment loads and motor state held over the step)."""
+        dt = self.dt_s
+        self._apply_events()
+        if self.tau_motor_s > 0.0:
+            a = math.exp(-dt / self.tau_motor_s)
+            self.applied[0] = self.cmd[0] + (self.applied[0] - self.cmd[0]) * a
+            self.applied[1] = self.cmd[1] + (self.applied[1] - self.cmd[1]) * a
+        else:
+            self.applied[0], self.applied[1] = self.cmd
+        if self.wind:
+            self.wind.step(dt)
+        ext = self._env_loads()
+        x = self.x
+        f = self.derivatives
+        k1 = f(x, ext)
+        k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1)], ext)
+        k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2)], ext)
+        k4 = f([xi + dt * ki for xi, ki in zip(x, k3)], ext)
+        self.x = [xi + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+                  for xi, a1, a2, a3, a4 in zip(x, k1, k2, k3, k4)]
+        self.x[2] %= 2.0 * math.pi
+        self._steps += 1
+        self.t_s = self._steps * dt
+        if self.tow and self._tow_attached:
+            self.tow.step(self.x[0], self.x[1], self.x[2], dt, self.current_ne)
+        self._x_dot = None
+
+    def advance_to(self, t_s: float) -> None:
+        while self.t_s < t_s - 1e-9:
+            self.step()
+
+    # ------------------------------------------------------------------ output
+    @property
+    def state(self) -> TrueState:
+        if self._x_dot is None:
+            self._x_dot = self.derivatives(self.x, self._env_loads())
+        n, e, psi, u, v, r = self.x
+        _, _, _, du, dv, dr = self._x_dot
+        c, s = math.cos(psi), math.sin(psi)
+        cn, ce = self.current_ne
+        ur = u - (cn * c + ce * s)
+        hb = self.dyn.half_B
+        return TrueState(self.t_s, n, e, psi, u, v, r, du, dv, dr,
+                         self.applied[0], self.applied[1],
+                         self.jet.thrust_N(self.applied[0], ur + r * hb),
+                         self.jet.thrust_N(self.applied[1], ur - r * hb),
+                         self.condition, self.tow.tension_N if self.tow and self._tow_attached else 0.0)

@@ -1,0 +1,30 @@
+"""Waterjet thrust: the controllers' linear model (eq. 1) and the simulator's truth (IV.A.1)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def linear_thrust_N(command: float, T_max_jet_N: float) -> float:
+    """Eq. (1): T_wj = (n / n_max) T_wj_max, the bollard-pull model (forward speed ignored)."""
+    return command * T_max_jet_N
+
+
+@dataclass(frozen=True, slots=True)
+class WaterjetTruth:
+    """Speed-dependent thrust of one jet (Section IV.A.1, see vessel/wamv14.toml [waterjet]).
+
+    T(c, u_a) = T_max c - k1 u_a sqrt(c) - k2 u_a|u_a|, clipped to [0, T_max c]: forward
+    thrust only, and no more than the bollard value at the same command.
+    """
+
+    T_max_N: float          # per jet, at command 1, at rest
+    k1_N_per_m_s: float
+    k2_N_per_m2_s2: float
+
+    def thrust_N(self, command: float, u_a_m_s: float) -> float:
+        if command <= 0.0:
+            return 0.0
+        t_static = self.T_max_N * command
+        t = t_static - self.k1_N_per_m_s * u_a_m_s * math.sqrt(command) - self.k2_N_per_m2_s2 * u_a_m_s * abs(u_a_m_s)
+        return 0.0 if t < 0.0 else (t_static if t > t_static else t)
