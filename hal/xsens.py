@@ -186,60 +186,56 @@ class MtData2:
         while i < n:
             if n - i < 3:
                 raise XbusParseError(f"MTData2 element header truncated at byte {i}")
-            data_id, size = struct.unpack_from(">HB", data, i)
+            data_id, size = _ELEMENT_HEAD.unpack_from(data, i)
             i += 3
             if i + size > n:
                 raise XbusParseError(f"MTData2 element 0x{data_id:04X} of {size} bytes overruns the data")
-            _decode_element(fields, data_id & 0xFFF0, data_id & 0x000F, data, i, size)
+            element = _ELEMENTS.get(data_id & 0xFFF0)
+            if element is not None:
+                _decode_element(fields, element, data_id, data, i, size)
             i += size
         return MtData2(**fields)
 
 
-def _floats(data_id: int, fmt_bits: int, data: bytes, i: int, size: int, count: int) -> tuple:
-    width = 8 if fmt_bits & 0x3 == FLOAT64 else 4
-    if fmt_bits & 0x3 not in (0, FLOAT64):
+_ELEMENT_HEAD = struct.Struct(">HB")
+# base data id -> (field, number of floats or an integer struct, field of its coordinate bits)
+_ELEMENTS: dict[int, tuple[str, int | struct.Struct, str | None]] = {
+    DataId.PACKET_COUNTER: ("packet_counter", struct.Struct(">H"), None),
+    DataId.SAMPLE_TIME_FINE: ("sample_time_fine", struct.Struct(">I"), None),
+    DataId.STATUS_WORD: ("status_word", struct.Struct(">I"), None),
+    DataId.EULER_ANGLES: ("euler_deg", 3, "orientation_frame"),
+    DataId.QUATERNION: ("quaternion", 4, "orientation_frame"),
+    DataId.RATE_OF_TURN: ("rate_of_turn_rad_s", 3, None),
+    DataId.ACCELERATION: ("acceleration_m_s2", 3, None),
+    DataId.LAT_LON: ("lat_lon_deg", 2, None),
+    DataId.ALTITUDE_ELLIPSOID: ("altitude_m", 1, None),
+    DataId.VELOCITY_XYZ: ("velocity_m_s", 3, "velocity_frame"),
+}
+_FLOATS = {(width, count): struct.Struct(">" + ("d" if width == 8 else "f") * count)
+           for width in (4, 8) for count in (1, 2, 3, 4)}
+
+
+def _decode_element(fields: dict, element: tuple, data_id: int, data: bytes, i: int, size: int) -> None:
+    name, kind, coord_field = element
+    if isinstance(kind, struct.Struct):
+        if size != kind.size:
+            raise XbusParseError(f"MTData2 0x{data_id:04X}: {size} bytes, expected {kind.size}")
+        fields[name] = kind.unpack_from(data, i)[0]
+        return
+    precision, coord = data_id & 0x3, data_id & 0xC
+    if precision not in (0, FLOAT64):
         raise XbusParseError(f"MTData2 0x{data_id:04X}: fixed-point precision not supported")
-    if size != width * count:
-        raise XbusParseError(f"MTData2 0x{data_id:04X}: {size} bytes, expected {width * count}")
-    values = struct.unpack_from(">" + ("d" if width == 8 else "f") * count, data, i)
-    if not all(math.isfinite(v) for v in values):
-        raise XbusParseError(f"MTData2 0x{data_id:04X}: non-finite value")
-    return values
-
-
-def _integer(data_id: int, data: bytes, i: int, size: int, fmt: str) -> int:
-    if size != struct.calcsize(fmt):
-        raise XbusParseError(f"MTData2 0x{data_id:04X}: {size} bytes, expected {struct.calcsize(fmt)}")
-    return struct.unpack_from(fmt, data, i)[0]
-
-
-def _decode_element(fields: dict, data_id: int, fmt_bits: int, data: bytes, i: int, size: int) -> None:
-    coord = fmt_bits & 0xC
     if coord not in (COORD_ENU, COORD_NED, COORD_NWU):
-        raise XbusParseError(f"MTData2 0x{data_id | fmt_bits:04X}: unknown coordinate system")
-    if data_id == DataId.PACKET_COUNTER:
-        fields["packet_counter"] = _integer(data_id, data, i, size, ">H")
-    elif data_id == DataId.SAMPLE_TIME_FINE:
-        fields["sample_time_fine"] = _integer(data_id, data, i, size, ">I")
-    elif data_id == DataId.STATUS_WORD:
-        fields["status_word"] = _integer(data_id, data, i, size, ">I")
-    elif data_id == DataId.EULER_ANGLES:
-        fields["euler_deg"] = _floats(data_id, fmt_bits, data, i, size, 3)
-        fields["orientation_frame"] = coord
-    elif data_id == DataId.QUATERNION:
-        fields["quaternion"] = _floats(data_id, fmt_bits, data, i, size, 4)
-        fields["orientation_frame"] = coord
-    elif data_id == DataId.RATE_OF_TURN:
-        fields["rate_of_turn_rad_s"] = _floats(data_id, fmt_bits, data, i, size, 3)
-    elif data_id == DataId.ACCELERATION:
-        fields["acceleration_m_s2"] = _floats(data_id, fmt_bits, data, i, size, 3)
-    elif data_id == DataId.LAT_LON:
-        fields["lat_lon_deg"] = _floats(data_id, fmt_bits, data, i, size, 2)
-    elif data_id == DataId.ALTITUDE_ELLIPSOID:
-        fields["altitude_m"] = _floats(data_id, fmt_bits, data, i, size, 1)[0]
-    elif data_id == DataId.VELOCITY_XYZ:
-        fields["velocity_m_s"] = _floats(data_id, fmt_bits, data, i, size, 3)
-        fields["velocity_frame"] = coord
+        raise XbusParseError(f"MTData2 0x{data_id:04X}: unknown coordinate system")
+    layout = _FLOATS[(8 if precision == FLOAT64 else 4, kind)]
+    if size != layout.size:
+        raise XbusParseError(f"MTData2 0x{data_id:04X}: {size} bytes, expected {layout.size}")
+    values = layout.unpack_from(data, i)
+    if not all(map(math.isfinite, values)):
+        raise XbusParseError(f"MTData2 0x{data_id:04X}: non-finite value")
+    fields[name] = values[0] if kind == 1 else values
+    if coord_field is not None:
+        fields[coord_field] = coord
 
 
 # --------------------------------------------------------------------------- encoder
@@ -273,6 +269,12 @@ def encode_mtdata2(packet_counter: int, sample_time_fine: int,
                    DataId.VELOCITY_XYZ, 12, *velocity_enu_m_s]
         body = _IMU_GNSS_HEAD + _IMU_GNSS_STRUCT.pack(*values)
     return b"\xfa" + body + bytes((checksum(body),))
+
+
+def encode_mtdata2_elements(elements: Sequence[tuple[int, bytes]]) -> bytes:
+    """A general MTData2 frame from ``(data id, element bytes)`` pairs (any layout)."""
+    return encode_xbus(Mid.MTDATA2, b"".join(struct.pack(">HB", data_id, len(value)) + value
+                                             for data_id, value in elements))
 
 
 def encode_output_configuration(outputs: Sequence[tuple[int, int]]) -> bytes:
