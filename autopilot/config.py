@@ -199,8 +199,10 @@ _SCHEMA: dict[str, dict[str, _Field]] = {
 _PORT_SCHEMA = {"port": _Field(str), "baud": _Field(int, _within(1200, 4_000_000))}
 _SENSOR_NAMES = ("xsens", "compass", "gps", "sbus", "maestro")
 _PORT_OPTIONS = {   # device-specific extras, passed to the HAL backend as they are
-    "maestro": {"channels": _Field(list), "off_us": _Field(int, _within(500, 2500)),
-                "min_us": _Field(int, _within(500, 2500)), "max_us": _Field(int, _within(500, 2500))},
+    "maestro": {"port_channel": _Field(int, _within(0, 23)),
+                "stbd_channel": _Field(int, _within(0, 23)),
+                **{key: _Field(int, _within(500, 2500))
+                   for key in ("off_us", "min_us", "idle_us", "max_us")}},
 }
 
 

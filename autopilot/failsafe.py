@@ -64,6 +64,8 @@ class FailsafeMonitor:
         self.counts: dict[str, int] = dict.fromkeys(NAMES, 0)
         self._faults: dict[str, tuple[float, str]] = {}   # name -> (last time, detail)
         self._rc_flag_since: float | None = None
+        self._active_names: tuple[str, ...] = ()
+        self._bits = 0
 
     # ----------------------------------------------------------------- inputs
     def rc_frame(self, t_s: float, valid: bool, failsafe_flag: bool) -> None:
@@ -84,7 +86,12 @@ class FailsafeMonitor:
         return self._rc_lost_since(now) is None and self.last_rc_s is not None
 
     def active_names(self) -> tuple[str, ...]:
-        return tuple(name for name in NAMES if self.active[name])
+        return self._active_names
+
+    @property
+    def bits(self) -> int:
+        """Active failsafes as a bit mask, bit i = NAMES[i] (for the control log)."""
+        return self._bits
 
     # ----------------------------------------------------------------- evaluation
     def _rc_lost_since(self, now: float) -> float | None:
@@ -134,4 +141,7 @@ class FailsafeMonitor:
                     self.counts[name] += 1
                 transitions.append(Transition(name, is_active, action if is_active else NONE,
                                               detail if is_active else "cleared"))
+        if transitions:
+            self._active_names = tuple(name for name in NAMES if self.active[name])
+            self._bits = sum(1 << i for i, name in enumerate(NAMES) if self.active[name])
         return transitions

@@ -39,10 +39,12 @@ class RingStats:
         self._buf = [0.0] * size
         self._n = 0
         self.max = 0.0
+        self.last = 0.0
 
     def add(self, value: float) -> None:
         self._buf[self._n % len(self._buf)] = value
         self._n += 1
+        self.last = value
         if value > self.max:
             self.max = value
 

@@ -8,9 +8,8 @@ throttle for a duration) and the modified zig-zag (port/stbd 100/0 % swapped eve
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
-
-from autopilot.status import Mode
 
 TEST_ACCELERATION, TEST_ZIGZAG = 0, 1
 
@@ -19,19 +18,11 @@ def clip(value: float, lo: float, hi: float) -> float:
     return lo if value < lo else hi if value > hi else value
 
 
-def rc_to_unit(raw: int, rc_min: int, rc_max: int, dead_zone: float) -> float:
-    """SBUS channel value -> -1..1 (centre 0), with a dead zone around the centre."""
-    half = 0.5 * (rc_max - rc_min)
-    x = clip((raw - rc_min) / half - 1.0, -1.0, 1.0) if half > 0 else 0.0
-    if abs(x) <= dead_zone:
+def dead_zone(x: float, zone: float) -> float:
+    """Stick value -1..1 with a dead zone around the centre (rescaled to keep full travel)."""
+    if abs(x) <= zone:
         return 0.0
-    sign = 1.0 if x > 0 else -1.0
-    return sign * (abs(x) - dead_zone) / (1.0 - dead_zone)
-
-
-def switch_mode(raw: int, rc_min: int, rc_max: int) -> Mode:
-    """Two-position RC/auto switch: low half MANUAL, high half AUTO."""
-    return Mode.AUTO if raw > 0.5 * (rc_min + rc_max) else Mode.MANUAL
+    return math.copysign((abs(x) - zone) / (1.0 - zone), x)
 
 
 def mix_differential(throttle: float, steering: float, max_cmd: float = 1.0) -> tuple[float, float]:

@@ -110,8 +110,10 @@ class ParamRegistry:
             raise ParameterError(f"unknown parameter {name!r}") from None
 
     def get(self, name: str) -> float:
-        self.spec(name)
-        return self._values[name]
+        try:
+            return self._values[name]
+        except KeyError:
+            raise ParameterError(f"unknown parameter {name!r}") from None
 
     def get_int(self, name: str) -> int:
         return int(self.get(name))
@@ -253,6 +255,7 @@ VEHICLE_PARAMS: tuple[ParamSpec, ...] = (
     _p("RCMAP_STEER", 1, 1, 16, "int", description="RC channel of steering"),
     _p("MODE_CH", 5, 1, 16, "int", description="RC channel of the MANUAL/AUTO switch"),
     _p("RC_MIN", 172, 0, 2047, "int", description="SBUS value at stick minimum"),
+    _p("RC_TRIM", 992, 0, 2047, "int", description="SBUS value at stick centre"),
     _p("RC_MAX", 1811, 0, 2047, "int", description="SBUS value at stick maximum"),
     _p("RC_DZ", 0.05, 0.0, 0.5, description="stick dead zone, fraction of half travel"),
     _p("MAN_THR_MAX", 1.0, 0.0, 1.0, description="largest jet command in MANUAL"),

@@ -1,0 +1,1 @@
+"""Programs: the vehicle autopilot (usv-autopilot), the SITL (usv-sitl), the log reader (usv-log)."""

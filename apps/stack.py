@@ -1,0 +1,193 @@
+"""Composition of one autopilot process: parameters, autopilot, loop, log, notifications.
+
+``build_stack(config, hal)`` wires the pieces the same way for the vehicle (serial HAL on
+the monotonic clock) and for SITL (simulated HAL on the simulated clock):
+
+    loop task            rate              job
+    "autopilot"          loop rate         Autopilot.tick (sensors -> motors)
+    "log"                [log] rate_hz     one control-log row
+    "maintenance"        1 Hz              flush the log, persist changed parameters
+    "systemd"            4 Hz              WATCHDOG=1 (only under systemd, NOTIFY_SOCKET set)
+
+Other parts add their own tasks with ``Stack.add_task(rate_hz, fn, name)`` (the MAVLink
+link adds its ``update``).  An exception in any task becomes the "task" failsafe.
+"""
+from __future__ import annotations
+
+import math
+import os
+import threading
+from dataclasses import dataclass, field
+from typing import Callable
+
+from autopilot.config import AutopilotConfig
+from autopilot.core import Autopilot, build_controller, log_fields
+from autopilot.errors import ConfigError, ParameterError
+from autopilot.logs import ControlLog
+from autopilot.loop import FixedRateLoop
+from autopilot.params import ParamRegistry, default_registry
+from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, MotorOutput
+
+MAINTENANCE_HZ = 1.0
+WATCHDOG_NOTIFY_HZ = 4.0
+
+
+def build_params(config: AutopilotConfig) -> ParamRegistry:
+    """Defaults, then the config file's boot values, then the persisted parameter file."""
+    params = default_registry()
+    try:
+        params.set_many(config.param_values())
+    except ParameterError as exc:
+        raise ConfigError(f"{config.path}: {exc}") from None
+    path = config.params.file
+    if path is not None and os.path.exists(path):
+        try:
+            params.load_parm(path)
+        except (ParameterError, OSError) as exc:
+            raise ConfigError(f"{config.path}: [params].file: {exc}") from None
+    return params
+
+
+class Notifier:
+    """systemd notifications (READY=1, WATCHDOG=1, STATUS=...), only when NOTIFY_SOCKET is set."""
+
+    def __init__(self) -> None:
+        self._notifier = None
+        if os.environ.get("NOTIFY_SOCKET"):
+            import sdnotify
+            self._notifier = sdnotify.SystemdNotifier()
+
+    @property
+    def active(self) -> bool:
+        return self._notifier is not None
+
+    def notify(self, message: str) -> None:
+        if self._notifier is not None:
+            self._notifier.notify(message)
+
+
+class GuardedMotorOutput(MotorOutput):
+    """Serialises writes of the loop and of the stall guard thread."""
+
+    def __init__(self, inner: MotorOutput) -> None:
+        self.inner = inner
+        self.lock = threading.Lock()
+
+    @property
+    def last_pulses_us(self) -> tuple[int, int]:
+        return getattr(self.inner, "last_pulses_us", (0, 0))
+
+    def write(self, cmd: MotorCommand, armed: bool) -> None:
+        with self.lock:
+            self.inner.write(cmd, armed)
+
+
+class StallGuard:
+    """Vehicle watchdog thread: if the loop stops ticking for ``timeout_s``, motors off.
+
+    The loop itself also notices a stall at its next tick (the "loop" failsafe); this thread
+    covers a loop that never comes back.  Wall-clock based, so only for the real clock.
+    """
+
+    def __init__(self, motors: GuardedMotorOutput, last_tick: Callable[[], float | None],
+                 now: Callable[[], float], timeout_s: float) -> None:
+        self.motors, self.last_tick, self.now, self.timeout_s = motors, last_tick, now, timeout_s
+        self.trips = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="stall-guard", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+
+    def _run(self) -> None:
+        tripped = False
+        while not self._stop.wait(self.timeout_s / 4.0):
+            last = self.last_tick()
+            stalled = last is not None and self.now() - last > self.timeout_s
+            if stalled and not tripped:
+                self.motors.write(MOTORS_OFF, False)
+                self.trips += 1
+            tripped = stalled
+
+
+@dataclass
+class Stack:
+    config: AutopilotConfig
+    params: ParamRegistry
+    hal: HalBundle
+    autopilot: Autopilot
+    loop: FixedRateLoop
+    log: ControlLog | None
+    notifier: Notifier = field(default_factory=Notifier)
+    closers: list[Callable[[], object]] = field(default_factory=list)
+    _params_dirty: bool = False
+
+    def add_task(self, rate_hz: float, fn: Callable[[], object], name: str) -> None:
+        self.loop.add_task(rate_hz, fn, name)
+
+    def on_close(self, fn: Callable[[], object]) -> None:
+        self.closers.append(fn)
+
+    def run(self, until_s: float = math.inf) -> None:
+        self.notifier.notify("READY=1")
+        self.notifier.notify(f"STATUS=running at {self.loop.rate_hz:g} Hz")
+        self.loop.run(until_s)
+
+    def maintenance(self) -> None:
+        if self.log is not None:
+            self.log.flush()
+        if self._params_dirty and self.config.params.file is not None:
+            self._params_dirty = False
+            self.params.save_parm(self.config.params.file)
+
+    def close(self) -> None:
+        self.notifier.notify("STOPPING=1")
+        for fn in reversed(self.closers):
+            fn()
+        self.closers.clear()
+        self.autopilot.disarm()
+        self.hal.motors.write(MOTORS_OFF, False)
+        self.maintenance()
+        if self.log is not None:
+            self.log.close()
+
+
+def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistry | None = None,
+                truth: Callable[[], object] | None = None, feedback: str = "estimate",
+                cost_timer: Callable[[], float] | None = None,
+                stall_guard: bool = False) -> Stack:
+    """Everything of one process on ``hal``; ``stall_guard`` for the real-time vehicle."""
+    params = params if params is not None else build_params(config)
+    if stall_guard:
+        hal.motors = GuardedMotorOutput(hal.motors)
+    controller = build_controller(config)
+    log = None
+    if config.log.enabled:
+        try:
+            log = ControlLog(config.log.dir, log_fields(controller), config.log.max_bytes,
+                             config.log.max_files)
+        except OSError as exc:
+            raise ConfigError(f"{config.path}: [log].dir: {exc}") from None
+    autopilot = Autopilot(config, hal, params, controller=controller, log=log, truth=truth,
+                          feedback=feedback)
+    loop = FixedRateLoop(hal.clock, params.get_int("LOOP_RATE_HZ"),
+                         on_error=autopilot.on_task_error, cost_timer=cost_timer)
+    autopilot.loop_stats = loop.stats
+    stack = Stack(config, params, hal, autopilot, loop, log)
+    params.on_change(lambda name, value: setattr(stack, "_params_dirty", True))
+    loop.add_task(loop.rate_hz, autopilot.tick, "autopilot")
+    if log is not None:
+        loop.add_task(config.log.rate_hz or loop.rate_hz, autopilot.write_log_row, "log")
+    loop.add_task(MAINTENANCE_HZ, stack.maintenance, "maintenance")
+    if stack.notifier.active:
+        loop.add_task(WATCHDOG_NOTIFY_HZ, lambda: stack.notifier.notify("WATCHDOG=1"), "systemd")
+    if stall_guard:
+        guard = StallGuard(hal.motors, lambda: autopilot.last_tick_s, hal.clock.now,
+                           params.get("FS_LOOP_TIMEOUT"))
+        guard.start()
+        stack.on_close(guard.stop)
+    return stack

@@ -1,0 +1,436 @@
+"""The autopilot: one ``tick()`` from sensor measurements to motor commands.
+
+Per tick:  poll the HAL (IMU/GPS, compass, fallback GPS, RC)  ->  EKF predict and updates
+->  failsafe checks  ->  mode logic  ->  controller (AUTO/GUIDED; allocation inside it), RC or
+GCS stick mixing (MANUAL) or the open-loop manoeuvre (TEST)  ->  NaN/inf guard  ->
+``hal.motors.write(cmd, armed)``.  Disarmed, every output is at its off pulse.
+
+The ground link and the programs change the vehicle only through the command methods
+(``arm``, ``disarm``, ``set_mode``, ``set_speed``, ``set_heading``, ``manual_input``,
+``gcs_heartbeat``), each returning ``(accepted, reason)``.  Every mode change, failsafe,
+health change and arming event is an :class:`Event` in ``events`` (and in the control log).
+"""
+from __future__ import annotations
+
+import collections
+import math
+from typing import Callable
+
+from autopilot import control, failsafe
+from autopilot.config import AutopilotConfig
+from autopilot.control.base import ControlInput, Controller
+from autopilot.errors import ConfigError
+from autopilot.estimation import EkfParams, NavigationEkf
+from autopilot.logs import ControlLog, Event
+from autopilot.modes import TestManoeuvre, clip, dead_zone, mix_differential
+from autopilot.params import ParamRegistry, default_registry
+from autopilot.status import Estimate, Mode, SensorHealth, VehicleStatus
+from hal.geodesy import LocalFrame
+from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, RcFrame
+from hal.sbus import RcChannelMap
+
+GCS_STICK_TIMEOUT_S = 1.0    # ground-station sticks older than this count as centred
+MAX_EVENTS = 10_000          # events kept in memory (all go to the control log)
+LOG_FIELDS = (
+    "t_s", "mode", "armed", "failsafes",
+    "true_north_m", "true_east_m", "true_psi_rad", "true_u_m_s", "true_v_m_s", "true_r_rad_s",
+    "est_north_m", "est_east_m", "est_psi_rad", "est_u_m_s", "est_v_m_s", "est_r_rad_s",
+    "est_pos_sigma_m", "u_d_m_s", "psi_d_rad", "cmd_port", "cmd_stbd", "tau_x_N", "tau_z_Nm",
+    "saturated", "loop_cost_us", "loop_overruns",
+)
+_NAN6 = (math.nan,) * 6
+
+
+def build_controller(config: AutopilotConfig) -> Controller:
+    """The configured controller on the nominal model of the configured condition."""
+    import vessel
+    from autopilot.control.model import ControlModel
+
+    name = config.control.controller or control.DEFAULT_CONTROLLER
+    if name not in control.CONTROLLERS:
+        raise ConfigError(f"{config.path}: [control].controller: unknown {name!r} "
+                          f"(known: {', '.join(control.CONTROLLERS)})")
+    try:
+        vehicle = vessel.load_vehicle(config.vehicle.vessel_file)
+        model = ControlModel.from_vessel(vehicle, config.vehicle.condition)
+        return control.make_controller(name, model=model, **config.control.gains)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{config.path}: [control]: {exc}".replace("\n", " ")) from None
+
+
+class Autopilot:
+    """Vehicle logic of one process.  ``truth`` (SITL only) returns the simulator's state."""
+
+    def __init__(self, config: AutopilotConfig, hal: HalBundle, params: ParamRegistry | None = None,
+                 *, controller: Controller | None = None, log: ControlLog | None = None,
+                 truth: Callable[[], object] | None = None, feedback: str = "estimate",
+                 ekf_params: EkfParams | None = None) -> None:
+        if feedback not in ("estimate", "truth") or (feedback == "truth" and truth is None):
+            raise ConfigError(f"feedback {feedback!r}: 'estimate', or 'truth' with a truth source")
+        self.config = config
+        self.hal = hal
+        self.params = params if params is not None else default_registry()
+        self.controller = controller if controller is not None else build_controller(config)
+        self.log = log
+        self._diag_names = tuple(name[len("diag_"):] for name in log.fields[len(LOG_FIELDS):]) \
+            if log is not None else ()
+        self.truth = truth
+        self.feedback = feedback
+        self.ekf_params = ekf_params or EkfParams()
+        self.events: collections.deque[Event] = collections.deque(maxlen=MAX_EVENTS)
+        now = hal.clock.now()
+        self.monitor = failsafe.FailsafeMonitor(self.params, now)
+        self.ekf: NavigationEkf | None = None
+        self.frame: LocalFrame | None = None
+        est = config.estimation
+        if est.origin_lat_deg is not None:
+            self._start_ekf(LocalFrame(est.origin_lat_deg, est.origin_lon_deg))
+        self.mode = Mode.HOLD
+        self.armed = False
+        self.u_d_m_s = 0.0
+        self.psi_d_rad = 0.0
+        self._pending_speed: float | None = None
+        self._pending_heading: float | None = None
+        self._test: TestManoeuvre | None = None
+        self._gcs_sticks = (0.0, 0.0, -math.inf)     # throttle, steering, t_s
+        self._rc_frame: RcFrame | None = None        # latest valid frame
+        self._rc_switch: Mode | None = None
+        self._rc_map: RcChannelMap | None = None
+        self._rc_map_key: tuple[int, ...] = ()
+        self.last_tick_s: float | None = None
+        self._last_control_s = now
+        self._estimate: Estimate | None = None
+        self._output = (0.0, 0.0, 0.0, 0.0, False)   # port, stbd, tau_x, tau_z, saturated
+        self._diagnostics: dict[str, float] = {}
+        self._motors_ok = True
+        self.loop_stats = None      # set by the program: the FixedRateLoop's LoopStats
+        self.status = self._make_status(now)
+
+    # ================================================================= commands
+    def arm(self, force: bool = False) -> tuple[bool, str]:
+        if self.armed:
+            return True, "already armed"
+        if not force and self.params.get_bool("ARMING_CHECK"):
+            reason = self.prearm_failure()
+            if reason:
+                self._event("arming", f"arming refused: {reason}")
+                return False, reason
+        self.armed = True
+        self.controller.reset()
+        self._event("arming", "armed (forced)" if force else "armed")
+        return True, "armed"
+
+    def prearm_failure(self) -> str:
+        """Why the vehicle may not arm now ("" = all checks pass)."""
+        now = self.hal.clock.now()
+        m = self.monitor
+        for name in ("imu", "compass", "ekf", "loop", "nan", "task"):
+            if m.active[name]:
+                return f"failsafe {name} active"
+        if self.ekf is None or not self.ekf.converged:
+            return "EKF not converged"
+        if self.params.get_bool("ARMING_RC_REQ") and not m.rc_present(now):
+            return "RC not present"
+        return ""
+
+    def disarm(self) -> tuple[bool, str]:
+        if self.armed:
+            self.armed = False
+            self._event("arming", "disarmed")
+        return True, "disarmed"
+
+    def set_mode(self, mode: Mode, reason: str = "command") -> tuple[bool, str]:
+        try:
+            mode = Mode(mode)
+        except ValueError:
+            return False, f"unknown mode {mode!r}"
+        if mode in (Mode.AUTO, Mode.GUIDED) and self._estimate_unusable():
+            return False, f"{mode.name} needs a healthy EKF"
+        now = self.hal.clock.now()
+        if mode in (Mode.AUTO, Mode.GUIDED):
+            cruise = self.params.get("CRUISE_SPEED") if mode == Mode.AUTO else 0.0
+            self.u_d_m_s = self._pending_speed if self._pending_speed is not None else cruise
+            self.psi_d_rad = (self._pending_heading if self._pending_heading is not None
+                              else self._estimate.psi_rad)
+            self._pending_speed = self._pending_heading = None
+            self.controller.reset()
+        if mode == Mode.TEST:
+            p = self.params
+            self._test = TestManoeuvre(p.get_int("TEST_TYPE"), p.get("TEST_THR"),
+                                       p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now)
+        if mode != self.mode:
+            self._event("mode", f"{self.mode.name} -> {mode.name} ({reason})", now)
+            self.mode = mode
+        return True, mode.name
+
+    def set_speed(self, u_d_m_s: float) -> tuple[bool, str]:
+        limit = self.params.get("SPEED_MAX")
+        if not (math.isfinite(u_d_m_s) and 0.0 <= u_d_m_s <= limit):
+            return False, f"speed {u_d_m_s!r} m/s outside 0..{limit:g}"
+        if self.mode in (Mode.AUTO, Mode.GUIDED):
+            self.u_d_m_s = float(u_d_m_s)
+        else:
+            self._pending_speed = float(u_d_m_s)
+        return True, f"speed {u_d_m_s:.2f} m/s"
+
+    def set_heading(self, psi_d_rad: float) -> tuple[bool, str]:
+        if not math.isfinite(psi_d_rad):
+            return False, f"heading {psi_d_rad!r} is not finite"
+        psi = psi_d_rad % (2.0 * math.pi)
+        if self.mode in (Mode.AUTO, Mode.GUIDED):
+            self.psi_d_rad = psi
+        else:
+            self._pending_heading = psi
+        return True, f"heading {math.degrees(psi):.1f} deg"
+
+    def manual_input(self, throttle: float, steering: float, source: str = "gcs") -> tuple[bool, str]:
+        """Ground-station sticks (-1..1); RC sticks, when present, take precedence."""
+        if not (math.isfinite(throttle) and math.isfinite(steering)):
+            return False, "stick values must be finite"
+        self._gcs_sticks = (clip(throttle, -1.0, 1.0), clip(steering, -1.0, 1.0),
+                            self.hal.clock.now())
+        return True, f"sticks from {source}"
+
+    def gcs_heartbeat(self) -> tuple[bool, str]:
+        self.monitor.gcs_heartbeat(self.hal.clock.now())
+        return True, "heartbeat"
+
+    def on_task_error(self, task_name: str, exc: BaseException) -> None:
+        """FixedRateLoop hook: a task raised; report it and make the outputs safe."""
+        now = self.hal.clock.now()
+        self.monitor.fault(now, "task", f"task {task_name} raised {type(exc).__name__}: {exc}")
+        self._event("error", f"task {task_name}: {type(exc).__name__}: {exc}", now)
+        self._output = (0.0, 0.0, 0.0, 0.0, False)
+        self._write_motors(MOTORS_OFF)
+
+    # ================================================================= the tick
+    def tick(self) -> VehicleStatus:
+        now = self.hal.clock.now()
+        stalled = (self.last_tick_s is not None
+                   and now - self.last_tick_s > self.params.get("FS_LOOP_TIMEOUT"))
+        if stalled:
+            self.monitor.fault(now, "loop", f"loop stalled {now - self.last_tick_s:.2f} s")
+        self.last_tick_s = now
+        self._poll_and_estimate(now)
+        self._apply_failsafes(now)
+        port, stbd = self._command(now)
+        if stalled:
+            self.hal.motors.write(MOTORS_OFF, False)   # motors off, whatever the mode
+        else:
+            self._write_motors(MotorCommand(port, stbd))
+        self.status = self._make_status(now)
+        return self.status
+
+    def _poll_and_estimate(self, now: float) -> None:
+        hal, m = self.hal, self.monitor
+        imu_samples, fixes = hal.imu_gps.poll()
+        headings = hal.compass.poll()
+        if hal.gps is not None:
+            fixes = fixes + hal.gps.poll()
+        for frame in hal.rc.poll():
+            m.rc_frame(frame.t_s, not frame.frame_lost, frame.failsafe)
+            if not frame.frame_lost and not frame.failsafe and len(frame.channels) >= 16:
+                self._rc_frame = frame
+        if imu_samples:
+            m.last_imu_s = imu_samples[-1].t_s
+        if headings:
+            m.last_compass_s = headings[-1].t_s
+        good_fixes = [fix for fix in fixes if fix.fix_ok]
+        if good_fixes:
+            m.last_gps_s = good_fixes[-1].t_s
+            if self.ekf is None:
+                first = good_fixes[0]
+                self._start_ekf(LocalFrame(first.lat_deg, first.lon_deg))
+                self._event("health", f"EKF origin at first fix {first.lat_deg:.6f}, "
+                            f"{first.lon_deg:.6f}", now)
+        ekf = self.ekf
+        if ekf is None:
+            return
+        if imu_samples:   # the latest sample holds over the tick (IMU rate >= loop rate)
+            ekf.predict(imu_samples[-1].t_s, imu_samples[-1])
+        else:
+            ekf.predict(now, None)
+        for fix in good_fixes:
+            ekf.update_gps(fix)
+        for heading in headings:
+            ekf.update_compass(heading)
+        self._estimate = ekf.estimate()
+        self.monitor.ekf_healthy = ekf.healthy and _finite_estimate(self._estimate)
+
+    def _start_ekf(self, frame: LocalFrame) -> None:
+        self.frame = frame
+        self.ekf = NavigationEkf(frame, self.ekf_params)
+
+    def _apply_failsafes(self, now: float) -> None:
+        for tr in self.monitor.update(now):
+            if not tr.active:
+                self._event("failsafe", f"{tr.name} cleared", now)
+                continue
+            self._event("failsafe", f"{tr.name}: {tr.detail} -> {tr.action}", now)
+            if not self.armed or tr.action == failsafe.NONE:
+                continue
+            if tr.action == failsafe.DISARM:
+                self.disarm()
+            elif self.mode != Mode.HOLD:
+                self.set_mode(Mode.HOLD, f"failsafe {tr.name}")
+        self._follow_rc_switch()
+
+    def rc_map(self) -> RcChannelMap:
+        """Channel assignment and stick end points from the RCMAP_*/MODE_CH/RC_* parameters."""
+        p = self.params
+        key = tuple(p.get_int(n) for n in ("RCMAP_THROTTLE", "RCMAP_STEER", "MODE_CH", "RC_MIN",
+                                            "RC_TRIM", "RC_MAX"))
+        if self._rc_map_key != key:
+            self._rc_map_key = key
+            try:
+                self._rc_map = RcChannelMap(*key)
+            except ValueError as exc:   # keep the previous assignment, say why
+                self._event("param", f"RC parameters rejected: {exc}")
+        return self._rc_map or RcChannelMap()
+
+    def _follow_rc_switch(self) -> None:
+        """The RC/auto switch selects MANUAL or AUTO when it moves (and at the first frame)."""
+        if self._rc_frame is None or not self.monitor.rc_present(self.hal.clock.now()):
+            return
+        position = Mode.AUTO if self.rc_map().auto_selected(self._rc_frame) else Mode.MANUAL
+        if position != self._rc_switch:
+            first = self._rc_switch is None
+            self._rc_switch = position
+            if not first or position == Mode.MANUAL:
+                accepted, reason = self.set_mode(position, "RC switch")
+                if not accepted:
+                    self._event("mode", f"RC switch to {position.name} refused: {reason}")
+
+    def _command(self, now: float) -> tuple[float, float]:
+        """Jet commands of the current mode, with the NaN/inf guard."""
+        dt_s = now - self._last_control_s
+        self._last_control_s = now
+        mode = self.mode
+        self._diagnostics = {}
+        if not self.armed or mode == Mode.HOLD:
+            self._output = (0.0, 0.0, 0.0, 0.0, False)
+            return 0.0, 0.0
+        if mode == Mode.MANUAL:
+            port, stbd = self._manual(now)
+            self._output = (port, stbd, math.nan, math.nan, False)
+        elif mode == Mode.TEST:
+            cmd = self._test.command(now)
+            if cmd is None:
+                self.set_mode(Mode.HOLD, "test finished")
+                cmd = (0.0, 0.0)
+            port, stbd = cmd
+            self._output = (port, stbd, math.nan, math.nan, False)
+        else:
+            if self._estimate_unusable():     # AUTO/GUIDED without an estimate: idle
+                self._output = (0.0, 0.0, 0.0, 0.0, False)
+                return 0.0, 0.0
+            u, v, r, psi = self._feedback_state()
+            out = self.controller.update(ControlInput(now, dt_s, u, v, r, psi,
+                                                      self.u_d_m_s, self.psi_d_rad))
+            port, stbd = out.port, out.stbd
+            self._output = (port, stbd, out.tau_x_N, out.tau_z_Nm, out.saturated)
+            self._diagnostics = out.diagnostics
+        if not (math.isfinite(port) and math.isfinite(stbd)) or not (
+                0.0 <= port <= 1.0 and 0.0 <= stbd <= 1.0):
+            self.monitor.fault(now, "nan", f"bad command port={port!r} stbd={stbd!r}")
+            self._output = (0.0, 0.0, 0.0, 0.0, False)
+            return 0.0, 0.0
+        return port, stbd
+
+    def _manual(self, now: float) -> tuple[float, float]:
+        p = self.params
+        if self._rc_frame is not None and self.monitor.rc_present(now):
+            rc_map, zone = self.rc_map(), p.get("RC_DZ")
+            throttle = dead_zone(rc_map.throttle_of(self._rc_frame), zone)
+            steering = dead_zone(rc_map.steering_of(self._rc_frame), zone)
+        else:
+            throttle, steering, t_s = self._gcs_sticks
+            if now - t_s > GCS_STICK_TIMEOUT_S:
+                throttle = steering = 0.0
+        return mix_differential(throttle, steering, p.get("MAN_THR_MAX"))
+
+    def _feedback_state(self) -> tuple[float, float, float, float]:
+        if self.feedback == "truth":
+            s = self.truth()
+            return s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad
+        e = self._estimate
+        return e.u_m_s, e.v_m_s, e.r_rad_s, e.psi_rad
+
+    def _estimate_unusable(self) -> bool:
+        if self.feedback == "truth":
+            return False
+        return self._estimate is None or not self.monitor.ekf_healthy
+
+    def _write_motors(self, cmd: MotorCommand) -> None:
+        try:
+            self.hal.motors.write(cmd, self.armed)
+            ok = True
+        except (OSError, ValueError) as exc:
+            ok = False
+            if self._motors_ok:
+                self._event("health", f"motor output failed: {exc}")
+        if ok and not self._motors_ok:
+            self._event("health", "motor output recovered")
+        self._motors_ok = ok
+
+    # ================================================================= reporting
+    def _event(self, kind: str, detail: str, t_s: float | None = None) -> None:
+        event = Event(self.hal.clock.now() if t_s is None else t_s, kind, detail)
+        self.events.append(event)
+        if self.log is not None:
+            self.log.event(event)
+
+    def _make_status(self, now: float) -> VehicleStatus:
+        m = self.monitor
+        active = m.active
+        port, stbd = self._output[0], self._output[1]
+        if not self.armed:
+            port = stbd = 0.0
+        return VehicleStatus(
+            t_s=now, mode=self.mode, armed=self.armed, estimate=self._estimate,
+            u_d_m_s=self.u_d_m_s, psi_d_rad=self.psi_d_rad, motor_port=port, motor_stbd=stbd,
+            pwm_us=getattr(self.hal.motors, "last_pulses_us", (0, 0)),
+            rc_channels=self._rc_frame.channels if self._rc_frame is not None else (),
+            health=SensorHealth(imu=not active["imu"], gps=not active["gps"],
+                                compass=not active["compass"], rc=m.rc_present(now),
+                                motors=self._motors_ok),
+            failsafes=m.active_names(), controller=self.controller.name,
+            diagnostics=self._diagnostics,
+            home=(self.frame.lat0_deg, self.frame.lon0_deg) if self.frame else None)
+
+    def write_log_row(self) -> None:
+        """One control-log row of the last tick (a loop task at the log rate)."""
+        if self.log is None:
+            return
+        now = self.status.t_s
+        truth = self.truth() if self.truth is not None else None
+        true6 = ((truth.north_m, truth.east_m, truth.psi_rad, truth.u_m_s, truth.v_m_s,
+                  truth.r_rad_s) if truth is not None else _NAN6)
+        e = self._estimate
+        est7 = ((e.north_m, e.east_m, e.psi_rad, e.u_m_s, e.v_m_s, e.r_rad_s, e.pos_sigma_m)
+                if e is not None else _NAN6 + (math.nan,))
+        stats = self.loop_stats
+        cost = stats.cost_s.last * 1e6 if stats is not None else math.nan
+        overruns = stats.overruns if stats is not None else 0
+        flags = self.monitor.bits
+        port, stbd, tau_x, tau_z, saturated = self._output
+        row = (now, float(self.mode), float(self.armed), float(flags), *true6, *est7,
+               self.u_d_m_s, self.psi_d_rad, port, stbd, tau_x, tau_z, float(saturated),
+               cost, float(overruns))
+        diag = self._diagnostics
+        self.log.write(row + tuple(diag.get(k, math.nan) for k in self._diag_names))
+
+
+def _finite_estimate(e: Estimate) -> bool:
+    return all(map(math.isfinite, (e.north_m, e.east_m, e.psi_rad, e.u_m_s, e.v_m_s, e.r_rad_s)))
+
+
+def log_fields(controller: Controller) -> tuple[str, ...]:
+    """Control-log columns: the fixed ones plus the controller's diagnostics (adaptive estimates).
+
+    The diagnostic names are found by one probe step of the controller, which is then reset.
+    """
+    probe = controller.update(ControlInput(0.0, 0.02, 0.5, 0.0, 0.0, 0.0, 0.5, 0.0))
+    controller.reset()
+    return LOG_FIELDS + tuple(f"diag_{name}" for name in probe.diagnostics)
+
