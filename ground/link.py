@@ -1,0 +1,360 @@
+"""Vehicle-side MAVLink link: telemetry out, commands, parameters, missions and control in.
+
+``MavlinkLink.update()`` is called every loop tick; it never blocks and never raises for
+anything a peer sends.  It reads every endpoint, handles what arrived, then sends the
+telemetry due on each link.  The vehicle is changed only through the ``Autopilot``
+command methods (``arm``, ``set_mode``, ``set_speed``, ``manual_input`` ...).
+
+Control input mapping (documented for ground-station users):
+- MANUAL_CONTROL: x (forward, -1000..1000) is throttle, r (yaw, -1000..1000, positive to
+  starboard) is steering.
+- RC_CHANNELS_OVERRIDE: channel 1 steering, channel 3 throttle (ArduPilot Rover's RCMAP),
+  1000..2000 us; 0 or 65535 on either leaves the override alone.
+- GUIDED: SET_POSITION_TARGET_LOCAL_NED gives speed = |(vx, vy)| and heading = yaw when
+  given, else the direction of (vx, vy) (body frames: relative to the present heading);
+  SET_ATTITUDE_TARGET gives heading = yaw of q and speed = thrust * guided_full_thrust_m_s.
+"""
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from autopilot.status import Mode
+
+from . import signing, telemetry
+from .commands import CommandServer, autopilot_version
+from .dialect import COMPONENT_ID, SYSTEM_ID, mavlink2 as mav
+from .mission import MissionServer
+from .params_proto import ParamServer
+from .tlog import TlogWriter
+from .transport import Channel, parse_endpoint, wall_clock_s
+
+DEFAULT_ENDPOINTS = ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540")
+STATUSTEXT_LEN = 50
+MAX_EVENTS_PER_UPDATE = 10       # events forwarded as STATUSTEXT per update, newest kept
+FTP_NAK = 129
+FTP_ERR_UNKNOWN_COMMAND = 7      # MAVLink FTP error codes
+FTP_ERR_FILE_NOT_FOUND = 10
+FTP_OPEN_OPCODES = frozenset({3, 4, 6, 11, 13})  # list dir, open RO, create, open WO, ...
+PPM_RELEASE = (0, 65535)         # RC_CHANNELS_OVERRIDE "no override" values
+BODY_FRAMES = frozenset({mav.MAV_FRAME_BODY_NED, mav.MAV_FRAME_BODY_OFFSET_NED,
+                         mav.MAV_FRAME_BODY_FRD})
+POS_TARGET_IGNORE_VELOCITY = (mav.POSITION_TARGET_TYPEMASK_VX_IGNORE
+                              | mav.POSITION_TARGET_TYPEMASK_VY_IGNORE)
+
+
+@dataclass(frozen=True, slots=True)
+class LinkOptions:
+    system_id: int = SYSTEM_ID
+    signing_key_file: str | None = None     # signing on when set (key never logged)
+    secure_endpoints: tuple[str, ...] = ()  # links where SETUP_SIGNING is accepted
+    tlog_path: str | None = None            # .tlog of everything sent and received
+    guided_full_thrust_m_s: float = 2.5     # SET_ATTITUDE_TARGET thrust 1.0 -> speed
+    forward_events: bool = True             # autopilot events as STATUSTEXT
+
+
+class MavlinkLink:
+    """The MAVLink side of the vehicle over one or more endpoints (UDP, serial)."""
+
+    def __init__(self, autopilot, endpoints=DEFAULT_ENDPOINTS, *, clock, params=None,
+                 options: LinkOptions = LinkOptions(),
+                 wall_time_s: Callable[[], float] = wall_clock_s):
+        self.autopilot = autopilot
+        self.options = options
+        self._clock = clock
+        self._wall_time_s = wall_time_s
+        self._t0_s = self._now_s = clock.now()
+        self._key = None if options.signing_key_file is None \
+            else signing.load_key(options.signing_key_file)
+        self.tlog = None if options.tlog_path is None \
+            else TlogWriter(options.tlog_path, wall_time_s)
+        hook = self.tlog.write if self.tlog is not None else None
+        specs = [parse_endpoint(text) for text in endpoints]
+        secure = {parse_endpoint(text) for text in options.secure_endpoints}
+        self.channels: list[Channel] = []
+        try:
+            for link_id, spec in enumerate(specs):
+                channel = Channel(spec, options.system_id, COMPONENT_ID, link_id, hook,
+                                  secure=spec in secure)
+                self.channels.append(channel)
+                if self._key is not None:
+                    signing.enable(channel.mav, self._key, link_id, wall_time_s())
+        except Exception:
+            self.close()
+            raise
+        self.params = ParamServer(params, self.notify) if params is not None else None
+        self.mission = MissionServer(self.send, self.notify)
+        self.commands = CommandServer(self)
+        self._streams = {ch: telemetry.StreamScheduler(self._t0_s) for ch in self.channels}
+        events = getattr(autopilot, "events", None)
+        self._last_event = events[-1] if events else None
+        self._statustext: list[tuple[str, int]] = []
+        self._handlers = {
+            "HEARTBEAT": self._on_heartbeat,
+            "COMMAND_LONG": self.commands.handle,
+            "COMMAND_INT": self.commands.handle,
+            "SET_MODE": self.commands.handle_set_mode,
+            "PARAM_REQUEST_LIST": self._on_param_request_list,
+            "PARAM_REQUEST_READ": self._on_param_request_read,
+            "PARAM_SET": self._on_param_set,
+            "REQUEST_DATA_STREAM": self._on_request_data_stream,
+            "TIMESYNC": self._on_timesync,
+            "FILE_TRANSFER_PROTOCOL": self._on_ftp,
+            "MANUAL_CONTROL": self._on_manual_control,
+            "RC_CHANNELS_OVERRIDE": self._on_rc_override,
+            "SET_POSITION_TARGET_LOCAL_NED": self._on_position_target,
+            "SET_ATTITUDE_TARGET": self._on_attitude_target,
+            "SETUP_SIGNING": self._on_setup_signing,
+        }
+        for kind in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
+                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_ACK"):
+            self._handlers[kind] = self._on_mission
+
+    # ------------------------------------------------------------------ public
+    @property
+    def signing_enabled(self) -> bool:
+        return self._key is not None
+
+    def update(self) -> None:
+        """Read all endpoints, handle the messages, send what is due.  Never blocks."""
+        self._now_s = now_s = self._clock.now()
+        for channel in self.channels:
+            for msg in channel.receive():
+                self._dispatch(channel, msg)
+        self.mission.check_timeouts(now_s)
+        if self.params is not None:
+            self.params.pump(self.send)
+        self._forward_events()
+        self._send_telemetry(now_s)
+        if self.tlog is not None:
+            self.tlog.flush()
+
+    def close(self) -> None:
+        for channel in self.channels:
+            channel.close()
+        if self.tlog is not None:
+            self.tlog.close()
+
+    def send(self, channel: Channel, msg) -> None:
+        channel.send(msg)
+
+    def broadcast(self, msg) -> None:
+        for channel in self.channels:
+            channel.send(msg)
+
+    def notify(self, text: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:
+        """Queue a STATUSTEXT to every link (sent at the end of this update)."""
+        self._statustext.append((text, severity))
+
+    def messages_for(self, msg_id: int, param2: float = 0.0):
+        """Messages answering REQUEST_MESSAGE ``msg_id`` (None: not a message we send)."""
+        if msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return [autopilot_version()]
+        builder = telemetry.BUILDERS.get(msg_id)
+        if builder is None:
+            return None
+        ctx = self._context(self._now_s, None)
+        if msg_id == mav.MAVLINK_MSG_ID_AVAILABLE_MODES:
+            index = int(param2) if math.isfinite(param2) else 0
+            return telemetry.available_modes(self.autopilot.status, ctx, index)
+        return builder(self.autopilot.status, ctx)
+
+    def set_interval(self, channel: Channel, msg_id: int, interval_us: float) -> bool:
+        """SET_MESSAGE_INTERVAL semantics: -1 stop, 0 default rate, > 0 microseconds."""
+        if msg_id not in telemetry.BUILDERS:
+            return False
+        streams = self._streams[channel]
+        if interval_us == 0.0:
+            streams.set_default(msg_id, self._now_s)
+        else:
+            streams.set_interval(msg_id, None if interval_us < 0.0 else interval_us * 1e-6,
+                                 self._now_s)
+        return True
+
+    # ------------------------------------------------------------------ internals
+    def _context(self, now_s: float, channel: Channel | None) -> telemetry.TelemetryContext:
+        stats = channel.stats if channel is not None else None
+        bad = stats.frames_bad if stats is not None else 0
+        total = bad + (stats.frames_ok if stats is not None else 0)
+        return telemetry.TelemetryContext(
+            int((now_s - self._t0_s) * 1000.0), self._wall_time_s(), bad,
+            int(10000 * bad / total) if total else 0)
+
+    def _dispatch(self, channel: Channel, msg) -> None:
+        handler = self._handlers.get(msg.get_type())
+        if handler is not None and self._addressed_to_us(msg):
+            handler(channel, msg)
+
+    def _addressed_to_us(self, msg) -> bool:
+        target_system = getattr(msg, "target_system", getattr(msg, "target", 0))
+        target_component = getattr(msg, "target_component", 0)
+        return target_system in (0, self.options.system_id) \
+            and target_component in (0, COMPONENT_ID)
+
+    def _send_telemetry(self, now_s: float) -> None:
+        status = self.autopilot.status
+        texts, self._statustext = self._statustext, []
+        for channel in self.channels:
+            for text, severity in texts:
+                channel.send(mav.MAVLink_statustext_message(
+                    severity, text[:STATUSTEXT_LEN].encode("utf-8", "replace")))
+            due = self._streams[channel].due(now_s)
+            if not due:
+                continue
+            ctx = self._context(now_s, channel)
+            for msg_id in due:
+                for msg in telemetry.BUILDERS[msg_id](status, ctx):
+                    channel.send(msg)
+
+    def _forward_events(self) -> None:
+        """New autopilot events (a bounded deque: newest last) as STATUSTEXT."""
+        events = getattr(self.autopilot, "events", None)
+        if not events or events[-1] is self._last_event:
+            return
+        fresh = []
+        for event in reversed(events):
+            if event is self._last_event or len(fresh) == MAX_EVENTS_PER_UPDATE:
+                break
+            fresh.append(event)
+        self._last_event = events[-1]
+        if self.options.forward_events:
+            for event in reversed(fresh):
+                self.notify(f"{event.kind}: {event.detail}", mav.MAV_SEVERITY_INFO)
+
+    # ------------------------------------------------------------------ handlers
+    def _on_heartbeat(self, channel, msg) -> None:
+        if msg.type == mav.MAV_TYPE_GCS:
+            self.autopilot.gcs_heartbeat()
+
+    def _on_param_request_list(self, channel, msg) -> None:
+        if self.params is not None:
+            self.params.request_list(channel)
+
+    def _on_param_request_read(self, channel, msg) -> None:
+        if self.params is not None:
+            reply = self.params.request_read(msg)
+            if reply is not None:
+                channel.send(reply)
+
+    def _on_param_set(self, channel, msg) -> None:
+        if self.params is not None:
+            reply = self.params.param_set(msg)
+            if reply is not None:
+                self.broadcast(reply)
+
+    def _on_mission(self, channel, msg) -> None:
+        self.mission.handle(channel, msg, self._now_s)
+
+    def _on_request_data_stream(self, channel, msg) -> None:
+        group = telemetry.DATA_STREAMS.get(msg.req_stream_id, ())
+        interval_us = -1.0 if msg.start_stop == 0 or msg.req_message_rate == 0 \
+            else 1e6 / msg.req_message_rate
+        for msg_id in group:
+            self.set_interval(channel, msg_id, interval_us)
+
+    def _on_timesync(self, channel, msg) -> None:
+        if msg.tc1 == 0:
+            now_ns = int((self._now_s - self._t0_s) * 1e9)
+            channel.send(mav.MAVLink_timesync_message(now_ns, msg.ts1))
+
+    def _on_ftp(self, channel, msg) -> None:
+        """Refuse MAVLink FTP at once (NAK) so clients fall back to the param protocol."""
+        payload = bytes(msg.payload)
+        seq = int.from_bytes(payload[0:2], "little")
+        session, opcode = payload[2], payload[3]
+        error = FTP_ERR_FILE_NOT_FOUND if opcode in FTP_OPEN_OPCODES else FTP_ERR_UNKNOWN_COMMAND
+        reply = bytearray(251)
+        reply[0:2] = ((seq + 1) & 0xFFFF).to_bytes(2, "little")
+        reply[2], reply[3], reply[4], reply[5] = session, FTP_NAK, 1, opcode
+        reply[12] = error
+        channel.send(mav.MAVLink_file_transfer_protocol_message(
+            0, msg.get_srcSystem(), msg.get_srcComponent(), list(reply)))
+
+    def _on_manual_control(self, channel, msg) -> None:
+        throttle = max(-1.0, min(1.0, msg.x / 1000.0))
+        steering = max(-1.0, min(1.0, msg.r / 1000.0))
+        self.autopilot.manual_input(throttle, steering, source="gcs")
+
+    def _on_rc_override(self, channel, msg) -> None:
+        steering_us, throttle_us = msg.chan1_raw, msg.chan3_raw
+        if steering_us in PPM_RELEASE or throttle_us in PPM_RELEASE:
+            return
+        steering = max(-1.0, min(1.0, (steering_us - 1500) / 500.0))
+        throttle = max(-1.0, min(1.0, (throttle_us - 1500) / 500.0))
+        self.autopilot.manual_input(throttle, steering, source="rc_override")
+
+    def _on_position_target(self, channel, msg) -> None:
+        if self.autopilot.status.mode != Mode.GUIDED:
+            return
+        mask = msg.type_mask
+        velocity_given = not mask & POS_TARGET_IGNORE_VELOCITY
+        if velocity_given and math.isfinite(msg.vx) and math.isfinite(msg.vy):
+            self.autopilot.set_speed(math.hypot(msg.vx, msg.vy))
+        if not mask & mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE and math.isfinite(msg.yaw):
+            self.autopilot.set_heading(msg.yaw % (2.0 * math.pi))
+        elif velocity_given and math.hypot(msg.vx, msg.vy) > 0.0:
+            course = math.atan2(msg.vy, msg.vx)
+            if msg.coordinate_frame in BODY_FRAMES:
+                estimate = self.autopilot.status.estimate
+                course += estimate.psi_rad if estimate is not None else 0.0
+            self.autopilot.set_heading(course % (2.0 * math.pi))
+
+    def _on_attitude_target(self, channel, msg) -> None:
+        if self.autopilot.status.mode != Mode.GUIDED:
+            return
+        mask = msg.type_mask
+        if not mask & mav.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE:
+            w, x, y, z = msg.q
+            if all(math.isfinite(c) for c in msg.q) and (w or x or y or z):
+                yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+                self.autopilot.set_heading(yaw % (2.0 * math.pi))
+        if not mask & mav.ATTITUDE_TARGET_TYPEMASK_THROTTLE_IGNORE and math.isfinite(msg.thrust):
+            thrust = max(0.0, min(1.0, msg.thrust))
+            self.autopilot.set_speed(thrust * self.options.guided_full_thrust_m_s)
+
+    def _on_setup_signing(self, channel, msg) -> None:
+        """New key (all zeros: signing off), only over a link configured as secure."""
+        if not channel.secure:
+            self.notify(f"SETUP_SIGNING refused: link {channel.spec} is not secure",
+                        mav.MAV_SEVERITY_WARNING)
+            return
+        key = bytes(msg.secret_key)
+        if not any(key):
+            self._key = None
+            for ch in self.channels:
+                signing.disable(ch.mav)
+            self.notify("signing disabled", mav.MAV_SEVERITY_WARNING)
+            return
+        self._key = key
+        for ch in self.channels:
+            signing.enable(ch.mav, key, ch.link_id, self._wall_time_s())
+            ch.mav.signing.timestamp = max(ch.mav.signing.timestamp, msg.initial_timestamp)
+        if self.options.signing_key_file is not None:
+            signing.save_key(self.options.signing_key_file, key)
+        self.notify("signing key set", mav.MAV_SEVERITY_INFO)
+
+
+def tlog_file_name(tlog_dir: str, unix_time_s: float) -> str:
+    """``DIR/usv-YYYYmmdd-HHMMSS.tlog`` (UTC), one file per start."""
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime(unix_time_s))
+    return os.path.join(tlog_dir, f"usv-{stamp}.tlog")
+
+
+def link_from_config(autopilot, config, *, clock, params=None, endpoints=None,
+                     wall_time_s: Callable[[], float] = wall_clock_s) -> MavlinkLink:
+    """A link from the ``[mavlink]`` section (``autopilot.config.MavlinkConfig``).
+
+    ``endpoints`` (if given) replaces the configured ones, e.g. from a command-line option.
+    """
+    tlog_path = None
+    if config.tlog_dir is not None:
+        os.makedirs(config.tlog_dir, exist_ok=True)
+        tlog_path = tlog_file_name(config.tlog_dir, wall_time_s())
+    options = LinkOptions(system_id=config.system_id, signing_key_file=config.signing_key_file,
+                          secure_endpoints=tuple(config.secure_endpoints), tlog_path=tlog_path)
+    chosen = config.endpoints if endpoints is None else endpoints
+    return MavlinkLink(autopilot, chosen, clock=clock, params=params, options=options,
+                       wall_time_s=wall_time_s)

@@ -1,0 +1,100 @@
+"""MAVLink 2 message signing: key file, outgoing signatures, incoming verification.
+
+The key file holds the 32-byte secret either raw (32 bytes) or as 64 hexadecimal
+characters (one line).  The key is never logged or printed; errors name the file only.
+When signing is on, every outgoing message is signed and an incoming message is accepted
+only with a valid signature from a stream whose timestamp moves forward (replays are
+refused), except RADIO_STATUS, which radios inject unsigned.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+from autopilot.errors import ConfigError
+
+from .dialect import mavlink2
+
+KEY_LEN = 32
+UNSIGNED_ALLOWED = frozenset({mavlink2.MAVLINK_MSG_ID_RADIO_STATUS})
+_EPOCH_2015_S = 1420070400.0  # 1 Jan 2015 00:00:00 UTC, the signing time origin
+
+
+def load_key(path: str | os.PathLike) -> bytes:
+    """Read a 32-byte signing key (raw or 64 hex characters); ConfigError naming the file."""
+    try:
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"signing key file {path}: cannot read ({exc.strerror})") from None
+    if len(data) == KEY_LEN:
+        return data
+    text = data.strip()
+    if len(text) == 2 * KEY_LEN:
+        try:
+            return bytes.fromhex(text.decode("ascii"))
+        except (UnicodeDecodeError, ValueError):
+            pass
+    raise ConfigError(f"signing key file {path}: expected 32 raw bytes or 64 hex characters")
+
+
+def save_key(path: str | os.PathLike, key: bytes) -> None:
+    """Write the key as hex, atomically, readable by the owner only."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".key-")
+    try:
+        os.fchmod(fd, 0o600)
+        with os.fdopen(fd, "w") as out:
+            out.write(key.hex() + "\n")
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def key_from_passphrase(passphrase: str) -> bytes:
+    """SHA-256 of a passphrase: the same key MAVProxy's ``signing setup`` derives."""
+    return hashlib.sha256(passphrase.encode("utf-8")).digest()
+
+
+def signing_timestamp(unix_time_s: float) -> int:
+    """Signing timestamp: units of 10 us since 1 Jan 2015."""
+    return max(0, int((unix_time_s - _EPOCH_2015_S) * 100_000))
+
+
+def _allow_unsigned(_mav, msg_id: int) -> bool:
+    return msg_id in UNSIGNED_ALLOWED
+
+
+def enable(mav: "mavlink2.MAVLink", key: bytes, link_id: int, unix_time_s: float) -> None:
+    """Sign outgoing messages of ``mav`` and verify incoming ones with ``key``."""
+    if len(key) != KEY_LEN:
+        raise ValueError(f"signing key must be {KEY_LEN} bytes, got {len(key)}")
+    mav.signing.secret_key = bytes(key)
+    mav.signing.link_id = link_id
+    mav.signing.sign_outgoing = True
+    mav.signing.allow_unsigned_callback = _allow_unsigned
+    mav.signing.timestamp = max(mav.signing.timestamp, signing_timestamp(unix_time_s))
+
+
+def disable(mav: "mavlink2.MAVLink") -> None:
+    mav.signing.secret_key = None
+    mav.signing.sign_outgoing = False
+    mav.signing.allow_unsigned_callback = None
+
+
+class VerifyingMAVLink(mavlink2.MAVLink):
+    """pymavlink's MAVLink with the signature checked before the replay timestamp.
+
+    pymavlink records a stream's timestamp before comparing the signature, so one forged
+    message carrying a far-future timestamp would make every genuine message after it
+    look like a replay.  Here a message must carry a valid signature before its timestamp
+    is believed.
+    """
+
+    def check_signature(self, msgbuf, srcSystem, srcComponent) -> bool:
+        digest = hashlib.sha256(self.signing.secret_key + bytes(msgbuf[:-6])).digest()
+        if digest[:6] != bytes(msgbuf[-6:]):
+            return False
+        return super().check_signature(msgbuf, srcSystem, srcComponent)

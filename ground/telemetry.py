@@ -1,0 +1,294 @@
+"""Telemetry: MAVLink messages built from ``VehicleStatus`` and their per-link rates.
+
+Every builder takes the status and a ``TelemetryContext`` and returns the messages to
+send (none when the data does not exist yet, e.g. no position before the EKF starts).
+Positions and velocities come from the navigation solution (``status.estimate``);
+GPS_RAW_INT reports that solution with the fix state from the GPS health flag, since the
+raw fix is not part of ``VehicleStatus``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from autopilot.status import Mode, VehicleStatus
+
+from . import modes
+from .dialect import mavlink2 as mav
+
+UINT16_MAX = 65535
+INT16_MAX = 32767
+EKF_POS_SIGMA_REF_M = 5.0            # EKF_STATUS_REPORT "variance" = sigma / reference:
+EKF_PSI_SIGMA_REF_RAD = math.radians(10.0)  # < 0.5 good, > 1 bad, as ArduPilot's ratios
+NAMED_VALUE_LEN = 10                 # NAMED_VALUE_FLOAT.name is char[10]
+
+SENSOR_BITS = {                      # SYS_STATUS bit -> SensorHealth field
+    mav.MAV_SYS_STATUS_SENSOR_3D_GYRO: "imu",
+    mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL: "imu",
+    mav.MAV_SYS_STATUS_SENSOR_3D_MAG: "compass",
+    mav.MAV_SYS_STATUS_SENSOR_GPS: "gps",
+    mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER: "rc",
+    mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS: "motors",
+}
+SENSORS_PRESENT = sum(SENSOR_BITS) | mav.MAV_SYS_STATUS_AHRS
+
+
+@dataclass(frozen=True, slots=True)
+class TelemetryContext:
+    time_boot_ms: int
+    unix_time_s: float
+    errors_comm: int        # bad packets received on this link
+    drop_rate_comm: int     # bad / all packets received, in 0.01 %
+
+
+def wrap_2pi(angle_rad: float) -> float:
+    return angle_rad % (2.0 * math.pi)
+
+
+def wrap_pi(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def heading_cdeg(psi_rad: float) -> int:
+    return int(round(math.degrees(wrap_2pi(psi_rad)) * 100.0)) % 36000
+
+
+def ned_velocity(est) -> tuple[float, float]:
+    """Ground velocity north, east [m/s] from the body-axis u, v and heading psi."""
+    c, s = math.cos(est.psi_rad), math.sin(est.psi_rad)
+    return est.u_m_s * c - est.v_m_s * s, est.u_m_s * s + est.v_m_s * c
+
+
+def battery_mv(volts: float) -> int:
+    return max(0, min(int(round(volts * 1000.0)), UINT16_MAX - 1))
+
+
+def system_state(status: VehicleStatus) -> int:
+    if status.failsafes:
+        return mav.MAV_STATE_CRITICAL
+    return mav.MAV_STATE_ACTIVE if status.armed else mav.MAV_STATE_STANDBY
+
+
+def heartbeat(status: VehicleStatus, ctx: TelemetryContext):
+    return [mav.MAVLink_heartbeat_message(
+        mav.MAV_TYPE_SURFACE_BOAT, mav.MAV_AUTOPILOT_ARDUPILOTMEGA,
+        modes.base_mode_flags(status.mode, status.armed), int(status.mode),
+        system_state(status), 3)]
+
+
+def sensor_health_bits(status: VehicleStatus) -> int:
+    bits = 0
+    for bit, name in SENSOR_BITS.items():
+        if getattr(status.health, name):
+            bits |= bit
+    if status.estimate is not None and status.estimate.healthy:
+        bits |= mav.MAV_SYS_STATUS_AHRS
+    return bits
+
+
+def sys_status(status: VehicleStatus, ctx: TelemetryContext):
+    millivolts = UINT16_MAX if status.battery_v is None else battery_mv(status.battery_v)
+    return [mav.MAVLink_sys_status_message(
+        SENSORS_PRESENT, SENSORS_PRESENT, sensor_health_bits(status), 0, millivolts, -1, -1, min(ctx.drop_rate_comm, 10000), min(ctx.errors_comm, UINT16_MAX), 0, 0, 0, 0)]
+
+
+def global_position_int(status: VehicleStatus, ctx: TelemetryContext):
+    est = status.estimate
+    if est is None:
+        return []
+    vn, ve = ned_velocity(est)
+    return [mav.MAVLink_global_position_int_message(
+        ctx.time_boot_ms, int(round(est.lat_deg * 1e7)), int(round(est.lon_deg * 1e7)), 0, 0,
+        int(round(vn * 100)), int(round(ve * 100)), 0, heading_cdeg(est.psi_rad))]
+
+
+def attitude(status: VehicleStatus, ctx: TelemetryContext):
+    est = status.estimate
+    if est is None:
+        return []
+    return [mav.MAVLink_attitude_message(
+        ctx.time_boot_ms, 0.0, 0.0, wrap_pi(est.psi_rad), 0.0, 0.0, est.r_rad_s)]
+
+
+def vfr_hud(status: VehicleStatus, ctx: TelemetryContext):
+    est = status.estimate
+    if est is None:
+        return []
+    speed = math.hypot(est.u_m_s, est.v_m_s)
+    throttle_pct = int(round(50.0 * (status.motor_port + status.motor_stbd)))
+    return [mav.MAVLink_vfr_hud_message(
+        speed, speed, int(round(math.degrees(wrap_2pi(est.psi_rad)))) % 360,
+        throttle_pct, 0.0, 0.0)]
+
+
+def gps_raw_int(status: VehicleStatus, ctx: TelemetryContext):
+    est = status.estimate
+    fix = mav.GPS_FIX_TYPE_3D_FIX if status.health.gps else mav.GPS_FIX_TYPE_NO_FIX
+    if est is None:
+        return [mav.MAVLink_gps_raw_int_message(
+            int(ctx.unix_time_s * 1e6), fix, 0, 0, 0, UINT16_MAX, UINT16_MAX, UINT16_MAX,
+            UINT16_MAX, 255)]
+    vn, ve = ned_velocity(est)
+    course = math.atan2(ve, vn)
+    return [mav.MAVLink_gps_raw_int_message(
+        int(ctx.unix_time_s * 1e6), fix, int(round(est.lat_deg * 1e7)),
+        int(round(est.lon_deg * 1e7)), 0, min(int(est.pos_sigma_m * 100), UINT16_MAX - 1),
+        UINT16_MAX, int(round(math.hypot(vn, ve) * 100)), heading_cdeg(course), 255)]
+
+
+def servo_output_raw(status: VehicleStatus, ctx: TelemetryContext):
+    port_us, stbd_us = status.pwm_us
+    return [mav.MAVLink_servo_output_raw_message(
+        ctx.time_boot_ms * 1000, 0, port_us, stbd_us, 0, 0, 0, 0, 0, 0)]
+
+
+def rc_channels(status: VehicleStatus, ctx: TelemetryContext):
+    channels = list(status.rc_channels[:18])
+    raw = channels + [UINT16_MAX] * (18 - len(channels))
+    return [mav.MAVLink_rc_channels_message(ctx.time_boot_ms, len(channels), *raw, 255)]
+
+
+def home_position(status: VehicleStatus, ctx: TelemetryContext):
+    if status.home is None:
+        return []
+    lat_deg, lon_deg = status.home
+    return [mav.MAVLink_home_position_message(
+        int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7)), 0, 0.0, 0.0, 0.0,
+        [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(ctx.unix_time_s * 1e6))]
+
+
+def system_time(status: VehicleStatus, ctx: TelemetryContext):
+    return [mav.MAVLink_system_time_message(int(ctx.unix_time_s * 1e6), ctx.time_boot_ms)]
+
+
+def ekf_status_report(status: VehicleStatus, ctx: TelemetryContext):
+    est = status.estimate
+    if est is None:
+        return [mav.MAVLink_ekf_status_report_message(mav.EKF_UNINITIALIZED, 0, 0, 0, 0, 0)]
+    flags = 0
+    if est.healthy:
+        flags |= mav.EKF_ATTITUDE | mav.EKF_VELOCITY_HORIZ
+    if est.healthy and est.gps_ok:
+        flags |= mav.EKF_POS_HORIZ_REL | mav.EKF_POS_HORIZ_ABS | mav.EKF_PRED_POS_HORIZ_REL \
+            | mav.EKF_PRED_POS_HORIZ_ABS
+    pos_ratio = est.pos_sigma_m / EKF_POS_SIGMA_REF_M
+    return [mav.MAVLink_ekf_status_report_message(
+        flags, pos_ratio, pos_ratio, 0.0, est.psi_sigma_rad / EKF_PSI_SIGMA_REF_RAD, 0.0)]
+
+
+def battery_status(status: VehicleStatus, ctx: TelemetryContext):
+    if status.battery_v is None:
+        return []
+    voltages = [battery_mv(status.battery_v)] + [UINT16_MAX] * 9
+    return [mav.MAVLink_battery_status_message(
+        0, mav.MAV_BATTERY_FUNCTION_ALL, mav.MAV_BATTERY_TYPE_UNKNOWN, INT16_MAX, voltages,
+        -1, -1, -1, -1)]
+
+
+def named_value_float(status: VehicleStatus, ctx: TelemetryContext):
+    """Adaptive estimates and controller errors; names cut to MAVLink's 10 characters."""
+    return [mav.MAVLink_named_value_float_message(
+        ctx.time_boot_ms, name[:NAMED_VALUE_LEN].encode("ascii", "replace"), float(value))
+        for name, value in sorted(status.diagnostics.items()) if math.isfinite(value)]
+
+
+def current_mode(status: VehicleStatus, ctx: TelemetryContext):
+    number = int(status.mode)
+    return [mav.MAVLink_current_mode_message(modes.standard_mode(status.mode), number, number)]
+
+
+def available_modes(status: VehicleStatus, ctx: TelemetryContext, index: int = 0):
+    """AVAILABLE_MODES for mode ``index`` (1-based), or every mode for index 0."""
+    all_modes = list(Mode)
+    chosen = range(1, len(all_modes) + 1) if index == 0 else [index]
+    return [mav.MAVLink_available_modes_message(
+        len(all_modes), i, modes.standard_mode(all_modes[i - 1]), int(all_modes[i - 1]), 0,
+        all_modes[i - 1].name.encode("ascii"))
+        for i in chosen if 1 <= i <= len(all_modes)]
+
+
+Builder = Callable[[VehicleStatus, TelemetryContext], list]
+BUILDERS: dict[int, Builder] = {
+    mav.MAVLINK_MSG_ID_HEARTBEAT: heartbeat,
+    mav.MAVLINK_MSG_ID_SYS_STATUS: sys_status,
+    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: global_position_int,
+    mav.MAVLINK_MSG_ID_ATTITUDE: attitude,
+    mav.MAVLINK_MSG_ID_VFR_HUD: vfr_hud,
+    mav.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
+    mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: servo_output_raw,
+    mav.MAVLINK_MSG_ID_RC_CHANNELS: rc_channels,
+    mav.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mav.MAVLINK_MSG_ID_SYSTEM_TIME: system_time,
+    mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT: ekf_status_report,
+    mav.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
+    mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: named_value_float,
+    mav.MAVLINK_MSG_ID_CURRENT_MODE: current_mode,
+    mav.MAVLINK_MSG_ID_AVAILABLE_MODES: available_modes,
+}
+
+DEFAULT_RATE_HZ: dict[int, float] = {       # what a link streams before anyone asks
+    mav.MAVLINK_MSG_ID_HEARTBEAT: 1.0,
+    mav.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
+    mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 4.0,
+    mav.MAVLINK_MSG_ID_ATTITUDE: 4.0,
+    mav.MAVLINK_MSG_ID_VFR_HUD: 2.0,
+    mav.MAVLINK_MSG_ID_GPS_RAW_INT: 1.0,
+    mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 1.0,
+    mav.MAVLINK_MSG_ID_RC_CHANNELS: 1.0,
+    mav.MAVLINK_MSG_ID_HOME_POSITION: 0.2,
+    mav.MAVLINK_MSG_ID_SYSTEM_TIME: 0.2,
+    mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
+    mav.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
+    mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 1.0,
+}
+
+DATA_STREAMS: dict[int, tuple[int, ...]] = {   # legacy REQUEST_DATA_STREAM groups
+    mav.MAV_DATA_STREAM_EXTENDED_STATUS: (
+        mav.MAVLINK_MSG_ID_SYS_STATUS, mav.MAVLINK_MSG_ID_GPS_RAW_INT,
+        mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT),
+    mav.MAV_DATA_STREAM_RC_CHANNELS: (
+        mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mav.MAVLINK_MSG_ID_RC_CHANNELS),
+    mav.MAV_DATA_STREAM_RAW_CONTROLLER: (mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,),
+    mav.MAV_DATA_STREAM_POSITION: (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,),
+    mav.MAV_DATA_STREAM_EXTRA1: (mav.MAVLINK_MSG_ID_ATTITUDE,),
+    mav.MAV_DATA_STREAM_EXTRA2: (mav.MAVLINK_MSG_ID_VFR_HUD,),
+    mav.MAV_DATA_STREAM_EXTRA3: (
+        mav.MAVLINK_MSG_ID_SYSTEM_TIME, mav.MAVLINK_MSG_ID_BATTERY_STATUS,
+        mav.MAVLINK_MSG_ID_HOME_POSITION),
+}
+DATA_STREAMS[mav.MAV_DATA_STREAM_ALL] = tuple(
+    msg_id for group in DATA_STREAMS.values() for msg_id in group)
+
+
+class StreamScheduler:
+    """Which periodic messages are due on one link; intervals set by the ground station."""
+
+    def __init__(self, now_s: float):
+        self._interval_s: dict[int, float] = {
+            msg_id: 1.0 / hz for msg_id, hz in DEFAULT_RATE_HZ.items()}
+        self._next_s: dict[int, float] = dict.fromkeys(self._interval_s, now_s)
+
+    def set_interval(self, msg_id: int, interval_s: float | None, now_s: float) -> None:
+        """Stream ``msg_id`` every ``interval_s`` seconds; None stops it."""
+        if interval_s is None:
+            self._interval_s.pop(msg_id, None)
+            self._next_s.pop(msg_id, None)
+        else:
+            self._interval_s[msg_id] = interval_s
+            self._next_s[msg_id] = now_s
+
+    def set_default(self, msg_id: int, now_s: float) -> None:
+        hz = DEFAULT_RATE_HZ.get(msg_id)
+        self.set_interval(msg_id, None if hz is None else 1.0 / hz, now_s)
+
+    def interval_s(self, msg_id: int) -> float | None:
+        return self._interval_s.get(msg_id)
+
+    def due(self, now_s: float) -> list[int]:
+        ready = [msg_id for msg_id, t_s in self._next_s.items() if t_s <= now_s]
+        for msg_id in ready:
+            step = self._interval_s[msg_id]
+            next_s = self._next_s[msg_id] + step       # keep the phase ...
+            self._next_s[msg_id] = next_s if next_s > now_s else now_s + step  # ... no backlog
+        return ready
