@@ -49,6 +49,7 @@ N, E, PSI, U, V, R, BG, BAX, BAY = range(len(STATE_NAMES))
 DIM_X = len(STATE_NAMES)
 GRAVITY_M_S2 = 9.80665
 TWO_PI = 2.0 * math.pi
+Q_DT_TOLERANCE = 1e-3      # reuse the process noise of a step whose dt differs by < 0.1 %
 
 
 def wrap_pi(angle_rad: float) -> float:
@@ -151,13 +152,14 @@ class NavigationEkf:
         self._F_stale = np.eye(DIM_X)
         self._Q_imu = np.zeros((DIM_X, DIM_X))
         self._Q_stale = np.zeros((DIM_X, DIM_X))
-        self._H_pos = np.zeros((2, DIM_X))
-        self._H_pos[0, N] = self._H_pos[1, E] = 1.0
-        self._H_vel = np.zeros((2, DIM_X))
+        self._q_imu_dt_s = self._q_stale_dt_s = -1.0      # dt the cached Q matrices were built for
+        # stacked GPS model, rows: north, east (position), north, east (velocity)
+        self._H_gps = np.zeros((4, DIM_X))
+        self._H_gps[0, N] = self._H_gps[1, E] = 1.0
+        self._hx_gps = np.zeros((4, 1))
+        self._R_gps = np.diag([1.0, 1.0, p.gps_vel_sigma_m_s ** 2, p.gps_vel_sigma_m_s ** 2])
         self._H_psi = np.zeros((1, DIM_X))
         self._H_psi[0, PSI] = 1.0
-        self._R_pos = np.zeros((2, 2))
-        self._R_vel = np.eye(2) * p.gps_vel_sigma_m_s ** 2
         self._R_psi = np.array([[p.compass_sigma_rad ** 2]])
         self.gps_pos_gate = InnovationGate("gps_pos", p.gps_pos_gate_chi2, p.gps_reset_count,
                                            p.gps_reset_after_s)
@@ -289,16 +291,9 @@ class NavigationEkf:
         F[V, U] = -dt * r_m
         F[V, BG] = dt * u
         F[V, BAY] = -dt
-        p, Q = self.params, self._Q_imu
-        var_g = p.gyro_noise_rad_s ** 2          # one gyro sample drives both r and psi
-        Q[N, N] = Q[E, E] = p.pos_walk_m_rt_s ** 2 * dt
-        Q[PSI, PSI] = var_g * dt * dt
-        Q[PSI, R] = Q[R, PSI] = var_g * dt
-        Q[R, R] = var_g
-        Q[U, U] = Q[V, V] = p.accel_noise_m_s2 ** 2 * dt
-        Q[BG, BG] = p.gyro_bias_walk_rad_s_rt_s ** 2 * dt
-        Q[BAX, BAX] = Q[BAY, BAY] = p.accel_bias_walk_m_s2_rt_s ** 2 * dt
-        self._kf.F, self._kf.Q = F, Q
+        if abs(dt - self._q_imu_dt_s) > Q_DT_TOLERANCE * dt:
+            self._fill_q_imu(dt)
+        self._kf.F, self._kf.Q = F, self._Q_imu
         self._kf.predict(u=self._x_next)
         self.counters.predicts += 1
 
@@ -315,19 +310,41 @@ class NavigationEkf:
         F[E, U] = dt * s
         F[E, V] = dt * c
         F[PSI, R] = dt
+        if abs(dt - self._q_stale_dt_s) > Q_DT_TOLERANCE * dt:
+            self._fill_q_stale(dt)
+        self._kf.F, self._kf.Q = F, self._Q_stale
+        self._kf.predict(u=self._x_next)
+        self.counters.predicts += 1
+        self.counters.stale_predicts += 1
+
+    def _fill_q_imu(self, dt: float) -> None:
+        """Process noise of one IMU-driven step of ``dt`` seconds."""
+        p, Q = self.params, self._Q_imu
+        var_g = p.gyro_noise_rad_s ** 2          # one gyro sample drives both r and psi
+        Q[N, N] = Q[E, E] = p.pos_walk_m_rt_s ** 2 * dt
+        Q[PSI, PSI] = var_g * dt * dt
+        Q[PSI, R] = Q[R, PSI] = var_g * dt
+        Q[R, R] = var_g
+        Q[U, U] = Q[V, V] = p.accel_noise_m_s2 ** 2 * dt
+        self._fill_q_biases(Q, dt)
+        self._q_imu_dt_s = dt
+
+    def _fill_q_stale(self, dt: float) -> None:
+        """Process noise of one constant-rate step: white accelerations drive u, v and r."""
         p, Q = self.params, self._Q_stale
-        q_r = p.stale_yaw_accel_rad_s2 ** 2     # white yaw acceleration: r random walk, psi its integral
+        q_r = p.stale_yaw_accel_rad_s2 ** 2     # r is a random walk, psi its integral
         Q[N, N] = Q[E, E] = p.pos_walk_m_rt_s ** 2 * dt
         Q[PSI, PSI] = q_r * dt ** 3 / 3.0
         Q[PSI, R] = Q[R, PSI] = q_r * dt * dt / 2.0
         Q[R, R] = q_r * dt
         Q[U, U] = Q[V, V] = p.stale_accel_m_s2 ** 2 * dt
+        self._fill_q_biases(Q, dt)
+        self._q_stale_dt_s = dt
+
+    def _fill_q_biases(self, Q: np.ndarray, dt: float) -> None:
+        p = self.params
         Q[BG, BG] = p.gyro_bias_walk_rad_s_rt_s ** 2 * dt
         Q[BAX, BAX] = Q[BAY, BAY] = p.accel_bias_walk_m_s2_rt_s ** 2 * dt
-        self._kf.F, self._kf.Q = F, Q
-        self._kf.predict(u=self._x_next)
-        self.counters.predicts += 1
-        self.counters.stale_predicts += 1
 
     # ------------------------------------------------------------------ updates
     def update_gps(self, fix: GpsFix) -> bool:
@@ -345,13 +362,18 @@ class NavigationEkf:
             self._bad_input(f"GPS fix at t={fix.t_s} has a non-finite or out-of-range value")
             return False
         north_m, east_m, _ = self.frame.to_ned(fix.lat_deg, fix.lon_deg, fix.alt_m)
-        accepted = self._update_position(fix.t_s, north_m, east_m, max(fix.hacc_m, self.params.gps_pos_sigma_floor_m))
-        if accepted:
+        sigma_m = max(fix.hacc_m, self.params.gps_pos_sigma_floor_m)
+        pos_ok = self._gate_position(fix.t_s, north_m, east_m, sigma_m)
+        vel_ok = self.compass_gate.initialised and self._gate_velocity(fix.t_s, fix.vel_north_m_s, fix.vel_east_m_s)
+        if pos_ok or vel_ok:
+            rows = slice(0 if pos_ok else 2, 4 if vel_ok else 2)
+            z = np.array([north_m, east_m, fix.vel_north_m_s, fix.vel_east_m_s])[rows].reshape(-1, 1)
+            self._kf.update(z, _given, _given, self._R_gps[rows, rows], args=(self._H_gps[rows],),
+                            hx_args=(self._hx_gps[rows],))
+        if pos_ok:
             self._last_gps_t_s = max(self._last_gps_t_s, self.t_s if self.t_s is not None else fix.t_s)
-        if self.compass_gate.initialised:
-            self._update_velocity(fix.t_s, fix.vel_north_m_s, fix.vel_east_m_s)
         self._check_converged()
-        return accepted
+        return pos_ok
 
     def update_compass(self, heading: CompassHeading) -> bool:
         """Fuse a compass heading; True if accepted (False: non-finite or gated out)."""
@@ -373,7 +395,8 @@ class NavigationEkf:
         self._check_converged()
         return True
 
-    def _update_position(self, t_s: float, north_m: float, east_m: float, sigma_m: float) -> bool:
+    def _gate_position(self, t_s: float, north_m: float, east_m: float, sigma_m: float) -> bool:
+        """Gate the GPS position; fill rows 0-1 of the stacked GPS model (z = [n, e])."""
         kf = self._kf
         n, e = float(kf.x[N, 0]), float(kf.x[E, 0])
         var = sigma_m * sigma_m
@@ -382,26 +405,25 @@ class NavigationEkf:
         nis = _nis2(y0, y1, P[N, N] + var, P[N, E], P[E, E] + var)
         if self._gate(self.gps_pos_gate, t_s, (y0, y1), nis, (N, E)) is Verdict.REJECT:
             return False
-        self._R_pos[0, 0] = self._R_pos[1, 1] = var
-        z = np.array([[north_m], [east_m]])
-        kf.update(z, _given, _given, self._R_pos, args=(self._H_pos,), hx_args=(np.array([[n], [e]]),))
+        self._hx_gps[0, 0], self._hx_gps[1, 0] = n, e
+        self._R_gps[0, 0] = self._R_gps[1, 1] = var
         return True
 
-    def _update_velocity(self, t_s: float, vel_north_m_s: float, vel_east_m_s: float) -> bool:
+    def _gate_velocity(self, t_s: float, vel_north_m_s: float, vel_east_m_s: float) -> bool:
+        """Gate the GPS velocity; fill rows 2-3 of the stacked GPS model (z = R(psi) [u, v])."""
         kf = self._kf
-        psi, u, v = (float(kf.x[i, 0]) for i in (PSI, U, V))
+        psi, u, v = float(kf.x[PSI, 0]), float(kf.x[U, 0]), float(kf.x[V, 0])
         h0, h1 = gps_velocity(psi, u, v)
         c, s = math.cos(psi), math.sin(psi)
-        H = self._H_vel
+        H = self._H_gps[2:4]
         H[0, PSI], H[0, U], H[0, V] = -u * s - v * c, c, -s
         H[1, PSI], H[1, U], H[1, V] = u * c - v * s, s, c
-        S = H @ kf.P @ H.T + self._R_vel
+        S = H @ kf.P @ H.T + self._R_gps[2:4, 2:4]
         y0, y1 = vel_north_m_s - h0, vel_east_m_s - h1
         nis = _nis2(y0, y1, S[0, 0], S[0, 1], S[1, 1])
         if self._gate(self.gps_vel_gate, t_s, (y0, y1), nis, (U, V)) is Verdict.REJECT:
             return False
-        z = np.array([[vel_north_m_s], [vel_east_m_s]])
-        kf.update(z, _given, _given, self._R_vel, args=(H,), hx_args=(np.array([[h0], [h1]]),))
+        self._hx_gps[2, 0], self._hx_gps[3, 0] = h0, h1
         return True
 
     def _gate(self, gate: InnovationGate, t_s: float, residual: tuple[float, ...], nis: float,
@@ -440,8 +462,9 @@ def _nis2(y0: float, y1: float, s00: float, s01: float, s11: float) -> float:
 
 
 def _imu_finite(imu: ImuSample) -> bool:
-    return all(math.isfinite(x) for x in (imu.t_s, imu.roll_rad, imu.pitch_rad, imu.gyro_z_rad_s,
-                                           imu.accel_x_m_s2, imu.accel_y_m_s2))
+    """All values the filter uses are finite (a NaN or inf anywhere makes the sum non-finite)."""
+    return math.isfinite(imu.t_s + imu.roll_rad + imu.pitch_rad + imu.gyro_z_rad_s
+                         + imu.accel_x_m_s2 + imu.accel_y_m_s2)
 
 
 def _checked_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
