@@ -1,0 +1,190 @@
+"""``usv-sitl``: the autopilot on the simulated vehicle (byte-level sensors), no arguments needed.
+
+Runs in real time by default (the simulated clock paced against the wall clock),
+``--speedup N`` times faster, or ``--fast`` (as fast as the computer can).  The vehicle
+starts at rest, disarmed, in HOLD, with the RC transmitter's switch at AUTO; a ground
+station (MAVLink) or ``--arm --mode auto --speed 1.0 --heading 150`` flies it.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+from typing import Sequence
+
+from apps.stack import Stack, build_stack
+from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, load_config
+from autopilot.errors import ConfigError
+from autopilot.status import Mode
+from hal.interfaces import Clock
+from hal.sitl import SitlHal
+from sim.environment import TRIALS_CURRENT, TRIALS_WIND, Environment
+from sim.simulator import Simulator
+
+ARM_RETRY_S = 0.5
+ARM_GIVE_UP_S = 30.0
+
+
+class PacedClock(Clock):
+    """The simulated clock, held back so simulated time runs ``speedup`` x the wall clock."""
+
+    def __init__(self, sim_clock: Clock, speedup: float) -> None:
+        self.sim_clock = sim_clock
+        self.speedup = speedup
+        self._t0_sim = sim_clock.now()
+        self._t0_wall = time.perf_counter()
+
+    def now(self) -> float:
+        return self.sim_clock.now()
+
+    def sleep_until(self, t_s: float) -> None:
+        self.sim_clock.sleep_until(t_s)
+        wall_due = self._t0_wall + (t_s - self._t0_sim) / self.speedup
+        remaining = wall_due - time.perf_counter()
+        if remaining > 0.0:
+            time.sleep(remaining)
+
+
+def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
+                     condition: str = "lightship", env: Environment | None = None,
+                     u0_m_s: float = 0.0, psi0_rad: float = 0.0, faults: Sequence[str] = (),
+                     transport: str = "pipe", feedback: str = "estimate",
+                     speedup: float | None = None) -> tuple[Stack, SitlHal]:
+    """The full autopilot stack on a SitlHal; ``speedup`` None = lockstep, as fast as possible.
+
+    ``condition`` is the simulated vehicle's true displacement; the controller is tuned to
+    ``config.vehicle.condition`` (lightship) and is told nothing else.
+    """
+    config = config or AutopilotConfig(log=LogConfig(enabled=False))
+    sim = Simulator(condition=condition, env=env, seed=seed, u0_m_s=u0_m_s, psi0_rad=psi0_rad)
+    sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults))
+    hal = sitl.bundle
+    if speedup is not None:
+        hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup))
+    stack = build_stack(config, hal, truth=lambda: sitl.truth, feedback=feedback,
+                        cost_timer=time.perf_counter)
+    stack.on_close(sitl.close)
+    return stack, sitl
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="usv-sitl", description=__doc__.splitlines()[0])
+    pace = parser.add_mutually_exclusive_group()
+    pace.add_argument("--speedup", type=float, default=1.0, metavar="N",
+                      help="simulated seconds per wall second (default 1: real time)")
+    pace.add_argument("--fast", action="store_true", help="as fast as possible (lockstep)")
+    parser.add_argument("--duration", type=float, default=math.inf, metavar="S",
+                        help="stop after S simulated seconds (default: run until Ctrl-C)")
+    parser.add_argument("--config", help='configuration file (its [sensors] are ignored: "sitl")')
+    parser.add_argument("--controller", help="controller name (see usv-sim list)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--condition", choices=("slick", "lightship", "full"), default="lightship",
+                        help="true displacement of the simulated vehicle")
+    parser.add_argument("--calm", action="store_true", help="no wind and no current")
+    parser.add_argument("--transport", choices=("pipe", "pty"), default="pipe",
+                        help="sensor byte links: in-process pipes or pseudo-terminals")
+    parser.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION_S]",
+                        help="inject a sensor fault (gps-loss, gps-glitch, compass-freeze, imu-stale)")
+    parser.add_argument("--log-dir", help="write the control log here")
+    parser.add_argument("--arm", action="store_true", help="arm once the pre-arm checks pass")
+    parser.add_argument("--mode", choices=[m.name.lower() for m in Mode], help="mode after arming")
+    parser.add_argument("--speed", type=float, metavar="M_S", help="speed setpoint")
+    parser.add_argument("--heading", type=float, metavar="DEG", help="heading setpoint")
+    parser.add_argument("--status-every", type=float, default=5.0, metavar="S",
+                        help="print a status line every S simulated seconds (0: never)")
+    return parser
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    if not (args.speedup > 0 and math.isfinite(args.speedup)):
+        parser.error(f"--speedup {args.speedup}: must be a positive number")
+    if not args.duration > 0:
+        parser.error(f"--duration {args.duration}: must be positive")
+    return args
+
+
+def sitl_config(args: argparse.Namespace) -> AutopilotConfig:
+    config = load_config(args.config) if args.config else AutopilotConfig(log=LogConfig(enabled=False))
+    if args.controller:
+        config = dataclasses.replace(config, control=ControlConfig(args.controller, {}))
+    if args.log_dir:
+        config = dataclasses.replace(config, log=dataclasses.replace(config.log, enabled=True,
+                                                                     dir=args.log_dir))
+    return dataclasses.replace(config, sensors=dataclasses.replace(config.sensors, sitl=True))
+
+
+class Operator:
+    """The command-line operator: arms when it can, then selects the mode and setpoints."""
+
+    def __init__(self, stack: Stack, args: argparse.Namespace) -> None:
+        self.stack, self.args = stack, args
+        self.done = not args.arm
+
+    def step(self) -> None:
+        ap, args = self.stack.autopilot, self.args
+        if self.done or ap.status.t_s < ARM_RETRY_S:
+            return
+        accepted, reason = ap.arm()
+        if not accepted:
+            if ap.status.t_s > ARM_GIVE_UP_S:
+                print(f"usv-sitl: cannot arm: {reason}", file=sys.stderr)
+                self.done = True
+            return
+        if args.speed is not None:
+            ap.set_speed(args.speed)
+        if args.heading is not None:
+            ap.set_heading(math.radians(args.heading))
+        if args.mode:
+            ok, why = ap.set_mode(Mode[args.mode.upper()])
+            if not ok:
+                print(f"usv-sitl: mode {args.mode}: {why}", file=sys.stderr)
+        self.done = True
+
+
+def status_line(stack: Stack, truth) -> str:
+    s = stack.autopilot.status
+    return (f"t={s.t_s:7.1f}s {s.mode.name:6} {'ARMED' if s.armed else 'disarmed':8} "
+            f"u={truth.u_m_s:5.2f}m/s psi={math.degrees(truth.psi_rad) % 360:6.1f}deg "
+            f"jets={s.motor_port:4.2f}/{s.motor_stbd:4.2f} "
+            f"failsafes={','.join(s.failsafes) or '-'}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    env = None if args.calm else Environment(wind=TRIALS_WIND, current=TRIALS_CURRENT)
+    try:
+        stack, sitl = build_sitl_stack(
+            sitl_config(args), seed=args.seed, condition=args.condition, env=env,
+            faults=args.fault, transport=args.transport,
+            speedup=None if args.fast else args.speedup)
+    except (ConfigError, ValueError) as exc:
+        print(f"usv-sitl: {exc}", file=sys.stderr)
+        return 2
+    operator = Operator(stack, args)
+    stack.add_task(10.0, operator.step, "operator")
+    if args.status_every > 0:
+        stack.add_task(min(1.0 / args.status_every, stack.loop.rate_hz),
+                       lambda: print(status_line(stack, sitl.truth), flush=True), "status")
+    wall0 = time.perf_counter()
+    try:
+        stack.run(args.duration)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        stack.close()
+    wall_s = time.perf_counter() - wall0
+    t_s = stack.autopilot.status.t_s
+    print(f"usv-sitl: {t_s:.1f} s simulated in {wall_s:.2f} s wall "
+          f"({t_s / wall_s if wall_s > 0 else math.inf:.1f}x), {stack.loop.stats.ticks} ticks, "
+          f"{stack.loop.stats.overruns} overruns, {len(stack.autopilot.events)} events", flush=True)
+    for event in stack.autopilot.events:
+        print(f"  {event.t_s:8.2f} {event.kind:8} {event.detail}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
