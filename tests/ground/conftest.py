@@ -75,12 +75,13 @@ class Rig:
         self._inbox.extend(new)
         return new
 
-    def wait_for(self, kind: str, pred=lambda m: True, advance_s: float = 0.0):
-        """Pump the link until the GCS receives ``kind`` matching ``pred`` (or fail)."""
+    def wait_for(self, kind: str | tuple[str, ...], pred=lambda m: True, advance_s: float = 0.0):
+        """Pump the link until the GCS receives ``kind`` (one of) matching ``pred``, or fail."""
+        kinds = (kind,) if isinstance(kind, str) else kind
         deadline = time.monotonic() + WAIT_S
         while time.monotonic() < deadline:
             for msg in self._inbox:
-                if msg.get_type() == kind and pred(msg):
+                if msg.get_type() in kinds and pred(msg):
                     self._inbox.remove(msg)
                     return msg
             if advance_s:
