@@ -8,7 +8,8 @@ line level - use a receiver with an un-inverted output or an inverter):
 flags: bit 0 digital channel 17, bit 1 channel 18, bit 2 frame lost, bit 3 failsafe,
 bits 4-7 zero.  The footer is 0x00 (SBUS2 receivers send 0x04, 0x14, 0x24 or 0x34; all
 are accepted).  SBUS has no checksum, so a frame is accepted only if header, flags and
-footer are valid and the next byte (if already received) is the next header.
+footer are valid; a candidate not followed by a header is rejected as truncated when
+a valid candidate followed by a header starts inside it.
 
 Channel values run 172..1811 for 1000..2000 us on FrSky/Futaba (992 centre).
 """
@@ -74,8 +75,19 @@ class SbusReader(FrameReader):
     SYNC = HEADER
 
     def frame_length(self, buf: bytearray, start: int) -> int | None:
-        if len(buf) - start > FRAME_LEN and buf[start + FRAME_LEN] != HEADER:
-            raise bad_frame(SbusParseError, "SBUS frame not followed by a header", FRAME_LEN)
+        """25, unless this candidate is not followed by a header and a later candidate
+        inside it is (then this one is a truncated frame)."""
+        end = start + FRAME_LEN
+        if len(buf) <= end or buf[end] == HEADER:
+            return FRAME_LEN
+        j = buf.find(HEADER, start + 1, end)
+        while j >= 0:
+            if len(buf) <= j + FRAME_LEN:
+                return None                      # cannot tell yet: wait for more bytes
+            if (buf[j + FRAME_LEN - 1] in FOOTERS and not buf[j + FRAME_LEN - 2] & 0xF0
+                    and buf[j + FRAME_LEN] == HEADER):
+                raise bad_frame(SbusParseError, "SBUS frame truncated", j - start)
+            j = buf.find(HEADER, j + 1, end)
         return FRAME_LEN
 
     @staticmethod
