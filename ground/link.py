@@ -92,6 +92,7 @@ class MavlinkLink:
         events = getattr(autopilot, "events", None)
         self._last_event = events[-1] if events else None
         self._statustext: list[tuple[str, int]] = []
+        self._statustext_id = 0
         self._handlers = {
             "HEARTBEAT": self._on_heartbeat,
             "COMMAND_LONG": self.commands.handle,
@@ -196,11 +197,12 @@ class MavlinkLink:
 
     def _send_telemetry(self, now_s: float) -> None:
         status = self.autopilot.status
-        texts, self._statustext = self._statustext, []
+        texts = [msg for text, severity in self._statustext
+                 for msg in self._statustext_chunks(text, severity)]
+        self._statustext = []
         for channel in self.channels:
-            for text, severity in texts:
-                channel.send(mav.MAVLink_statustext_message(
-                    severity, text[:STATUSTEXT_LEN].encode("utf-8", "replace")))
+            for msg in texts:
+                channel.send(msg)
             due = self._streams[channel].due(now_s)
             if not due:
                 continue
@@ -208,6 +210,16 @@ class MavlinkLink:
             for msg_id in due:
                 for msg in telemetry.BUILDERS[msg_id](status, ctx):
                     channel.send(msg)
+
+    def _statustext_chunks(self, text: str, severity: int) -> list:
+        """STATUSTEXT messages; a long text goes in 50-byte chunks sharing one id."""
+        data = text.encode("utf-8", "replace")
+        if len(data) <= STATUSTEXT_LEN:
+            return [mav.MAVLink_statustext_message(severity, data)]
+        self._statustext_id = self._statustext_id % 65535 + 1
+        return [mav.MAVLink_statustext_message(severity, data[i:i + STATUSTEXT_LEN],
+                                               self._statustext_id, n)
+                for n, i in enumerate(range(0, len(data), STATUSTEXT_LEN))]
 
     def _forward_events(self) -> None:
         """New autopilot events (a bounded deque: newest last) as STATUSTEXT."""

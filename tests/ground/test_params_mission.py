@@ -82,7 +82,9 @@ def test_invalid_item_fails_upload_and_keeps_old_mission(rig):
     ack = upload(rig, [item(0), item(1, lat_deg=123.0), item(2)])
     assert ack.type == mav.MAV_MISSION_INVALID_PARAM5_X
     assert rig.link.mission.items == old
-    assert rig.wait_for("STATUSTEXT", lambda m: "old mission kept" in m.text)
+    first = rig.wait_for("STATUSTEXT", lambda m: m.id != 0 and m.chunk_seq == 0)
+    rest = rig.wait_for("STATUSTEXT", lambda m: m.id == first.id and m.chunk_seq == 1)
+    assert "old mission kept" in first.text + rest.text     # chunked: longer than 50 bytes
 
 
 def test_upload_retries_then_times_out_keeping_old_mission(rig):
