@@ -12,6 +12,7 @@ import sys
 import time
 
 from apps.stack import Stack, build_stack
+from ground import link as ground_link
 from autopilot.config import AutopilotConfig, SerialPort, load_config
 from autopilot.errors import ConfigError
 from hal.interfaces import HalBundle
@@ -59,8 +60,10 @@ def build_vehicle_stack(config: AutopilotConfig) -> Stack:
     """The vehicle stack: serial HAL on the monotonic clock, stall guard thread on."""
     if config.sensors.sitl:
         raise ConfigError(f'{config.path}: sensors = "sitl": use usv-sitl for the simulator')
-    return build_stack(config, build_vehicle_hal(config), cost_timer=time.perf_counter,
-                       stall_guard=True)
+    stack = build_stack(config, build_vehicle_hal(config), cost_timer=time.perf_counter,
+                        stall_guard=True)
+    ground_link.attach(stack)          # the [mavlink] endpoints
+    return stack
 
 
 def run_stack(stack: Stack) -> None:

@@ -15,6 +15,7 @@ import time
 from typing import Sequence
 
 from apps.stack import Stack, build_stack
+from ground import link as ground_link
 from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, load_config
 from autopilot.errors import ConfigError
 from autopilot.status import Mode
@@ -92,6 +93,10 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--mode", choices=[m.name.lower() for m in Mode], help="mode after arming")
     parser.add_argument("--speed", type=float, metavar="M_S", help="speed setpoint")
     parser.add_argument("--heading", type=float, metavar="DEG", help="heading setpoint")
+    parser.add_argument("--mavlink", action="append", metavar="ENDPOINT",
+                        help="MAVLink endpoint (repeatable; default udpout:127.0.0.1:14550 and "
+                             "udpout:127.0.0.1:14540), e.g. udpin:0.0.0.0:14551")
+    parser.add_argument("--no-mavlink", action="store_true", help="no MAVLink link")
     parser.add_argument("--status-every", type=float, default=5.0, metavar="S",
                         help="print a status line every S simulated seconds (0: never)")
     return parser
@@ -164,6 +169,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, ValueError) as exc:
         print(f"usv-sitl: {exc}", file=sys.stderr)
         return 2
+    if not args.no_mavlink:
+        try:
+            ground_link.attach(stack, args.mavlink or list(ground_link.DEFAULT_ENDPOINTS))
+        except (ConfigError, ValueError) as exc:
+            stack.close()
+            print(f"usv-sitl: {exc}", file=sys.stderr)
+            return 2
     operator = Operator(stack, args)
     stack.add_task(10.0, operator.step, "operator")
     if args.status_every > 0:

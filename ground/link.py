@@ -370,3 +370,12 @@ def link_from_config(autopilot, config, *, clock, params=None, endpoints=None,
     chosen = config.endpoints if endpoints is None else endpoints
     return MavlinkLink(autopilot, chosen, clock=clock, params=params, options=options,
                        wall_time_s=wall_time_s)
+
+
+def attach(stack, endpoints=None) -> MavlinkLink:
+    """Run a link in ``stack``'s loop (``apps.stack.Stack``), every tick, closed with it."""
+    link = link_from_config(stack.autopilot, stack.config.mavlink, clock=stack.hal.clock,
+                            params=stack.params, endpoints=endpoints)
+    stack.add_task(stack.loop.rate_hz, link.update, "mavlink")
+    stack.on_close(link.close)
+    return link
