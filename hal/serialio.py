@@ -110,7 +110,10 @@ class FrameReader(abc.ABC):
             try:
                 length = self.frame_length(buf, start)
                 if length is None or len(buf) - start < length:
-                    break
+                    later = self._complete_frame_after(buf, start, length)
+                    if later is None:
+                        break
+                    raise bad_frame(FrameError, "frame cut short by the next frame", later - start)
                 frame = bytes(buf[start:start + length])
                 message = self.parse(frame)
             except FrameError as err:
@@ -132,6 +135,23 @@ class FrameReader(abc.ABC):
             del buf[:dropped]
             self._bad_until = max(0, self._bad_until - dropped)
         return out
+
+    def _complete_frame_after(self, buf: bytearray, start: int, length: int | None) -> int | None:
+        """Start of a complete good frame inside an incomplete candidate, if any: frames
+        do not overlap, so such a frame proves the candidate truncated (this keeps a
+        corrupt length field from holding good frames back until more bytes arrive)."""
+        limit = len(buf) if length is None else min(len(buf), start + length)
+        j = buf.find(self.SYNC, start + 1, limit)
+        while j >= 0:
+            try:
+                n = self.frame_length(buf, j)
+                if n is not None and len(buf) - j >= n:
+                    self.parse(bytes(buf[j:j + n]))
+                    return j
+            except FrameError:
+                pass
+            j = buf.find(self.SYNC, j + 1, limit)
+        return None
 
 
 def bad_frame(error_class: type[FrameError], reason: str, extent: int = 1) -> FrameError:
