@@ -22,7 +22,7 @@ from autopilot.control.base import ControlInput, Controller
 from autopilot.errors import ConfigError
 from autopilot.estimation import EkfParams, NavigationEkf
 from autopilot.logs import ControlLog, Event
-from autopilot.modes import TestManoeuvre, clip, dead_zone, mix_differential
+from autopilot.modes import OpenLoopManoeuvre, clip, dead_zone, mix_differential
 from autopilot.params import ParamRegistry, default_registry
 from autopilot.status import Estimate, Mode, SensorHealth, VehicleStatus
 from hal.geodesy import LocalFrame
@@ -91,7 +91,7 @@ class Autopilot:
         self.psi_d_rad = 0.0
         self._pending_speed: float | None = None
         self._pending_heading: float | None = None
-        self._test: TestManoeuvre | None = None
+        self._test: OpenLoopManoeuvre | None = None
         self._gcs_sticks = (0.0, 0.0, -math.inf)     # throttle, steering, t_s
         self._rc_frame: RcFrame | None = None        # latest valid frame
         self._rc_switch: Mode | None = None
@@ -156,7 +156,7 @@ class Autopilot:
             self.controller.reset()
         if mode == Mode.TEST:
             p = self.params
-            self._test = TestManoeuvre(p.get_int("TEST_TYPE"), p.get("TEST_THR"),
+            self._test = OpenLoopManoeuvre(p.get_int("TEST_TYPE"), p.get("TEST_THR"),
                                        p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now)
         if mode != self.mode:
             self._event("mode", f"{self.mode.name} -> {mode.name} ({reason})", now)

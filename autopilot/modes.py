@@ -42,7 +42,7 @@ def mix_differential(throttle: float, steering: float, max_cmd: float = 1.0) -> 
 
 
 @dataclass(frozen=True, slots=True)
-class TestManoeuvre:
+class OpenLoopManoeuvre:
     """Open-loop manoeuvre started at ``t0_s``; ``command(t)`` is None once it has finished."""
 
     kind: int             # TEST_ACCELERATION | TEST_ZIGZAG
