@@ -171,6 +171,7 @@ class NavigationEkf:
         self.last_innovation: Innovation | None = None
         self.innovations: dict[str, Innovation] = {}
         self.t_s: float | None = None
+        self._imu: ImuSample | None = None      # latest good IMU sample
         self._last_imu_t_s = -math.inf
         self._last_gps_t_s = -math.inf
         self._last_compass_t_s = -math.inf
@@ -243,24 +244,32 @@ class NavigationEkf:
 
     # ------------------------------------------------------------------ prediction
     def predict(self, t_s: float, imu: ImuSample | None) -> None:
-        """Propagate the state to ``t_s`` with the latest IMU sample (None: stale IMU)."""
+        """Propagate the state to ``t_s`` with the latest IMU sample.
+
+        ``imu`` None means no new sample this tick: the last one holds while it is younger
+        than ``imu_timeout_s``; after that the IMU is stale, u, v and r are held constant and
+        the covariance grows (white-acceleration model).  Intervals longer than
+        ``max_step_s`` are split into sub-steps.  Bad input never raises: a non-finite time
+        or IMU value, or a time before the filter's (a non-monotonic caller), is counted in
+        ``counters`` and ignored.
+        """
+        if imu is not None:
+            if not _imu_finite(imu):
+                self._bad_input(f"IMU sample at t={imu.t_s} has a non-finite value")
+            elif imu.t_s >= self._last_imu_t_s:
+                self._imu, self._last_imu_t_s = imu, imu.t_s
         if not math.isfinite(t_s):
-            raise ValueError(f"predict: t_s={t_s!r} is not finite")
+            self._bad_input(f"predict: t_s={t_s!r} is not finite")
+            return
         if self.t_s is None:
             self.t_s = t_s
         dt_s = t_s - self.t_s
         if dt_s < 0.0:
-            raise ValueError(f"predict: t_s={t_s} is before the filter time {self.t_s} (clock not monotonic)")
-        imu_input = None
-        if imu is not None:
-            if _imu_finite(imu):
-                if t_s - imu.t_s <= self.params.imu_timeout_s:
-                    imu_input = imu
-                    self._last_imu_t_s = max(self._last_imu_t_s, imu.t_s)
-            else:
-                self._bad_input(f"IMU sample at t={imu.t_s} has a non-finite value")
+            self._bad_input(f"predict: t_s={t_s} is before the filter time {self.t_s} (clock not monotonic)")
+            return
         if dt_s == 0.0:
             return
+        imu_input = self._imu if t_s - self._last_imu_t_s <= self.params.imu_timeout_s else None
         steps = max(1, math.ceil(dt_s / self.params.max_step_s - 1e-9))
         h_s = dt_s / steps
         for _ in range(steps):

@@ -22,7 +22,7 @@ class EkfParams:
 
     # --- process noise: IMU-driven propagation (one IMU sample per predict step)
     accel_noise_m_s2: float = 0.05          # std of one accelerometer sample (+ vibration, model error)
-    gyro_noise_rad_s: float = math.radians(0.05)   # std of one gyro sample
+    gyro_noise_rad_s: float = math.radians(0.1)    # std of one gyro sample
     gyro_bias_walk_rad_s_rt_s: float = math.radians(0.002)  # gyro bias random walk, rad/s per sqrt(s)
     accel_bias_walk_m_s2_rt_s: float = 0.001        # accelerometer bias random walk, m/s^2 per sqrt(s)
     pos_walk_m_rt_s: float = 0.05           # unmodelled position motion (lever arm, current), m per sqrt(s)
@@ -32,7 +32,7 @@ class EkfParams:
     # --- measurement noise
     gps_pos_sigma_floor_m: float = 1.0      # position sigma used = max(fix.hacc_m, this floor)
     gps_vel_sigma_m_s: float = 0.05         # per-axis std of GPS north/east velocity
-    compass_sigma_rad: float = math.radians(0.2)   # compass noise incl. 0.1 deg quantisation
+    compass_sigma_rad: float = math.radians(0.25)  # compass noise incl. 0.1 deg quantisation
     # --- gating (chi-square thresholds on the Mahalanobis distance squared)
     gps_pos_gate_chi2: float = CHI2_999_2DOF
     gps_vel_gate_chi2: float = CHI2_999_2DOF

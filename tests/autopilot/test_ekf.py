@@ -268,6 +268,17 @@ def test_stale_prediction_grows_covariance_more_than_imu_prediction(frame):
     assert not ekf_stale.imu_ok and ekf_imu.imu_ok
 
 
+def test_latest_imu_sample_holds_until_the_imu_timeout(frame):
+    ekf = NavigationEkf(frame, EkfParams(imu_timeout_s=0.1))
+    ekf.predict(0.0, ImuSample(0.0, 0, 0, 0, 0, 0, 0.1, 0.5, 0, -G_M_S2))
+    for k in range(1, 6):                             # ticks without a new sample
+        ekf.predict(k * 0.02, None)
+    assert ekf.counters.stale_predicts == 0 and ekf.imu_ok
+    assert ekf.x[U] == pytest.approx(0.05, rel=1e-6)  # still accelerating at 0.5 m/s^2
+    ekf.predict(0.2, None)
+    assert ekf.counters.stale_predicts == 1 and not ekf.imu_ok
+
+
 def test_compass_initialises_heading_and_gate_rejects_outlier(frame):
     ekf = NavigationEkf(frame, EkfParams())
     ekf.predict(0.0, None)
@@ -320,8 +331,9 @@ def test_bad_measurements_are_counted_and_ignored(frame):
     assert ekf.counters.bad_inputs == 4 and ekf.counters.gps_no_fix == 1
     assert "non-finite" in ekf.counters.last_error
     assert np.all(np.isfinite(ekf.x)) and ekf.x[PSI] == before[PSI]
-    with pytest.raises(ValueError, match="clock not monotonic"):
-        ekf.predict(0.01, None)
+    ekf.predict(0.01, None)                          # time going backwards: ignored, counted
+    assert ekf.t_s == 0.02 and ekf.counters.bad_inputs == 5
+    assert "clock not monotonic" in ekf.counters.last_error
 
 
 def test_long_predict_interval_is_split_into_sub_steps(frame):
