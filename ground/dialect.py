@@ -12,5 +12,7 @@ SYSTEM_ID = 1          # the vehicle
 COMPONENT_ID = 1       # MAV_COMP_ID_AUTOPILOT1
 GCS_SYSTEM_ID = 255    # usv-gcs, as MAVProxy
 GCS_COMPONENT_ID = 190  # MAV_COMP_ID_MISSIONPLANNER
+STATUSTEXT_LEN = 50    # bytes of text in one STATUSTEXT
 
-__all__ = ["mavlink2", "SYSTEM_ID", "COMPONENT_ID", "GCS_SYSTEM_ID", "GCS_COMPONENT_ID"]
+__all__ = ["mavlink2", "SYSTEM_ID", "COMPONENT_ID", "GCS_SYSTEM_ID", "GCS_COMPONENT_ID",
+           "STATUSTEXT_LEN"]

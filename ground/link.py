@@ -26,14 +26,13 @@ from autopilot.status import Mode
 
 from . import signing, telemetry
 from .commands import CommandServer, autopilot_version
-from .dialect import COMPONENT_ID, SYSTEM_ID, mavlink2 as mav
+from .dialect import COMPONENT_ID, STATUSTEXT_LEN, SYSTEM_ID, mavlink2 as mav
 from .mission import MissionServer
 from .params_proto import ParamServer
 from .tlog import TlogWriter
 from .transport import Channel, parse_endpoint, wall_clock_s
 
 DEFAULT_ENDPOINTS = ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540")
-STATUSTEXT_LEN = 50
 MAX_EVENTS_PER_UPDATE = 10       # events forwarded as STATUSTEXT per update, newest kept
 FTP_NAK = 129
 FTP_ERR_UNKNOWN_COMMAND = 7      # MAVLink FTP error codes

@@ -22,6 +22,8 @@ INT16_MAX = 32767
 EKF_POS_SIGMA_REF_M = 5.0            # EKF_STATUS_REPORT "variance" = sigma / reference:
 EKF_PSI_SIGMA_REF_RAD = math.radians(10.0)  # < 0.5 good, > 1 bad, as ArduPilot's ratios
 NAMED_VALUE_LEN = 10                 # NAMED_VALUE_FLOAT.name is char[10]
+SETPOINT_SPEED = "SP_SPEED"          # NAMED_VALUE_FLOAT of the speed setpoint, m/s
+SETPOINT_HEADING = "SP_HDG"          # ... and of the heading setpoint, degrees
 
 SENSOR_BITS = {                      # SYS_STATUS bit -> SensorHealth field
     mav.MAV_SYS_STATUS_SENSOR_3D_GYRO: "imu",
@@ -187,10 +189,14 @@ def battery_status(status: VehicleStatus, ctx: TelemetryContext):
 
 
 def named_value_float(status: VehicleStatus, ctx: TelemetryContext):
-    """Adaptive estimates and controller errors; names cut to MAVLink's 10 characters."""
+    """The setpoints (SP_SPEED m/s, SP_HDG deg), then the controller's diagnostics (adaptive
+    estimates, errors), names cut to MAVLink's 10 characters."""
+    values = [(SETPOINT_SPEED, status.u_d_m_s),
+              (SETPOINT_HEADING, math.degrees(wrap_2pi(status.psi_d_rad)))]
+    values += sorted(status.diagnostics.items())
     return [mav.MAVLink_named_value_float_message(
         ctx.time_boot_ms, name[:NAMED_VALUE_LEN].encode("ascii", "replace"), float(value))
-        for name, value in sorted(status.diagnostics.items()) if math.isfinite(value)]
+        for name, value in values if math.isfinite(value)]
 
 
 def current_mode(status: VehicleStatus, ctx: TelemetryContext):

@@ -193,6 +193,7 @@ class Channel:
 
     def send(self, msg) -> None:
         packet = msg.pack(self.mav)
+        self.mav.seq = (self.mav.seq + 1) % 256      # as MAVLink.send does after pack
         if self._packet_hook is not None:
             self._packet_hook(packet)
         if not self.transport.write(packet):

@@ -1,0 +1,377 @@
+"""``usv-gcs``: a small operator ground station on pymavlink.
+
+Connection (``--connect``, default ``udpin:0.0.0.0:14550``, where ``usv-sitl`` sends):
+any endpoint of ``ground.transport`` (``udpin:HOST:PORT``, ``udpout:HOST:PORT``,
+``serial:/dev/ttyUSB0:57600``).  ``--signing-key FILE`` signs with the vehicle's key.
+
+Commands (``--cmd "mode AUTO; speed 1.0; heading 150"`` runs them and exits; without
+``--cmd`` they are read line by line from the console):
+
+    status                       one status line (mode, armed, speed, heading, setpoints,
+                                 failsafes, link quality)
+    watch [S]                    status lines every second for S seconds (default 10)
+    arm [force] | disarm [force]
+    mode MANUAL|HOLD|AUTO|GUIDED|TEST
+    speed M_S                    speed setpoint (DO_CHANGE_SPEED)
+    heading DEG                  heading setpoint, true (CONDITION_YAW, absolute)
+    param get NAME | param set NAME VALUE | param show [PREFIX]
+    param save FILE | param load FILE      (.parm, as MAVProxy: "NAME VALUE" lines)
+    drive                        keyboard manual drive (MANUAL_CONTROL at 10 Hz):
+                                 w/s throttle +/-, a/d steering -/+, space centre, q quit
+    wait S                       keep the link alive for S seconds
+Exit status: 0 when every command succeeded, 1 otherwise, 2 for bad usage / no vehicle.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import select
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from autopilot.params import parse_parm_value
+
+from . import modes, signing, telemetry
+from .dialect import GCS_COMPONENT_ID, GCS_SYSTEM_ID, STATUSTEXT_LEN, mavlink2 as mav
+from .transport import Channel, parse_endpoint
+
+DEFAULT_CONNECT = "udpin:0.0.0.0:14550"
+COMMAND_TRIES = 3
+COMMAND_TIMEOUT_S = 1.0
+PARAM_TIMEOUT_S = 2.0
+DRIVE_RATE_HZ = 10.0
+DRIVE_STEP = 0.1
+
+
+class GcsError(Exception):
+    """A command the vehicle refused or did not answer; the message says which."""
+
+
+class GroundStation:
+    """Link to one vehicle: tracks its state and sends commands with retries."""
+
+    def __init__(self, connect: str, key: bytes | None = None, out=sys.stdout):
+        self.channel = Channel(parse_endpoint(connect), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
+        if key is not None:
+            signing.enable(self.channel.mav, key, 0, time.time())
+        self.out = out
+        self.target = (1, 1)
+        self.last: dict[str, object] = {}          # newest message of each type
+        self.values: dict[str, float] = {}         # NAMED_VALUE_FLOAT
+        self.params: dict[str, float] = {}
+        self.param_count = 0
+        self.lost_packets = 0
+        self.packets = 0
+        self._seq: int | None = None
+        self._next_heartbeat_s = 0.0
+        self._chunks: dict[int, list[str]] = {}    # STATUSTEXT id -> texts so far
+
+    # ------------------------------------------------------------------ link
+    def pump(self, duration_s: float = 0.0) -> list:
+        """Receive for ``duration_s`` (at least one read); our heartbeat at 1 Hz."""
+        got = []
+        deadline = time.monotonic() + duration_s
+        while True:
+            now = time.monotonic()
+            if now >= self._next_heartbeat_s:
+                self._next_heartbeat_s = now + 1.0
+                self.channel.send(mav.MAVLink_heartbeat_message(
+                    mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE, 3))
+            for msg in self.channel.receive():
+                self._track(msg)
+                got.append(msg)
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return got
+            sock = getattr(self.channel.transport, "_sock", None)
+            if sock is not None:
+                select.select([sock], [], [], min(remaining, 0.05))
+            else:
+                time.sleep(min(remaining, 0.01))
+
+    def _track(self, msg) -> None:
+        kind = msg.get_type()
+        if kind == "HEARTBEAT" and msg.type == mav.MAV_TYPE_GCS:
+            return
+        if msg.get_srcComponent() == self.target[1] and msg.get_srcSystem() == self.target[0]:
+            seq = msg.get_seq()
+            if self._seq is not None:
+                self.lost_packets += (seq - self._seq - 1) % 256
+            self._seq = seq
+            self.packets += 1
+        if kind == "HEARTBEAT":
+            self.target = (msg.get_srcSystem(), msg.get_srcComponent())
+        elif kind == "NAMED_VALUE_FLOAT":
+            self.values[msg.name] = msg.value
+        elif kind == "PARAM_VALUE":
+            self.params[msg.param_id] = msg.param_value
+            self.param_count = msg.param_count
+        elif kind == "STATUSTEXT":
+            self._statustext(msg)
+        self.last[kind] = msg
+
+    def _statustext(self, msg) -> None:
+        """Print a STATUSTEXT; chunks of one id are joined up to the short last chunk."""
+        if msg.id == 0:
+            print(f"vehicle: {msg.text}", file=self.out, flush=True)
+            return
+        self._chunks.setdefault(msg.id, []).append(msg.text)
+        if len(msg.text) < STATUSTEXT_LEN:
+            print(f"vehicle: {''.join(self._chunks.pop(msg.id))}", file=self.out, flush=True)
+
+    def wait_for(self, kind: str, pred=lambda m: True, timeout_s: float = 2.0):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for msg in self.pump(0.05):
+                if msg.get_type() == kind and pred(msg):
+                    return msg
+        return None
+
+    def wait_vehicle(self, timeout_s: float) -> bool:
+        return self.wait_for("HEARTBEAT", lambda m: m.type != mav.MAV_TYPE_GCS, timeout_s) \
+            is not None
+
+    def close(self) -> None:
+        self.channel.close()
+
+    # ------------------------------------------------------------------ commands
+    def command(self, command: int, *params: float) -> None:
+        """COMMAND_LONG with retries; GcsError unless ACCEPTED."""
+        p = list(params) + [0.0] * (7 - len(params))
+        for confirmation in range(COMMAND_TRIES):
+            self.channel.send(mav.MAVLink_command_long_message(
+                *self.target, command, confirmation, *p))
+            ack = self.wait_for("COMMAND_ACK", lambda m: m.command == command, COMMAND_TIMEOUT_S)
+            if ack is None:
+                continue
+            if ack.result != mav.MAV_RESULT_ACCEPTED:
+                result = mav.enums["MAV_RESULT"][ack.result].name.removeprefix("MAV_RESULT_")
+                raise GcsError(f"{mav.enums['MAV_CMD'][command].name}: {result}")
+            return
+        raise GcsError(f"{mav.enums['MAV_CMD'][command].name}: no answer")
+
+    def arm(self, arm: bool, force: bool = False) -> None:
+        self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if arm else 0.0,
+                     21196.0 if force else 0.0)
+
+    def set_mode(self, name: str) -> None:
+        mode = modes.mode_from_name(name)
+        self.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, int(mode))
+
+    def set_speed(self, speed_m_s: float) -> None:
+        self.command(mav.MAV_CMD_DO_CHANGE_SPEED, 1.0, speed_m_s, -1.0)
+
+    def set_heading(self, heading_deg: float) -> None:
+        self.command(mav.MAV_CMD_CONDITION_YAW, heading_deg % 360.0, 0.0, 0.0, 0.0)
+
+    def manual(self, throttle: float, steering: float) -> None:
+        self.channel.send(mav.MAVLink_manual_control_message(
+            self.target[0], int(throttle * 1000), 0, 500, int(steering * 1000), 0))
+
+    # ------------------------------------------------------------------ parameters
+    def param_get(self, name: str) -> float:
+        self.channel.send(mav.MAVLink_param_request_read_message(*self.target, name.encode(), -1))
+        reply = self.wait_for("PARAM_VALUE", lambda m: m.param_id == name, PARAM_TIMEOUT_S)
+        if reply is None:
+            raise GcsError(f"param {name}: no answer (unknown parameter?)")
+        return reply.param_value
+
+    def param_set(self, name: str, value: float) -> float:
+        """Set and return the value the vehicle reports (GcsError if it kept the old one)."""
+        self.channel.send(mav.MAVLink_param_set_message(
+            *self.target, name.encode(), value, mav.MAV_PARAM_TYPE_REAL32))
+        reply = self.wait_for("PARAM_VALUE", lambda m: m.param_id == name, PARAM_TIMEOUT_S)
+        if reply is None:
+            raise GcsError(f"param {name}: no answer (unknown parameter?)")
+        if not math.isclose(reply.param_value, value, rel_tol=1e-6, abs_tol=1e-6):
+            raise GcsError(f"param {name}: refused, still {reply.param_value:g}")
+        return reply.param_value
+
+    def param_fetch(self) -> dict[str, float]:
+        """Every parameter (the list request, then single reads of any missing)."""
+        self.params.clear()
+        self.param_count = 0
+        self.channel.send(mav.MAVLink_param_request_list_message(*self.target))
+        deadline = time.monotonic() + 2 * PARAM_TIMEOUT_S
+        while time.monotonic() < deadline and (not self.param_count
+                                               or len(self.params) < self.param_count):
+            self.pump(0.05)
+        if not self.param_count:
+            raise GcsError("param fetch: no answer")
+        for index in range(self.param_count):
+            if len(self.params) >= self.param_count:
+                break
+            self.channel.send(mav.MAVLink_param_request_read_message(*self.target, b"", index))
+            self.pump(0.1)
+        if len(self.params) < self.param_count:
+            raise GcsError(f"param fetch: {len(self.params)} of {self.param_count} received")
+        return dict(self.params)
+
+    def param_save(self, path: str) -> int:
+        values = self.param_fetch()
+        lines = [f"{name:<16} {value:.7g}\n" for name, value in sorted(values.items())]
+        Path(path).write_text("".join(lines))
+        return len(lines)
+
+    def param_load(self, path: str) -> int:
+        count = 0
+        for number, line in enumerate(Path(path).read_text().splitlines(), 1):
+            text = line.split("#", 1)[0].replace(",", " ").split()
+            if not text:
+                continue
+            if len(text) != 2:
+                raise GcsError(f"{path}:{number}: expected NAME VALUE")
+            self.param_set(text[0], parse_parm_value(text[1]))
+            count += 1
+        return count
+
+    # ------------------------------------------------------------------ display
+    def status_line(self) -> str:
+        hb, hud, sys_status = (self.last.get(k) for k in ("HEARTBEAT", "VFR_HUD", "SYS_STATUS"))
+        if hb is None:
+            return "no vehicle"
+        armed = "ARMED" if hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED else "disarmed"
+        text = f"{modes.mode_name(hb.custom_mode):6} {armed:8}"
+        if hud is not None:
+            text += f" speed {hud.groundspeed:4.2f} m/s heading {hud.heading:3d} deg"
+        sp_speed = self.values.get(telemetry.SETPOINT_SPEED)
+        sp_heading = self.values.get(telemetry.SETPOINT_HEADING)
+        if sp_speed is not None and sp_heading is not None:
+            text += f" | setpoint {sp_speed:4.2f} m/s {sp_heading:5.1f} deg"
+        if hb.system_status == mav.MAV_STATE_CRITICAL:
+            text += " | FAILSAFE"
+        if sys_status is not None:
+            unhealthy = [name for bit, name in telemetry.SENSOR_BITS.items()
+                         if not sys_status.onboard_control_sensors_health & bit]
+            if unhealthy:
+                text += " unhealthy: " + ",".join(sorted(set(unhealthy)))
+        total = self.packets + self.lost_packets
+        if total:
+            text += f" | link {100.0 * self.packets / total:5.1f}%"
+        return text
+
+    def drive(self, stdin=sys.stdin) -> None:
+        """Keyboard manual drive on a terminal (raw keys), MANUAL_CONTROL at 10 Hz."""
+        import termios
+        import tty
+        fd = stdin.fileno()
+        saved = termios.tcgetattr(fd)
+        throttle = steering = 0.0
+        print("drive: w/s throttle, a/d steering, space centre, q quit", file=self.out)
+        try:
+            tty.setcbreak(fd)
+            while True:
+                ready, _, _ = select.select([stdin], [], [], 1.0 / DRIVE_RATE_HZ)
+                key = stdin.read(1) if ready else ""
+                if key == "q":
+                    break
+                throttle += {"w": DRIVE_STEP, "s": -DRIVE_STEP}.get(key, 0.0)
+                steering += {"d": DRIVE_STEP, "a": -DRIVE_STEP}.get(key, 0.0)
+                if key == " ":
+                    throttle = steering = 0.0
+                throttle, steering = (max(-1.0, min(1.0, v)) for v in (throttle, steering))
+                self.manual(throttle, steering)
+                self.pump(0.0)
+                print(f"\rthrottle {throttle:+.1f} steering {steering:+.1f} | "
+                      f"{self.status_line()}   ", end="", file=self.out, flush=True)
+        finally:
+            termios.tcsetattr(fd, termios.TCSADRAIN, saved)
+            self.manual(0.0, 0.0)
+            print(file=self.out)
+
+
+def run_command(gcs: GroundStation, line: str) -> None:
+    """Execute one command line; GcsError / ValueError say what went wrong."""
+    words = shlex.split(line)
+    if not words:
+        return
+    verb, args = words[0].lower(), words[1:]
+    force = args == ["force"]
+    if verb == "status":
+        gcs.pump(0.2)
+        print(gcs.status_line(), file=gcs.out, flush=True)
+    elif verb == "watch":
+        for _ in range(int(float(args[0])) if args else 10):
+            gcs.pump(1.0)
+            print(gcs.status_line(), file=gcs.out, flush=True)
+    elif verb in ("arm", "disarm") and (not args or force):
+        gcs.arm(verb == "arm", force)
+    elif verb == "mode" and len(args) == 1:
+        gcs.set_mode(args[0])
+    elif verb == "speed" and len(args) == 1:
+        gcs.set_speed(float(args[0]))
+    elif verb == "heading" and len(args) == 1:
+        gcs.set_heading(float(args[0]))
+    elif verb == "wait" and len(args) == 1:
+        gcs.pump(float(args[0]))
+    elif verb == "drive" and not args:
+        gcs.drive()
+    elif verb == "param" and args:
+        run_param(gcs, args)
+    else:
+        raise ValueError(f"unknown command {line.strip()!r} (see usv-gcs --help)")
+
+
+def run_param(gcs: GroundStation, args: list[str]) -> None:
+    action, rest = args[0], args[1:]
+    if action == "get" and len(rest) == 1:
+        print(f"{rest[0]} = {gcs.param_get(rest[0]):g}", file=gcs.out, flush=True)
+    elif action == "set" and len(rest) == 2:
+        print(f"{rest[0]} = {gcs.param_set(rest[0], float(rest[1])):g}", file=gcs.out, flush=True)
+    elif action == "show" and len(rest) <= 1:
+        for name, value in sorted(gcs.param_fetch().items()):
+            if not rest or name.startswith(rest[0].upper()):
+                print(f"{name:<16} {value:g}", file=gcs.out)
+    elif action == "save" and len(rest) == 1:
+        print(f"saved {gcs.param_save(rest[0])} parameters to {rest[0]}", file=gcs.out)
+    elif action == "load" and len(rest) == 1:
+        print(f"loaded {gcs.param_load(rest[0])} parameters from {rest[0]}", file=gcs.out)
+    else:
+        raise ValueError(f"param {' '.join(args)!r}: use get/set/show/save/load")
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="usv-gcs", description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__.split("\n\n", 1)[1])
+    parser.add_argument("--connect", default=DEFAULT_CONNECT, metavar="ENDPOINT",
+                        help=f"MAVLink endpoint (default {DEFAULT_CONNECT})")
+    parser.add_argument("--cmd", metavar="COMMANDS", help='commands separated by ";", then exit')
+    parser.add_argument("--signing-key", metavar="FILE", help="sign with this key file")
+    parser.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                        help="wait this long for the vehicle's heartbeat (default 10)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        key = signing.load_key(args.signing_key) if args.signing_key else None
+        gcs = GroundStation(args.connect, key)
+    except ValueError as exc:          # ConfigError: bad endpoint or key file
+        print(f"usv-gcs: {exc}", file=sys.stderr)
+        return 2
+    try:
+        if not gcs.wait_vehicle(args.timeout):
+            print(f"usv-gcs: no vehicle heartbeat on {args.connect} within {args.timeout:g} s",
+                  file=sys.stderr)
+            return 2
+        lines = args.cmd.split(";") if args.cmd is not None else sys.stdin
+        failed = False
+        for line in lines:
+            try:
+                run_command(gcs, line)
+            except (GcsError, ValueError, OSError) as exc:
+                print(f"usv-gcs: {exc}", file=sys.stderr, flush=True)
+                failed = True
+        return 1 if failed else 0
+    except KeyboardInterrupt:
+        return 1
+    finally:
+        gcs.close()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
