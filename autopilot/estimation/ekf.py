@@ -94,6 +94,17 @@ def gps_velocity(psi: float, u: float, v: float) -> tuple[float, float]:
     return u * c - v * s, u * s + v * c
 
 
+def _kinematics_jacobian(F: np.ndarray, dt_s: float, psi: float, u: float, v: float) -> None:
+    """Rows north, east of the Jacobian of one Euler step of eq. (6) w.r.t. psi, u, v."""
+    c, s = math.cos(psi), math.sin(psi)
+    F[N, PSI] = -dt_s * (u * s + v * c)
+    F[N, U] = dt_s * c
+    F[N, V] = -dt_s * s
+    F[E, PSI] = dt_s * (u * c - v * s)
+    F[E, U] = dt_s * s
+    F[E, V] = dt_s * c
+
+
 def _given(_x: np.ndarray, value: np.ndarray) -> np.ndarray:
     """HJacobian / Hx callback handing filterpy a value computed beforehand with scalar math."""
     return value
@@ -285,14 +296,8 @@ class NavigationEkf:
         a_x, a_y = kinematic_acceleration(imu)
         r_m = imu.gyro_z_rad_s - bg
         self._x_next[:, 0] = propagate_with_imu(xs, dt, r_m, a_x - bax, a_y - bay)
-        c, s = math.cos(psi), math.sin(psi)
         F = self._F_imu
-        F[N, PSI] = -dt * (u * s + v * c)
-        F[N, U] = dt * c
-        F[N, V] = -dt * s
-        F[E, PSI] = dt * (u * c - v * s)
-        F[E, U] = dt * s
-        F[E, V] = dt * c
+        _kinematics_jacobian(F, dt, psi, u, v)
         F[PSI, BG] = -dt
         F[U, V] = dt * r_m
         F[U, BG] = -dt * v
@@ -310,14 +315,8 @@ class NavigationEkf:
         xs = self._kf.x[:, 0].tolist()
         _, _, psi, u, v, _, _, _, _ = xs
         self._x_next[:, 0] = propagate_constant_rates(xs, dt)
-        c, s = math.cos(psi), math.sin(psi)
         F = self._F_stale
-        F[N, PSI] = -dt * (u * s + v * c)
-        F[N, U] = dt * c
-        F[N, V] = -dt * s
-        F[E, PSI] = dt * (u * c - v * s)
-        F[E, U] = dt * s
-        F[E, V] = dt * c
+        _kinematics_jacobian(F, dt, psi, u, v)
         F[PSI, R] = dt
         if abs(dt - self._q_stale_dt_s) > Q_DT_TOLERANCE * dt:
             self._fill_q_stale(dt)

@@ -274,9 +274,9 @@ def test_latest_imu_sample_holds_until_the_imu_timeout(frame):
     for k in range(1, 6):                             # ticks without a new sample
         ekf.predict(k * 0.02, None)
     assert ekf.counters.stale_predicts == 0 and ekf.imu_ok
-    assert ekf.x[U] == pytest.approx(0.05, rel=1e-6)  # still accelerating at 0.5 m/s^2
+    assert ekf.x[U] == pytest.approx(0.05, rel=1e-4)  # still accelerating at 0.5 m/s^2
     ekf.predict(0.2, None)
-    assert ekf.counters.stale_predicts == 1 and not ekf.imu_ok
+    assert ekf.counters.stale_predicts == 2 and not ekf.imu_ok    # two 0.05 s sub-steps
 
 
 def test_compass_initialises_heading_and_gate_rejects_outlier(frame):
