@@ -1,0 +1,58 @@
+"""Thrust allocation, eq. (16), and thrust -> motor command, eq. (1).
+
+    T_port = tau_x/2 + tau_z/B,   T_stbd = tau_x/2 - tau_z/B          (eq. 16)
+    n/n_max = T_jet / T_jet_max                                      (eq. 1, per jet)
+
+The jets are forward-only (no reversing buckets): a command is always in [0, 1].  Two
+ways to meet that limit:
+
+* ``allocate_clip`` -- the paper's: each jet command is clipped to [0, 1] on its own
+  (BS and ABS, together with their 0.5 / 0.05 scale factors).  Clipping one jet changes
+  the yaw moment as well as the surge force.
+* ``allocate_yaw_priority`` -- saturation-aware: the differential thrust (yaw moment) is
+  kept whenever the jets can produce it at all, and the common-mode thrust (surge force)
+  is moved into the feasible band instead.  If even the moment is out of reach, the
+  largest moment of the right sign is produced (one jet full, the other off).
+
+Both return ``(port, stbd, saturated)``; ``saturated`` is True when the request was
+changed to fit the limits.
+"""
+from __future__ import annotations
+
+
+def _split(tau_x_N: float, tau_z_Nm: float, B_m: float) -> tuple[float, float]:
+    """Eq. (16) written as common-mode and differential thrust per jet [N]."""
+    return 0.5 * tau_x_N, tau_z_Nm / B_m
+
+
+def allocate_clip(tau_x_N: float, tau_z_Nm: float, B_m: float,
+                  T_jet_max_N: float) -> tuple[float, float, bool]:
+    """Eq. (16) + eq. (1), each jet command clipped to [0, 1] (the paper's saturation)."""
+    common_N, diff_N = _split(tau_x_N, tau_z_Nm, B_m)
+    port = (common_N + diff_N) / T_jet_max_N
+    stbd = (common_N - diff_N) / T_jet_max_N
+    port_c = min(max(port, 0.0), 1.0)
+    stbd_c = min(max(stbd, 0.0), 1.0)
+    return port_c, stbd_c, (port_c != port or stbd_c != stbd)
+
+
+def allocate_yaw_priority(tau_x_N: float, tau_z_Nm: float, B_m: float,
+                          T_jet_max_N: float) -> tuple[float, float, bool]:
+    """Eq. (16) + eq. (1), keeping the yaw moment first and giving up surge force.
+
+    With common-mode thrust s = tau_x/2 and differential d = tau_z/B per jet, the jets
+    need 0 <= s - |d| and s + |d| <= T_jet_max.  |d| is limited to T_jet_max/2 (the largest
+    moment the pair can make, one jet full and one off); then s is moved into
+    [|d|, T_jet_max - |d|].
+    """
+    common_N, diff_N = _split(tau_x_N, tau_z_Nm, B_m)
+    half_N = 0.5 * T_jet_max_N
+    diff_c = min(max(diff_N, -half_N), half_N)
+    reach = abs(diff_c)
+    common_c = min(max(common_N, reach), T_jet_max_N - reach)
+    port = min(max((common_c + diff_c) / T_jet_max_N, 0.0), 1.0)   # guards rounding only
+    stbd = min(max((common_c - diff_c) / T_jet_max_N, 0.0), 1.0)
+    return port, stbd, (diff_c != diff_N or common_c != common_N)
+
+
+ALLOCATORS = {"clip": allocate_clip, "yaw-priority": allocate_yaw_priority}

@@ -1,0 +1,71 @@
+"""Helpers shared by every controller: heading-error wrapping and the input envelope.
+
+A controller must return finite commands in [0, 1] for any finite input (base.py).  The
+input envelope clamps each measured quantity to a generous physical range of the
+WAM-V USV14 (top speed 2.8 m/s, peak yaw rate 13 deg/s) before any law sees it, so
+absurd but finite values cannot overflow the arithmetic; a non-finite input gives the
+idle output (both jets off) instead of a number.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from autopilot.control.base import ControlInput, ControlOutput
+
+SPEED_LIMIT_M_S = 10.0        # |u|, |v| envelope
+YAW_RATE_LIMIT_RAD_S = 3.0    # |r| envelope (~170 deg/s)
+SPEED_SETPOINT_MAX_M_S = 4.0  # u_d is clamped to [0, this]: the jets cannot reverse
+DT_MAX_S = 0.5                # a longer gap is integrated as this (a stalled loop)
+
+
+def wrap_pi(angle_rad: float) -> float:
+    """Angle wrapped to [-pi, pi]."""
+    return math.remainder(angle_rad, 2.0 * math.pi)
+
+
+def heading_error_rad(psi_rad: float, psi_d_rad: float) -> float:
+    """e_psi = psi - psi_d wrapped to [-pi, pi] (the paper's sign, eqs. 22 and 25)."""
+    return wrap_pi(psi_rad - psi_d_rad)
+
+
+def clamp(value: float, low: float, high: float) -> float:
+    return low if value < low else high if value > high else value
+
+
+@dataclass(frozen=True, slots=True)
+class State:
+    """A ControlInput inside the envelope (angles wrapped, dt limited)."""
+
+    dt_s: float
+    u_m_s: float
+    v_m_s: float
+    r_rad_s: float
+    psi_rad: float
+    u_d_m_s: float
+    psi_d_rad: float
+    e_psi_rad: float
+
+
+def checked_state(x: ControlInput) -> State | None:
+    """The input clamped to the envelope, or None if any field is not finite."""
+    if not all(map(math.isfinite, (x.dt_s, x.u_m_s, x.v_m_s, x.r_rad_s, x.psi_rad,
+                                   x.u_d_m_s, x.psi_d_rad))):
+        return None
+    psi = wrap_pi(x.psi_rad)
+    psi_d = wrap_pi(x.psi_d_rad)
+    return State(
+        dt_s=clamp(x.dt_s, 0.0, DT_MAX_S),
+        u_m_s=clamp(x.u_m_s, -SPEED_LIMIT_M_S, SPEED_LIMIT_M_S),
+        v_m_s=clamp(x.v_m_s, -SPEED_LIMIT_M_S, SPEED_LIMIT_M_S),
+        r_rad_s=clamp(x.r_rad_s, -YAW_RATE_LIMIT_RAD_S, YAW_RATE_LIMIT_RAD_S),
+        psi_rad=psi,
+        u_d_m_s=clamp(x.u_d_m_s, 0.0, SPEED_SETPOINT_MAX_M_S),
+        psi_d_rad=psi_d,
+        e_psi_rad=wrap_pi(psi - psi_d),
+    )
+
+
+def idle_output() -> ControlOutput:
+    """Both jets off: the safe answer to an input that is not a number."""
+    return ControlOutput(0.0, 0.0, 0.0, 0.0, False, {"input_invalid": 1.0})
