@@ -329,7 +329,7 @@ class MavlinkLink:
     def _on_setup_signing(self, channel, msg) -> None:
         """New key (all zeros: signing off), only over a link configured as secure."""
         if not channel.secure:
-            self.notify(f"SETUP_SIGNING refused: link {channel.spec} is not secure",
+            self.notify("SETUP_SIGNING refused: not a secure link",
                         mav.MAV_SEVERITY_WARNING)
             return
         key = bytes(msg.secret_key)

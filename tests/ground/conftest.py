@@ -2,6 +2,7 @@
 on a real UDP socket on 127.0.0.1 speaking to it."""
 from __future__ import annotations
 
+import dataclasses
 import select
 import time
 
@@ -42,15 +43,19 @@ def null_hal() -> HalBundle:
 class Rig:
     """``sitl=False``: null sensors (no estimate); ``sitl=True``: the lockstep SITL HAL."""
 
-    def __init__(self, options: LinkOptions | None = None, sitl: bool = False):
+    def __init__(self, options: LinkOptions | None = None, sitl: bool = False,
+                 secure: bool = False):
         self.sitl = SitlHal(Simulator(load_vehicle()), seed=0) if sitl else None
         hal = self.sitl.bundle if sitl else null_hal()
         self.clock = hal.clock
         self.autopilot = Autopilot(AutopilotConfig(), hal)
         self.gcs = Channel(parse_endpoint("udpin:127.0.0.1:0"), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
         endpoint = f"udpout:127.0.0.1:{self.gcs.transport.local_port}"
+        options = options or LinkOptions()
+        if secure:
+            options = dataclasses.replace(options, secure_endpoints=(endpoint,))
         self.link = MavlinkLink(self.autopilot, [endpoint], clock=self.clock,
-                                params=self.autopilot.params, options=options or LinkOptions())
+                                params=self.autopilot.params, options=options)
         self.received: list = []          # everything the GCS got
         self._inbox: list = []            # not yet taken by wait_for
         self.wait_for("HEARTBEAT")        # the GCS learns the vehicle's address
