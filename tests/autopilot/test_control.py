@@ -1,0 +1,192 @@
+"""Speed/heading controllers: hand-computed laws, bounds, wrap-around, robustness, closed loop."""
+import math
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from autopilot.control import CONTROLLERS, DEFAULT_CONTROLLER, ControlInput, make_controller
+from autopilot.control.model import ControlModel
+from autopilot.control.signals import heading_error_rad
+from autopilot.errors import ConfigError, ParameterError
+
+# A round-number nominal model, so the expected values below can be worked by hand.
+H_KG, M_SWAY_KG, I_KGM2, UV_KG, NR_PER_U = 215.0, 350.0, 700.0, -120.0, -10.0
+B_M, T_JET_N = 1.8, 100.0
+
+
+def drag(u):   # Table II form, drag-magnitude convention: 50 u - 5 u|u|  (odd in u)
+    return math.copysign(50.0 * abs(u) - 5.0 * u * u, u)
+
+
+MODEL = ControlModel(m_kg=200.0, h_kg=H_KG, m_sway_kg=M_SWAY_KG, I_yaw_kgm2=I_KGM2, uv_coeff_kg=UV_KG,
+                     N_r_per_speed=NR_PER_U, X_u=50.0, X_uu=-5.0, surge_drag=drag, B_m=B_M,
+                     T_jet_max_N=T_JET_N)
+
+
+def inp(u=1.0, v=0.0, r=0.0, psi=0.0, u_d=1.0, psi_d=0.0, dt=0.02, t=0.0):
+    return ControlInput(t, dt, u, v, r, psi, u_d, psi_d)
+
+
+def test_heading_error_wraps():
+    assert math.degrees(heading_error_rad(math.radians(350.0), math.radians(10.0))) == pytest.approx(-20.0)
+    assert math.degrees(heading_error_rad(math.radians(10.0), math.radians(350.0))) == pytest.approx(20.0)
+    assert math.degrees(heading_error_rad(math.radians(-179.0), math.radians(179.0))) == pytest.approx(2.0)
+
+
+def test_bs_laws_hand_computed():
+    u, v, r, psi, u_d = 1.2, 0.1, 0.02, 0.05, 1.5
+    out = make_controller("bs", MODEL).update(inp(u, v, r, psi, u_d))
+    # (22): radians in the exponent, u_d,yaw = 0.5
+    u_ref = min(0.5 + (1.5 - 0.5) * math.exp(-5.73 * 0.05), 1.5)
+    # (21) with u_dot_a,max = 0.5, k_a,max = 1.2 ; (20) with k_u = 8 against u_d,ref
+    u_dot_d = 0.5 * math.tanh(1.2 * (u_ref - u) / 0.5)
+    xi_u = u_dot_d - 8.0 * (u - u_ref)
+    # (19) with physical drag sign, times 0.5
+    tau_x = 0.5 * (H_KG * xi_u - M_SWAY_KG * v * r + (50.0 * u - 5.0 * u * u))
+    # (26) in degrees (e_psi, r), N_r = -10 U, times 0.05
+    e_deg, r_deg = math.degrees(psi), math.degrees(r)
+    N_r = NR_PER_U * math.hypot(u, v)
+    tau_z = 0.05 * (I_KGM2 * (-0.1 * e_deg - 1.0 * r_deg) - UV_KG * u * v - N_r * r_deg)
+    assert out.tau_x_N == pytest.approx(tau_x, rel=1e-12)
+    assert out.tau_z_Nm == pytest.approx(tau_z, rel=1e-12)
+    # (16) + (1), clipped
+    port = min(max((tau_x / 2 + tau_z / B_M) / T_JET_N, 0.0), 1.0)
+    stbd = min(max((tau_x / 2 - tau_z / B_M) / T_JET_N, 0.0), 1.0)
+    assert (out.port, out.stbd) == (pytest.approx(port), pytest.approx(stbd))
+
+
+def test_heading_units_reading():
+    deg = make_controller("bs", MODEL).update(inp(u=1.0, psi=0.2, r=0.01))
+    rad = make_controller("bs", MODEL, heading_units="rad").update(inp(u=1.0, psi=0.2, r=0.01))
+    assert deg.tau_z_Nm == pytest.approx(math.degrees(1.0) * rad.tau_z_Nm)   # v = 0: no SI-only term
+
+
+def test_abs_law_and_adaptation_hand_computed():
+    ctrl = make_controller("abs", MODEL)
+    u, v, r, u_d, dt = 1.2, 0.1, 0.02, 1.5, 0.02
+    out = ctrl.update(inp(u, v, r, 0.0, u_d, dt=dt))
+    # initial estimates: lightship model + reference-model terms, a_m = b_m = 1.2
+    Xu, Xuu, ad = 50.0 - H_KG * 1.2, -5.0, H_KG * 1.2
+    tau_x = 0.5 * (-M_SWAY_KG * v * r + Xu * u + Xuu * u * abs(u) + ad * u_d)          # (30) * 0.5
+    assert out.tau_x_N == pytest.approx(tau_x, rel=1e-12)
+    # reference model (32) started at u; e_m = 0 on the first step, so the estimates hold
+    u_m = u + dt * (-1.2 * u + 1.2 * u_d)
+    assert out.diagnostics["X_u_hat"] == pytest.approx(Xu)
+    u2 = 1.1
+    out2 = ctrl.update(inp(u2, v, r, 0.0, u_d, dt=dt))
+    e_m = u2 - u_m
+    gamma_si = 0.05 * H_KG                      # mass-normalised reading of gamma
+    assert out2.diagnostics["X_u_hat"] == pytest.approx(Xu - gamma_si * e_m * u2 * dt)          # (34)
+    assert out2.diagnostics["X_uu_hat"] == pytest.approx(Xuu - gamma_si * e_m * u2 * abs(u2) * dt)
+    assert out2.diagnostics["a_d_hat"] == pytest.approx(ad - gamma_si * e_m * u_d * dt)
+    assert out2.diagnostics["u_m_m_s"] == pytest.approx(u_m + dt * (-1.2 * u_m + 1.2 * u_d))
+
+
+def test_abs_estimates_stay_within_bounds_when_saturated():
+    """Jets saturated for 20 min (speed stuck far below u_d): the projection holds every estimate."""
+    ctrl = make_controller("abs", MODEL)
+    init = (50.0 - H_KG * 1.2, -5.0, H_KG * 1.2)
+    bands = (300.0, 150.0, 300.0)
+    hit = set()
+    for k in range(60000):
+        out = ctrl.update(inp(u=0.3 + 0.05 * math.sin(k * 0.01), u_d=2.5, dt=0.02))
+        assert out.saturated or k < 10
+        for i, key in enumerate(("X_u_hat", "X_uu_hat", "a_d_hat")):
+            value = out.diagnostics[key]
+            assert init[i] - bands[i] - 1e-9 <= value <= init[i] + bands[i] + 1e-9
+            if abs(abs(value - init[i]) - bands[i]) < 1e-9:
+                hit.add(key)
+    assert hit   # the run really pushed them to the bounds
+
+
+def test_dobs_surge_law_hand_computed():
+    out = make_controller("dobs", MODEL).update(inp(u=1.0, u_d=1.5, psi=0.3, psi_d=0.3, dt=0.02))
+    u_r_dot = 0.3 * math.tanh(1.0 * (1.5 - 1.0) / 0.3)      # eq. (21) shape on the reference state
+    u_r = 1.0 + 0.02 * u_r_dot
+    tau_x = H_KG * (u_r_dot - 1.0 * (1.0 - u_r)) + 45.0      # d_x_hat = 0 at the start, D(1) = 45 N
+    assert out.tau_x_N == pytest.approx(tau_x, rel=1e-12)
+    assert out.tau_z_Nm == pytest.approx(0.0, abs=1e-12)
+    assert out.port == pytest.approx(tau_x / 2 / T_JET_N) and out.stbd == pytest.approx(out.port)
+
+
+def test_dobs_heading_law_hand_computed():
+    out = make_controller("dobs", MODEL).update(inp(u=1.0, u_d=1.0, psi=0.3, psi_d=0.8, dt=0.02))
+    accel = min(0.3 ** 2 * 0.5, math.radians(3.0))           # critically damped reference, limited
+    r_r = 0.02 * accel
+    e = 0.3 - (0.3 + 0.02 * r_r)
+    tau_z = I_KGM2 * (accel - 1.2 * e - 4.0 * (0.0 - r_r))    # v = r = 0: no Munk / damping terms
+    assert out.tau_z_Nm == pytest.approx(tau_z, rel=1e-9)
+
+
+def test_dobs_estimates_bounded_and_no_windup_when_saturated():
+    """Speed stuck, a heading 143 deg away: one jet full, the other off, for 10 min."""
+    ctrl = make_controller("dobs", MODEL)
+    for k in range(30000):
+        out = ctrl.update(inp(u=0.2, u_d=3.0, psi=0.0, psi_d=2.5, r=0.0, dt=0.02))
+        assert abs(out.diagnostics["d_x_hat_N"]) <= 250.0 + 1e-9
+        assert abs(out.diagnostics["d_z_hat_Nm"]) <= 100.0 + 1e-9
+    assert (out.port, out.stbd) == (1.0, 0.0)
+    # the surge observer is fed the force really delivered (100 N), so it settles at the
+    # force the model cannot explain, -(100 N - D(0.2 m/s)), instead of winding up
+    assert out.diagnostics["d_x_hat_N"] == pytest.approx(-(T_JET_N - drag(0.2)), abs=1e-6)
+    # the heading integral is held while the moment it would grow cannot be delivered
+    assert abs(out.diagnostics["d_z_hat_Nm"]) < 1.0
+
+
+def test_pid_hand_computed():
+    out = make_controller("pid", MODEL).update(inp(u=1.0, u_d=1.5, psi=0.1, psi_d=0.0, r=0.01, dt=0.02))
+    cruise_throttle = drag(1.5) / (2 * T_JET_N)            # from the nominal model
+    u_target = 1.0 + 0.5 * 0.02                             # ATC_ACCEL_MAX 0.5 m/s^2
+    throttle = cruise_throttle * u_target / 1.5 + 0.2 * (u_target - 1.0)
+    r_d = -1.0 * 0.1                                        # ATC_STR_ANG_P = 1, inside the 10 deg/s limit
+    steering = 2.0 * r_d + 2.0 * (r_d - 0.01)              # FF + P (I = 0 at the start)
+    assert out.diagnostics["throttle"] == pytest.approx(throttle)
+    assert out.diagnostics["steering"] == pytest.approx(steering)
+    # port would go negative: the mixer keeps the steering and raises the throttle
+    assert out.saturated and out.port == pytest.approx(0.0) and out.stbd == pytest.approx(-2 * steering)
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False)
+inputs = st.builds(ControlInput, finite, finite, finite, finite, finite, finite, finite, finite)
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+@settings(max_examples=150, deadline=None)
+@given(xs=st.lists(inputs, min_size=1, max_size=6))
+def test_any_finite_input_gives_commands_in_unit_interval(name, xs):
+    ctrl = make_controller(name, MODEL)
+    for x in xs:
+        out = ctrl.update(x)
+        assert 0.0 <= out.port <= 1.0 and 0.0 <= out.stbd <= 1.0
+        assert math.isfinite(out.tau_x_N) and math.isfinite(out.tau_z_Nm)
+        assert all(math.isfinite(v) for v in out.diagnostics.values())
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_non_finite_input_idles_the_jets(name):
+    ctrl = make_controller(name, MODEL)
+    out = ctrl.update(inp(u=math.nan))
+    assert (out.port, out.stbd) == (0.0, 0.0)
+    out = ctrl.update(inp(psi_d=math.inf))
+    assert (out.port, out.stbd) == (0.0, 0.0)
+
+
+def test_factory_errors_name_the_problem():
+    with pytest.raises(ConfigError, match="unknown controller 'lqr'"):
+        make_controller("lqr", MODEL)
+    with pytest.raises(ConfigError, match="unknown gain.*k9"):
+        make_controller("bs", MODEL, k9=1.0)
+    with pytest.raises(ParameterError, match="k1 must be > 0"):
+        make_controller("abs", MODEL, k1=-0.1)
+    with pytest.raises(ParameterError, match="heading_units"):
+        make_controller("bs", MODEL, heading_units="grad")
+    assert DEFAULT_CONTROLLER in CONTROLLERS
+
+
+def test_default_model_is_lightship_with_eq1_thrust():
+    model = ControlModel.from_vessel()
+    assert model.m_kg == 220.0
+    assert model.h_kg == pytest.approx(220.0 * 1.075)          # Table III X_udot = -0.075 m
+    assert model.T_jet_max_N == pytest.approx(102.0)           # 204 N bollard pull over two jets
+    assert model.surge_drag(1.0) == pytest.approx(55.771 - 6.9627)
+    assert model.surge_drag(-1.0) == pytest.approx(-(55.771 - 6.9627))
