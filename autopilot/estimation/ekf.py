@@ -105,6 +105,32 @@ def _kinematics_jacobian(F: np.ndarray, dt_s: float, psi: float, u: float, v: fl
     F[E, V] = dt_s * c
 
 
+def imu_step_jacobian(F: np.ndarray, dt_s: float, psi: float, u: float, v: float, r_m: float) -> None:
+    """Write into F (identity elsewhere, F[R, R] = 0, F[R, BG] = -1) the Jacobian of
+    ``propagate_with_imu`` w.r.t. the state, with r_m = gyro_z - b_g and a = f - b_a."""
+    _kinematics_jacobian(F, dt_s, psi, u, v)
+    F[PSI, BG] = -dt_s
+    F[U, V] = dt_s * r_m
+    F[U, BG] = -dt_s * v
+    F[U, BAX] = -dt_s
+    F[V, U] = -dt_s * r_m
+    F[V, BG] = dt_s * u
+    F[V, BAY] = -dt_s
+
+
+def constant_rate_step_jacobian(F: np.ndarray, dt_s: float, psi: float, u: float, v: float) -> None:
+    """Write into F (identity elsewhere) the Jacobian of ``propagate_constant_rates``."""
+    _kinematics_jacobian(F, dt_s, psi, u, v)
+    F[PSI, R] = dt_s
+
+
+def gps_velocity_jacobian(H: np.ndarray, psi: float, u: float, v: float) -> None:
+    """Write into the 2 x 9 H the Jacobian of ``gps_velocity`` w.r.t. (psi, u, v)."""
+    c, s = math.cos(psi), math.sin(psi)
+    H[0, PSI], H[0, U], H[0, V] = -u * s - v * c, c, -s
+    H[1, PSI], H[1, U], H[1, V] = u * c - v * s, s, c
+
+
 def _given(_x: np.ndarray, value: np.ndarray) -> np.ndarray:
     """HJacobian / Hx callback handing filterpy a value computed beforehand with scalar math."""
     return value
@@ -297,14 +323,7 @@ class NavigationEkf:
         r_m = imu.gyro_z_rad_s - bg
         self._x_next[:, 0] = propagate_with_imu(xs, dt, r_m, a_x - bax, a_y - bay)
         F = self._F_imu
-        _kinematics_jacobian(F, dt, psi, u, v)
-        F[PSI, BG] = -dt
-        F[U, V] = dt * r_m
-        F[U, BG] = -dt * v
-        F[U, BAX] = -dt
-        F[V, U] = -dt * r_m
-        F[V, BG] = dt * u
-        F[V, BAY] = -dt
+        imu_step_jacobian(F, dt, psi, u, v, r_m)
         if abs(dt - self._q_imu_dt_s) > Q_DT_TOLERANCE * dt:
             self._fill_q_imu(dt)
         self._kf.F, self._kf.Q = F, self._Q_imu
@@ -316,8 +335,7 @@ class NavigationEkf:
         _, _, psi, u, v, _, _, _, _ = xs
         self._x_next[:, 0] = propagate_constant_rates(xs, dt)
         F = self._F_stale
-        _kinematics_jacobian(F, dt, psi, u, v)
-        F[PSI, R] = dt
+        constant_rate_step_jacobian(F, dt, psi, u, v)
         if abs(dt - self._q_stale_dt_s) > Q_DT_TOLERANCE * dt:
             self._fill_q_stale(dt)
         self._kf.F, self._kf.Q = F, self._Q_stale
@@ -422,10 +440,8 @@ class NavigationEkf:
         kf = self._kf
         psi, u, v = float(kf.x[PSI, 0]), float(kf.x[U, 0]), float(kf.x[V, 0])
         h0, h1 = gps_velocity(psi, u, v)
-        c, s = math.cos(psi), math.sin(psi)
         H = self._H_gps[2:4]
-        H[0, PSI], H[0, U], H[0, V] = -u * s - v * c, c, -s
-        H[1, PSI], H[1, U], H[1, V] = u * c - v * s, s, c
+        gps_velocity_jacobian(H, psi, u, v)
         S = H @ kf.P @ H.T + self._R_gps[2:4, 2:4]
         y0, y1 = vel_north_m_s - h0, vel_east_m_s - h1
         nis = _nis2(y0, y1, S[0, 0], S[0, 1], S[1, 1])

@@ -9,7 +9,8 @@ import pytest
 
 from autopilot.errors import ParameterError
 from autopilot.estimation import EkfParams, NavigationEkf, Verdict, wrap_pi
-from autopilot.estimation.ekf import BAX, BG, PSI, U
+from autopilot.estimation import ekf as ekf_mod
+from autopilot.estimation.ekf import BAX, BAY, BG, PSI, R, U, V
 from autopilot.status import Estimate
 from hal.geodesy import LocalFrame
 from hal.interfaces import CompassHeading, GpsFix, ImuSample
@@ -358,3 +359,39 @@ def test_estimate_reports_geodetic_position_and_sigmas(frame):
     assert est.lat_deg == pytest.approx(lat, abs=1e-6) and est.lon_deg == pytest.approx(lon, abs=1e-6)
     assert est.pos_sigma_m < 3.0 and est.psi_sigma_rad > 1.0
     assert est.gps_ok and not est.healthy             # heading not yet known
+
+
+# ----------------------------------------------------------------------------- linearisation
+def _numeric_jacobian(f, x: np.ndarray, eps: float = 1e-6) -> np.ndarray:
+    cols = []
+    for i in range(len(x)):
+        dx = np.zeros(len(x))
+        dx[i] = eps
+        cols.append((np.array(f(x + dx)) - np.array(f(x - dx))) / (2 * eps))
+    return np.array(cols).T
+
+
+STATE = np.array([3.0, -2.0, 0.7, 1.4, 0.15, 0.1, 0.004, 0.02, -0.01])
+
+
+def test_imu_step_jacobian_matches_the_process_model():
+    dt, gz, f_x, f_y = 0.02, 0.12, 0.3, 0.2
+    model = lambda x: ekf_mod.propagate_with_imu(list(x), dt, gz - x[BG], f_x - x[BAX], f_y - x[BAY])
+    F = np.eye(9)
+    F[R, R], F[R, BG] = 0.0, -1.0
+    ekf_mod.imu_step_jacobian(F, dt, STATE[PSI], STATE[U], STATE[V], gz - STATE[BG])
+    np.testing.assert_allclose(F, _numeric_jacobian(model, STATE), atol=1e-8)
+
+
+def test_constant_rate_step_jacobian_matches_the_process_model():
+    F = np.eye(9)
+    ekf_mod.constant_rate_step_jacobian(F, 0.05, STATE[PSI], STATE[U], STATE[V])
+    model = lambda x: ekf_mod.propagate_constant_rates(list(x), 0.05)
+    np.testing.assert_allclose(F, _numeric_jacobian(model, STATE), atol=1e-8)
+
+
+def test_gps_velocity_jacobian_matches_the_measurement_model():
+    H = np.zeros((2, 9))
+    ekf_mod.gps_velocity_jacobian(H, STATE[PSI], STATE[U], STATE[V])
+    model = lambda x: ekf_mod.gps_velocity(x[PSI], x[U], x[V])
+    np.testing.assert_allclose(H, _numeric_jacobian(model, STATE), atol=1e-8)
