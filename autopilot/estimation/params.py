@@ -21,7 +21,7 @@ class EkfParams:
     """Parameters of ``NavigationEkf``.  Units are in the names; angles in radians."""
 
     # --- process noise: IMU-driven propagation (one IMU sample per predict step)
-    accel_noise_m_s2: float = 0.05          # std of one accelerometer sample (+ vibration, model error)
+    accel_noise_m_s2: float = 0.05          # accel noise + model error driving u, v, m/s^2 per sqrt(Hz)
     gyro_noise_rad_s: float = math.radians(0.1)    # std of one gyro sample
     gyro_bias_walk_rad_s_rt_s: float = math.radians(0.002)  # gyro bias random walk, rad/s per sqrt(s)
     accel_bias_walk_m_s2_rt_s: float = 0.001        # accelerometer bias random walk, m/s^2 per sqrt(s)
@@ -40,7 +40,8 @@ class EkfParams:
     gps_reset_count: int = 20               # consecutive rejected fixes before a forced reset ...
     gps_reset_after_s: float = 10.0         # ... that also span at least this long
     # --- timing and health
-    gps_timeout_s: float = 0.8              # no accepted fix for longer -> gps_ok False
+    gps_timeout_s: float = 0.8              # no accepted fix for longer -> gps_ok False (3 missed 4 Hz
+                                            # fixes: a loss is flagged < 1 s after the last good fix)
     imu_timeout_s: float = 0.1              # IMU sample older than this -> stale propagation
     max_step_s: float = 0.05                # longer predict intervals are split into sub-steps
     converge_pos_sigma_m: float = 5.0       # start-up: converged once both sigmas are below ...
