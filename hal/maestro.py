@@ -77,7 +77,7 @@ def encode_set_target(channel: int, pulse_us: float) -> bytes:
 def parse_set_target(frame: bytes) -> SetTarget:
     if len(frame) != 4 or frame[0] != SET_TARGET:
         raise bad_frame(MaestroParseError, f"not a 4-byte Set Target command: {frame.hex()}")
-    if any(b & 0x80 for b in frame[1:]):
+    if (frame[1] | frame[2] | frame[3]) & 0x80:
         raise bad_frame(MaestroParseError, "Set Target data byte with the high bit set")
     if frame[1] > MAX_CHANNEL:
         raise bad_frame(MaestroParseError, f"Set Target channel {frame[1]} > {MAX_CHANNEL}", 4)

@@ -5,40 +5,35 @@ missing sensor can never be mistaken for a working one.
 """
 from __future__ import annotations
 
-from hal.interfaces import (Compass, CompassHeading, Gps, GpsFix, ImuGps, ImuSample,
-                            MotorCommand, MotorOutput, RcFrame, RcInput, StreamStats)
+from hal.interfaces import (Compass, Gps, GpsFix, ImuGps, ImuSample, MotorCommand, MotorOutput,
+                            RcInput, StreamStats)
 
 
-class NullImuGps(ImuGps):
+class _Silent:
+    """A sensor that never delivers a frame (its stats stay at zero)."""
+
     def __init__(self) -> None:
         self.stats = StreamStats()
 
+    def poll(self) -> list:
+        return []
+
+
+class NullImuGps(_Silent, ImuGps):
     def poll(self) -> tuple[list[ImuSample], list[GpsFix]]:
         return [], []
 
 
-class NullCompass(Compass):
-    def __init__(self) -> None:
-        self.stats = StreamStats()
-
-    def poll(self) -> list[CompassHeading]:
-        return []
+class NullCompass(_Silent, Compass):
+    """No compass: ``poll()`` is always empty."""
 
 
-class NullGps(Gps):
-    def __init__(self) -> None:
-        self.stats = StreamStats()
-
-    def poll(self) -> list[GpsFix]:
-        return []
+class NullGps(_Silent, Gps):
+    """No stand-alone GPS: ``poll()`` is always empty."""
 
 
-class NullRcInput(RcInput):
-    def __init__(self) -> None:
-        self.stats = StreamStats()
-
-    def poll(self) -> list[RcFrame]:
-        return []
+class NullRcInput(_Silent, RcInput):
+    """No RC receiver: ``poll()`` is always empty."""
 
 
 class NullMotorOutput(MotorOutput):

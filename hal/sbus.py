@@ -18,9 +18,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from hal.interfaces import Clock, RcFrame, RcInput
-from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
-
 import serial
+
+from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame, open_serial_port
 
 HEADER = 0x0F
 FRAME_LEN = 25
@@ -29,6 +29,11 @@ FLAG_CH17, FLAG_CH18, FLAG_FRAME_LOST, FLAG_FAILSAFE = 0x01, 0x02, 0x04, 0x08
 SBUS_MIN, SBUS_CENTRE, SBUS_MAX = 172, 992, 1811
 SERIAL_SETTINGS = {"baudrate": 100000, "bytesize": serial.EIGHTBITS,
                    "parity": serial.PARITY_EVEN, "stopbits": serial.STOPBITS_TWO}
+
+
+def open_sbus_port(device: str) -> serial.Serial:
+    """The receiver's serial port at 100000 baud 8E2, opened for non-blocking polls."""
+    return open_serial_port(device, **SERIAL_SETTINGS)
 
 
 class SbusParseError(FrameError):

@@ -87,7 +87,7 @@ class FrameReader(abc.ABC):
                     self._buf += self.stream.read(n)
             except (OSError, ValueError) as err:   # port closed or unplugged
                 self.stats.last_error = f"stream error: {err}"
-        return self._extract()
+        return self._extract() if self._buf else []
 
     def feed(self, data: bytes) -> list[tuple[bytes, Any]]:
         """Parse bytes handed over directly (logs, tests) instead of read from a stream."""

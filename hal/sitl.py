@@ -75,6 +75,21 @@ def make_link(transport: str, name: str) -> Link:
     return Link(pty.port, pty.device, pty)
 
 
+@dataclass(frozen=True, slots=True)
+class Kinematics:
+    """True motion at one physics step, as the sensors sample it."""
+
+    t_s: float
+    north_m: float
+    east_m: float
+    psi_rad: float
+    u_m_s: float
+    v_m_s: float
+    r_rad_s: float
+    u_dot_m_s2: float
+    v_dot_m_s2: float
+
+
 class SimClock(Clock):
     """Simulated time; ``sleep_until`` advances the simulator (and sensors) to ``t_s``."""
 
@@ -135,7 +150,9 @@ class SitlHal:
         self._compass, self._rc = _Schedule(m.compass_rate_hz), _Schedule(m.rc_rate_hz)
         self._active = {f: False for f in self.faults}
         self._frozen_heading_deg: float | None = None
-        self._last_heading_deg = math.degrees(simulator.state.psi_rad)
+        self._last_heading_deg = math.degrees(simulator.x[2])
+        n, e, psi, u, v, r = simulator.x
+        self._prev_kin = Kinematics(simulator.t_s, n, e, psi, u, v, r, 0.0, 0.0)
         self._packet_counter = 0
         self._pending_gnss: tuple | None = None
         self._gps_t_s = simulator.t_s
@@ -226,19 +243,30 @@ class SitlHal:
     def _emit(self, t_s: float) -> None:
         self._update_faults(t_s)
         self.xsens_device.service()
-        state = None
+        k = self._kinematics(t_s)
         if self._gps.due(t_s):
-            state = self.sim.state
-            self._gps_sample(t_s, state)
+            self._gps_sample(t_s, k)
         if self._imu.due(t_s):
-            self._imu_frame(t_s, state or self.sim.state)
+            self._imu_frame(t_s, k)
         if self._compass.due(t_s):
-            self._compass_sentence((state or self.sim.state).psi_rad)
+            self._compass_sentence(k.psi_rad)
         if self._rc.due(t_s) and self.rc_signal != "cut":
             self.links["rc"].device.write(self._rc_frames[self.rc_signal])
             self.frames_sent["rc"] += 1
 
-    def _gps_sample(self, t_s: float, s: TrueState) -> None:
+    def _kinematics(self, t_s: float) -> Kinematics:
+        """What the sensors see, from the simulator's state vector x = [N, E, psi, u, v, r].
+
+        Reading ``Simulator.x`` rather than ``.state`` spares a fifth evaluation of the
+        dynamics per step; the body accelerations come from a backward difference over
+        the step (they lag by dt/2, 5 ms, far below what the accelerometer resolves)."""
+        n, e, psi, u, v, r = self.sim.x
+        prev, dt = self._prev_kin, t_s - self._prev_kin.t_s
+        u_dot, v_dot = ((u - prev.u_m_s) / dt, (v - prev.v_m_s) / dt) if dt > 0.0 else (0.0, 0.0)
+        k = self._prev_kin = Kinematics(t_s, n, e, psi, u, v, r, u_dot, v_dot)
+        return k
+
+    def _gps_sample(self, t_s: float, s: Kinematics) -> None:
         dn, de = self.errors.gps_position_error(t_s - self._gps_t_s)
         self._gps_t_s = t_s
         if self._fault("gps-glitch"):
@@ -254,7 +282,7 @@ class SitlHal:
             self.links["gps"].device.write(encode_gps_epoch(utc, lat, lon, alt, v_n, v_e, fix=fix))
             self.frames_sent["gps"] += 1
 
-    def _imu_frame(self, t_s: float, s: TrueState) -> None:
+    def _imu_frame(self, t_s: float, s: Kinematics) -> None:
         if not self.xsens_device.measuring:
             return
         self._packet_counter += 1
