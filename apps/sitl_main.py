@@ -20,6 +20,7 @@ from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, load_con
 from autopilot.errors import ConfigError
 from autopilot.status import Mode
 from hal.interfaces import Clock
+from hal.realtime import MonotonicClock
 from hal.sitl import SitlHal
 from sim.environment import TRIALS_CURRENT, TRIALS_WIND, Environment
 from sim.simulator import Simulator
@@ -29,13 +30,18 @@ ARM_GIVE_UP_S = 30.0
 
 
 class PacedClock(Clock):
-    """The simulated clock, held back so simulated time runs ``speedup`` x the wall clock."""
+    """The simulated clock, held back so simulated time runs ``speedup`` x the wall clock.
 
-    def __init__(self, sim_clock: Clock, speedup: float) -> None:
+    ``lateness_s`` (if a list) receives, per wake-up, how late it came on the wall clock.
+    """
+
+    def __init__(self, sim_clock: Clock, speedup: float, lateness_s: list | None = None) -> None:
         self.sim_clock = sim_clock
         self.speedup = speedup
+        self.wall = MonotonicClock()
+        self.lateness_s = lateness_s
         self._t0_sim = sim_clock.now()
-        self._t0_wall = time.perf_counter()
+        self._t0_wall = self.wall.now()
 
     def now(self) -> float:
         return self.sim_clock.now()
@@ -43,16 +49,17 @@ class PacedClock(Clock):
     def sleep_until(self, t_s: float) -> None:
         self.sim_clock.sleep_until(t_s)
         wall_due = self._t0_wall + (t_s - self._t0_sim) / self.speedup
-        remaining = wall_due - time.perf_counter()
-        if remaining > 0.0:
-            time.sleep(remaining)
+        self.wall.sleep_until(wall_due)
+        if self.lateness_s is not None:
+            self.lateness_s.append(self.wall.now() - wall_due)
 
 
 def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
                      condition: str = "lightship", env: Environment | None = None,
                      u0_m_s: float = 0.0, psi0_rad: float = 0.0, faults: Sequence[str] = (),
                      transport: str = "pipe", feedback: str = "estimate",
-                     speedup: float | None = None) -> tuple[Stack, SitlHal]:
+                     speedup: float | None = None,
+                     lateness_s: list | None = None) -> tuple[Stack, SitlHal]:
     """The full autopilot stack on a SitlHal; ``speedup`` None = lockstep, as fast as possible.
 
     ``condition`` is the simulated vehicle's true displacement; the controller is tuned to
@@ -63,7 +70,7 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
     sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults))
     hal = sitl.bundle
     if speedup is not None:
-        hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup))
+        hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup, lateness_s))
     stack = build_stack(config, hal, truth=lambda: sitl.truth, feedback=feedback,
                         cost_timer=time.perf_counter)
     stack.on_close(sitl.close)

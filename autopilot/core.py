@@ -39,6 +39,7 @@ LOG_FIELDS = (
     "saturated", "loop_cost_us", "loop_overruns",
 )
 _NAN6 = (math.nan,) * 6
+RC_PARAMS = ("RCMAP_THROTTLE", "RCMAP_STEER", "MODE_CH", "RC_MIN", "RC_TRIM", "RC_MAX")
 
 
 def build_controller(config: AutopilotConfig) -> Controller:
@@ -96,7 +97,8 @@ class Autopilot:
         self._rc_frame: RcFrame | None = None        # latest valid frame
         self._rc_switch: Mode | None = None
         self._rc_map: RcChannelMap | None = None
-        self._rc_map_key: tuple[int, ...] = ()
+        self._rc_map_good = RcChannelMap()
+        self.params.on_change(self._param_changed)
         self.last_tick_s: float | None = None
         self._last_control_s = now
         self._estimate: Estimate | None = None
@@ -277,16 +279,19 @@ class Autopilot:
 
     def rc_map(self) -> RcChannelMap:
         """Channel assignment and stick end points from the RCMAP_*/MODE_CH/RC_* parameters."""
-        p = self.params
-        key = tuple(p.get_int(n) for n in ("RCMAP_THROTTLE", "RCMAP_STEER", "MODE_CH", "RC_MIN",
-                                            "RC_TRIM", "RC_MAX"))
-        if self._rc_map_key != key:
-            self._rc_map_key = key
+        if self._rc_map is None:
+            key = tuple(self.params.get_int(n) for n in RC_PARAMS)
             try:
                 self._rc_map = RcChannelMap(*key)
             except ValueError as exc:   # keep the previous assignment, say why
                 self._event("param", f"RC parameters rejected: {exc}")
-        return self._rc_map or RcChannelMap()
+                self._rc_map = self._rc_map_good
+            self._rc_map_good = self._rc_map
+        return self._rc_map
+
+    def _param_changed(self, name: str, _value: float) -> None:
+        if name in RC_PARAMS:
+            self._rc_map = None
 
     def _follow_rc_switch(self) -> None:
         """The RC/auto switch selects MANUAL or AUTO when it moves (and at the first frame)."""

@@ -65,6 +65,7 @@ class FailsafeMonitor:
         self._faults: dict[str, tuple[float, str]] = {}   # name -> (last time, detail)
         self._rc_flag_since: float | None = None
         self._active_names: tuple[str, ...] = ()
+        self._state: tuple[bool, ...] = (False,) * len(NAMES)
         self._bits = 0
 
     # ----------------------------------------------------------------- inputs
@@ -111,37 +112,47 @@ class FailsafeMonitor:
 
     def update(self, now: float) -> list[Transition]:
         """Evaluate every condition at ``now``; returns the transitions (usually none)."""
+        get = self.params.get
+        rc_since = self._rc_lost_since(now) if get("FS_THR_ENABLE") else None
+        gcs_since = self._gcs_lost_since(now)
+        delay_s = get("FS_TIMEOUT")
+        faults = self._faults
+        state = (
+            rc_since is not None and now - rc_since >= delay_s,
+            gcs_since is not None and now - gcs_since >= delay_s,
+            not self.ekf_healthy,
+            now - self.last_imu_s > get("FS_IMU_TIMEOUT"),
+            now - self.last_compass_s > get("FS_CMP_TIMEOUT"),
+            now - self.last_gps_s > get("FS_GPS_TIMEOUT"),
+            "loop" in faults and now - faults["loop"][0] < FAULT_HOLD_S,
+            "nan" in faults and now - faults["nan"][0] < FAULT_HOLD_S,
+            "task" in faults and now - faults["task"][0] < FAULT_HOLD_S,
+        )
+        if state == self._state:      # the usual case: nothing changed
+            return []
+        return self._transitions(state)
+
+    def _transitions(self, state: tuple[bool, ...]) -> list[Transition]:
         p = self.params
         fs_action = _ACTION_OF_FS[p.get_int("FS_ACTION")]
         sensor_action = HOLD if p.get_bool("FS_EKF_ENABLE") else NONE
-        rc_since = self._rc_lost_since(now) if p.get_bool("FS_THR_ENABLE") else None
-        gcs_since = self._gcs_lost_since(now)
-        delay_s = p.get("FS_TIMEOUT")
-        conditions = {
-            "rc": (rc_since is not None and now - rc_since >= delay_s, fs_action,
-                   "receiver failsafe" if self.rc_flag else "no valid RC frame"),
-            "gcs": (gcs_since is not None and now - gcs_since >= delay_s, fs_action,
-                    "no GCS heartbeat"),
-            "ekf": (not self.ekf_healthy, sensor_action, "EKF unhealthy"),
-            "imu": (now - self.last_imu_s > p.get("FS_IMU_TIMEOUT"), sensor_action, "IMU stale"),
-            "compass": (now - self.last_compass_s > p.get("FS_CMP_TIMEOUT"), sensor_action,
-                        "compass stale"),
-            "gps": (now - self.last_gps_s > p.get("FS_GPS_TIMEOUT"), NONE,
-                    "GPS stale, dead reckoning"),
-        }
-        for name in ("loop", "nan", "task"):
-            t_fault, detail = self._faults.get(name, (-math.inf, ""))
-            conditions[name] = (now - t_fault < FAULT_HOLD_S, HOLD, detail)
-
+        actions = {"rc": fs_action, "gcs": fs_action, "ekf": sensor_action, "imu": sensor_action,
+                   "compass": sensor_action, "gps": NONE, "loop": HOLD, "nan": HOLD, "task": HOLD}
+        details = {"rc": "receiver failsafe" if self.rc_flag else "no valid RC frame",
+                   "gcs": "no GCS heartbeat", "ekf": "EKF unhealthy", "imu": "IMU stale",
+                   "compass": "compass stale", "gps": "GPS stale, dead reckoning",
+                   **{name: detail for name, (_, detail) in self._faults.items()}}
         transitions = []
-        for name, (is_active, action, detail) in conditions.items():
-            if is_active != self.active[name]:
-                self.active[name] = is_active
-                if is_active:
-                    self.counts[name] += 1
-                transitions.append(Transition(name, is_active, action if is_active else NONE,
-                                              detail if is_active else "cleared"))
-        if transitions:
-            self._active_names = tuple(name for name in NAMES if self.active[name])
-            self._bits = sum(1 << i for i, name in enumerate(NAMES) if self.active[name])
+        for name, is_active, was_active in zip(NAMES, state, self._state):
+            if is_active == was_active:
+                continue
+            self.active[name] = is_active
+            if is_active:
+                self.counts[name] += 1
+                transitions.append(Transition(name, True, actions[name], details[name]))
+            else:
+                transitions.append(Transition(name, False, NONE, "cleared"))
+        self._state = state
+        self._active_names = tuple(name for name in NAMES if self.active[name])
+        self._bits = sum(1 << i for i, name in enumerate(NAMES) if self.active[name])
         return transitions

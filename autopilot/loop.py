@@ -51,11 +51,15 @@ class RingStats:
     def __len__(self) -> int:
         return min(self._n, len(self._buf))
 
+    def values(self) -> list[float]:
+        """The samples in the window (unordered)."""
+        return self._buf[:len(self)]
+
     def percentile(self, q: float) -> float:
         n = len(self)
         if n == 0:
             return 0.0
-        ordered = sorted(self._buf[:n])
+        ordered = sorted(self.values())
         return ordered[min(n - 1, int(math.ceil(q / 100.0 * n)) - 1 if q > 0 else 0)]
 
 

@@ -1,0 +1,141 @@
+"""Performance figures of the full autopilot stack (the README quotes them).
+
+    python benchmarks/run.py [--json PATH|-] [--realtime-s S] [--seed N]
+
+tick_us_median / tick_us_p99   one full loop tick (all loop tasks: sensor drivers, EKF,
+                               failsafes, mode, controller, allocation, Maestro bytes,
+                               control log, task scheduling), lockstep SITL, AUTO at 1 m/s
+sitl_realtime_factor           simulated / wall seconds of the full stack (byte-level
+                               sensors) flying the mass-drop-tow scenario (160 s)
+jitter_us_p99 / overruns       wake-up lateness on the wall clock at 50 Hz in real time
+                               (SITL paced 1:1), and ticks later than one period
+startup_s                      `usv-sitl` process start to its first tick done
+rss_mb                         peak resident memory of this process
+With ``--json -`` the JSON document goes to standard output and the table to standard error.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from apps.sitl_main import build_sitl_stack  # noqa: E402
+from autopilot.config import AutopilotConfig, LogConfig  # noqa: E402
+from autopilot.status import Mode  # noqa: E402
+from sim.scenarios import SCENARIOS, RunOptions, resolve  # noqa: E402
+
+TARGETS = {"tick_us_median": 150.0, "tick_us_p99": 400.0, "sitl_realtime_factor": 100.0,
+           "jitter_us_p99": 1000.0, "overruns": 0}
+SPEED_M_S, HEADING_DEG = 1.0, 150.0
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, max(0, math.ceil(q / 100.0 * len(ordered)) - 1))]
+
+
+def scenario_stack(log_dir: str, seed: int, speedup=None, lateness=None):
+    """The full stack on the mass-drop-tow scenario, armed in AUTO at 1 m/s, 150 deg."""
+    sc, env = resolve(SCENARIOS["mass-drop-tow"], RunOptions(seed=seed))
+    config = AutopilotConfig(log=LogConfig(dir=log_dir))
+    stack, sitl = build_sitl_stack(config, seed=seed, condition=sc.condition, env=env,
+                                   u0_m_s=sc.u_d_m_s, psi0_rad=math.radians(sc.psi_d_deg),
+                                   speedup=speedup, lateness_s=lateness)
+    ap = stack.autopilot
+    stack.run(1.0)
+    ap.set_speed(SPEED_M_S)
+    ap.set_heading(math.radians(HEADING_DEG))
+    if not (ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]):
+        raise RuntimeError(f"benchmark vehicle cannot arm: {ap.prearm_failure()}")
+    return stack, sc
+
+
+def lockstep_figures(seed: int) -> dict:
+    with tempfile.TemporaryDirectory() as log_dir:
+        stack, sc = scenario_stack(log_dir, seed)
+        first_tick = stack.loop.stats.ticks
+        wall0 = time.perf_counter()
+        t0 = stack.autopilot.status.t_s
+        stack.run(sc.duration_s)
+        wall_s = time.perf_counter() - wall0
+        stats = stack.loop.stats
+        costs = [c * 1e6 for c in stats.cost_s.values()]
+        ticks = stats.ticks - first_tick
+        mode = stack.autopilot.mode
+        stack.close()
+    if mode != Mode.AUTO:
+        raise RuntimeError(f"benchmark run left AUTO (mode {mode.name})")
+    return {"tick_us_median": round(percentile(costs, 50), 1),
+            "tick_us_p99": round(percentile(costs, 99), 1),
+            "sitl_realtime_factor": round((sc.duration_s - t0) / wall_s, 1),
+            "ticks_measured": min(ticks, len(costs))}
+
+
+def realtime_figures(seed: int, seconds: float) -> dict:
+    lateness: list[float] = []
+    with tempfile.TemporaryDirectory() as log_dir:
+        stack, _ = scenario_stack(log_dir, seed, speedup=1.0, lateness=lateness)
+        lateness.clear()
+        stack.run(stack.autopilot.status.t_s + seconds)
+        stack.close()
+    period_s = 1.0 / 50.0
+    late_us = [x * 1e6 for x in lateness]
+    return {"jitter_us_p99": round(percentile(late_us, 99), 1),
+            "jitter_us_max": round(max(late_us), 1),
+            "overruns": sum(1 for x in lateness if x > period_s),
+            "realtime_s": seconds}
+
+
+def startup_seconds() -> float:
+    """Process start to the end of the first 20 ms of simulated flight (one tick)."""
+    wall0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "apps.sitl_main", "--fast", "--duration", "0.02",
+                    "--status-every", "0"], check=True, stdout=subprocess.DEVNULL,
+                   cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    return round(time.perf_counter() - wall0, 2)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", metavar="PATH|-", help="write the JSON document here")
+    parser.add_argument("--realtime-s", type=float, default=20.0,
+                        help="length of the real-time jitter run (s)")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+    if not args.realtime_s > 0:
+        parser.error("--realtime-s must be positive")
+    figures = {**lockstep_figures(args.seed), **realtime_figures(args.seed, args.realtime_s),
+               "startup_s": startup_seconds(),
+               "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)}
+    figures["targets"] = TARGETS
+    figures["met"] = {
+        "tick_us_median": figures["tick_us_median"] <= TARGETS["tick_us_median"],
+        "tick_us_p99": figures["tick_us_p99"] <= TARGETS["tick_us_p99"],
+        "sitl_realtime_factor": figures["sitl_realtime_factor"] >= TARGETS["sitl_realtime_factor"],
+        "jitter_us_p99": figures["jitter_us_p99"] <= TARGETS["jitter_us_p99"],
+        "overruns": figures["overruns"] <= TARGETS["overruns"]}
+    table = sys.stderr if args.json == "-" else sys.stdout
+    for key, value in figures.items():
+        if key not in ("targets", "met"):
+            target = TARGETS.get(key)
+            mark = "" if target is None else ("  ok" if figures["met"][key] else f"  MISSED (target {target})")
+            print(f"{key:22} {value}{mark}", file=table)
+    if args.json == "-":
+        json.dump(figures, sys.stdout, indent=2)
+        print()
+    elif args.json:
+        with open(args.json, "w") as stream:
+            json.dump(figures, stream, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
