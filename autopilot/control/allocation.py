@@ -54,5 +54,3 @@ def allocate_yaw_priority(tau_x_N: float, tau_z_Nm: float, B_m: float,
     stbd = min(max((common_c - diff_c) / T_jet_max_N, 0.0), 1.0)
     return port, stbd, (diff_c != diff_N or common_c != common_N)
 
-
-ALLOCATORS = {"clip": allocate_clip, "yaw-priority": allocate_yaw_priority}

@@ -8,36 +8,42 @@ so a steady yaw moment (wind, current, an off-centre tow) leaves a heading error
 clip each jet on its own, so a saturated jet steals yaw moment.
 
 DOBS keeps the feedback-linearising structure of eqs. (19) and (24) on the same nominal
-lightship model, and adds three things:
+lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
 
 1. Reference models.  The speed setpoint is shaped by the tanh law of eq. (21) applied to
    a reference state u_r (not to the measured u), the heading setpoint by a rate- and
-   acceleration-limited critically damped second-order filter (psi_r, r_r, r_r_dot).  The
-   tracking laws below then see small errors, and the step in psi_d does not saturate them.
+   acceleration-limited critically damped second-order filter (psi_r, r_r, r_r_dot), so the
+   tracking laws see small errors and a step in psi_d does not saturate them.
 
-2. Disturbance observers (observer.py) on both axes estimate the lumped force the model
-   does not explain -- the thrust lost at speed (eq. 1 is a bollard model), payload mass,
-   drag change, tow, wind, current -- from the force actually delivered:
+2. Surge: a disturbance observer (observer.py) estimates the lumped force the model does
+   not explain -- the thrust lost at speed (eq. 1 is a bollard model), payload mass, drag
+   change, tow, wind, current -- from the force actually delivered (eq. 1 on the commands
+   after allocation, through the nominal 0.2 s motor lag):
 
-       h*u_dot = tau_x + (m - Y_vdot)*v*r - D(u) + d_x                (eq. 18, physical signs)
-       (I_z - N_rdot)*r_dot = tau_z + (-X_udot + Y_vdot)*u*v + N_r*r + d_z    (eq. 23)
-
-   The laws cancel them (full scale: no 0.5 / 0.05 anti-chatter factors, the observers'
-   low-pass bandwidth does that job):
-
+       h*u_dot = tau_x + (m - Y_vdot)*v*r - D(u) + d_x                     (eq. 18, physical signs)
        tau_x = h*(u_r_dot - k_u*(u - u_r)) - (m - Y_vdot)*v*r + D(u) - d_x_hat
+
+   With d_x_hat -> d_x, e_u_dot = -k_u e_u.  A first-order observer plus the proportional
+   law is an integral controller whose integrator is fed the *delivered* force, so it
+   cannot wind up while a jet is saturated.
+
+3. Heading: eq. (24) with the reference feed-forward and integral action,
+
        tau_z = (I_z - N_rdot)*(r_r_dot - k1*e_psi - k2*(r - r_r)) - (-X_udot + Y_vdot)*u*v
-               - N_r*r - d_z_hat,              e_psi = wrap(psi - psi_r)
+               - N_r*r - d_z_hat,      d_z_hat = (I_z - N_rdot)*k_i*int(e_psi dt)
+       e_psi = wrap(psi - psi_r)
 
-   With d_hat -> d the error dynamics are e_u_dot = -k_u e_u and the heading error
-   e_psi'' + k2 e_psi' + k1 e_psi = 0 (poles -0.5, -1.0 1/s with the defaults), and a
-   constant disturbance leaves no steady error: a first-order observer plus the
-   proportional law is an integral controller whose integrator is fed the *delivered*
-   force, so it cannot wind up while a jet is saturated.  Both estimates are bounded.
+   so a steady yaw moment (wind, current, an off-centre tow) leaves no heading error.
+   d_z_hat is bounded and held (conditional integration) while the moment it would grow
+   exceeds what the jets can make.  The heading error poles (k1 = 1.2, k2 = 4.0,
+   k_i = 0.15) are -3.7 and -0.16 +- 0.13j 1/s.  Why integral action and not a second
+   observer: a yaw disturbance observer on the lightship inertia made the heading loop
+   oscillate on the full-displacement boat (26 % more yaw inertia, the 0.2 s motor lag and
+   the sway-yaw coupling), growing to full differential thrust at any gain tried; the
+   strong rate damping k2 is what keeps the full-displacement boat steady.
 
-3. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
-   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it, and then
-   the surge observer sees the thrust it really got, so the limit is reported, not hidden.
+4. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
+   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.
 """
 from __future__ import annotations
 

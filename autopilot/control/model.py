@@ -88,13 +88,3 @@ def surge_drag_N(model: ControlModel, u_m_s: float) -> float:
     continues along its tangent line instead of turning over.
     """
     return model.surge_drag(u_m_s)
-
-
-def thrust_to_command(model: ControlModel, thrust_N: float) -> float:
-    """Eq. (1) inverted: n/n_max = T_jet / T_jet_max (not clipped)."""
-    return thrust_N / model.T_jet_max_N
-
-
-def command_to_thrust(model: ControlModel, command: float) -> float:
-    """Eq. (1): T_jet = (n/n_max) * T_jet_max  [N]."""
-    return command * model.T_jet_max_N

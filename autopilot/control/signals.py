@@ -62,7 +62,7 @@ def checked_state(x: ControlInput) -> State | None:
         psi_rad=psi,
         u_d_m_s=clamp(x.u_d_m_s, 0.0, SPEED_SETPOINT_MAX_M_S),
         psi_d_rad=psi_d,
-        e_psi_rad=wrap_pi(psi - psi_d),
+        e_psi_rad=heading_error_rad(psi, psi_d),
     )
 
 

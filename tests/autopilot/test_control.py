@@ -190,3 +190,25 @@ def test_default_model_is_lightship_with_eq1_thrust():
     assert model.T_jet_max_N == pytest.approx(102.0)           # 204 N bollard pull over two jets
     assert model.surge_drag(1.0) == pytest.approx(55.771 - 6.9627)
     assert model.surge_drag(-1.0) == pytest.approx(-(55.771 - 6.9627))
+
+
+# ---------------------------------------------------------------- closed loop on the simulator
+def fly(scenario, controller, **options):
+    from sim.scenarios import RunOptions, run
+    return run(scenario, RunOptions(feedback="truth", controller=controller, **options))[0]["metrics"]
+
+
+def test_abs_holds_speed_better_than_bs_on_the_setpoint_trial():
+    bs, abs_ = fly("setpoint", "bs"), fly("setpoint", "abs")
+    for window in ("before", "after"):
+        key = f"speed_error_{window}_mps"
+        assert (bs[key] - abs_[key]) / max(bs[key], abs_[key]) >= 0.4      # lambda >= 40 %
+
+
+def test_default_controller_tows_at_1_m_s_and_reports_running_out_of_thrust_at_1_2():
+    held = fly("tow", DEFAULT_CONTROLLER, calm=True)
+    assert held["speed_error_after_mps"] < 0.01 and held["heading_error_after_deg"] < 0.5
+    short = fly("tow", DEFAULT_CONTROLLER, speed_m_s=1.2)
+    assert short["speed_error_after_mps"] > 0.1
+    assert short["saturated_after_fraction"] > 0.9
+    assert short["heading_error_after_deg"] < 1.0          # yaw priority: heading kept, surge given up
