@@ -15,6 +15,7 @@ Channel values run 172..1811 for 1000..2000 us on FrSky/Futaba (992 centre).
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 from hal.interfaces import Clock, RcFrame, RcInput
@@ -76,6 +77,10 @@ def parse_sbus(frame: bytes) -> SbusFrame:
                      bool(flags & FLAG_FRAME_LOST), bool(flags & FLAG_FAILSAFE))
 
 
+# Receivers repeat identical frames while the sticks rest; frames are immutable values.
+_parse_sbus_cached = functools.lru_cache(maxsize=256)(parse_sbus)
+
+
 class SbusReader(FrameReader):
     SYNC = HEADER
 
@@ -97,7 +102,7 @@ class SbusReader(FrameReader):
 
     @staticmethod
     def parse(frame: bytes) -> SbusFrame:
-        return parse_sbus(frame)
+        return _parse_sbus_cached(frame)
 
 
 @dataclass(frozen=True, slots=True)

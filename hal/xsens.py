@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import enum
 import math
+import operator
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -181,6 +182,17 @@ class MtData2:
     @staticmethod
     def decode(data: bytes) -> MtData2:
         """Decode MTData2 data; unknown data ids are skipped, malformed ones raise."""
+        layout = _LAYOUTS.get(len(data))
+        decoded = layout.decode(data) if layout is not None else None
+        if decoded is not None:
+            return decoded
+        decoded = MtData2._decode_elements(data)
+        if layout is not None or len(_LAYOUTS) < _MAX_LAYOUTS:
+            _LAYOUTS[len(data)] = _Layout(data)
+        return decoded
+
+    @staticmethod
+    def _decode_elements(data: bytes) -> MtData2:
         fields: dict[str, object] = {}
         i, n = 0, len(data)
         while i < n:
@@ -213,6 +225,64 @@ _ELEMENTS: dict[int, tuple[str, int | struct.Struct, str | None]] = {
 }
 _FLOATS = {(width, count): struct.Struct(">" + ("d" if width == 8 else "f") * count)
            for width in (4, 8) for count in (1, 2, 3, 4)}
+
+
+def _indices_getter(indices: list[int]):
+    return operator.itemgetter(*indices) if len(indices) > 1 else (lambda v: tuple(v[j] for j in indices))
+
+
+class _Layout:
+    """A compiled decoder for one MTData2 element layout.  A device repeats the same
+    layout in every frame, so after one element-by-element decode the next frames of the
+    same length are unpacked with one struct call; their element headers are checked
+    against the compiled ones, and any mismatch or non-finite value falls back to the
+    element-by-element decoder (which raises the precise error)."""
+
+    def __init__(self, data: bytes) -> None:
+        fmt, headers, header_idx, float_idx = ">", [], [], []
+        self.plan: list[tuple[str, int, int]] = []     # field, first value index, float count
+        self.coords: dict[str, int] = {}
+        i = idx = 0
+        while i < len(data):
+            data_id, size = _ELEMENT_HEAD.unpack_from(data, i)
+            i += 3 + size
+            fmt += "HB"
+            headers += [data_id, size]
+            header_idx += [idx, idx + 1]
+            idx += 2
+            element = _ELEMENTS.get(data_id & 0xFFF0)
+            if element is None:
+                fmt += f"{size}x"
+                continue
+            name, kind, coord_field = element
+            if isinstance(kind, struct.Struct):
+                fmt += kind.format.lstrip(">")
+                self.plan.append((name, idx, 0))
+                idx += 1
+                continue
+            fmt += ("d" if data_id & 0x3 == FLOAT64 else "f") * kind
+            self.plan.append((name, idx, kind))
+            float_idx += range(idx, idx + kind)
+            idx += kind
+            if coord_field is not None:
+                self.coords[coord_field] = data_id & 0xC
+        self.struct = struct.Struct(fmt)
+        self.headers = tuple(headers)
+        self.get_headers = _indices_getter(header_idx)
+        self.get_floats = _indices_getter(float_idx) if float_idx else (lambda v: ())
+
+    def decode(self, data: bytes) -> MtData2 | None:
+        values = self.struct.unpack(data)
+        if self.get_headers(values) != self.headers or not all(map(math.isfinite, self.get_floats(values))):
+            return None
+        fields: dict[str, object] = dict(self.coords)
+        for name, i, count in self.plan:
+            fields[name] = values[i] if count <= 1 else values[i:i + count]
+        return MtData2(**fields)
+
+
+_LAYOUTS: dict[int, _Layout] = {}   # by data length: the layouts seen on the wire
+_MAX_LAYOUTS = 32
 
 
 def _decode_element(fields: dict, element: tuple, data_id: int, data: bytes, i: int, size: int) -> None:

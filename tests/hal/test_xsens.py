@@ -201,3 +201,19 @@ def test_device_error_reply_raises(clock):
     # configuration while measuring is refused
     with pytest.raises(XbusDeviceError):
         imu.request(Mid.SET_OUTPUT_CONFIGURATION, b"", timeout_s=0.1, retries=1, poll_s=0.01)
+
+
+def test_layouts_of_equal_length_alternate_correctly():
+    euler = encode_mtdata2_elements([(DataId.PACKET_COUNTER, b"\x00\x01"),
+                                     (DataId.EULER_ANGLES, struct.pack(">3f", 1.0, 2.0, 3.0))])
+    gyro = encode_mtdata2_elements([(DataId.PACKET_COUNTER, b"\x00\x02"),
+                                    (DataId.RATE_OF_TURN, struct.pack(">3f", 4.0, 5.0, 6.0))])
+    bad = encode_mtdata2_elements([(DataId.PACKET_COUNTER, b"\x00\x03"),
+                                   (DataId.EULER_ANGLES, struct.pack(">3f", 1.0, float("inf"), 3.0))])
+    assert len(euler) == len(gyro) == len(bad)
+    for _ in range(3):
+        e, g = parse_xbus(euler), parse_xbus(gyro)
+        assert (e.packet_counter, e.euler_deg, e.rate_of_turn_rad_s) == (1, (1.0, 2.0, 3.0), None)
+        assert (g.packet_counter, g.euler_deg, g.rate_of_turn_rad_s) == (2, None, (4.0, 5.0, 6.0))
+        with pytest.raises(XbusParseError, match="non-finite"):
+            parse_xbus(bad)
