@@ -11,10 +11,15 @@ import signal
 import sys
 import time
 
-from apps.stack import Stack, build_stack
-from ground import link as ground_link
+import serial
+
+from apps.stack import Stack, build_params, build_stack
 from autopilot.config import AutopilotConfig, SerialPort, load_config
+from autopilot.control.base import Controller
+from autopilot.core import build_controller
 from autopilot.errors import ConfigError
+from autopilot.params import ParamRegistry
+from ground import link as ground_link
 from hal.interfaces import HalBundle
 from hal.realtime import MonotonicClock
 
@@ -36,7 +41,6 @@ def build_vehicle_hal(config: AutopilotConfig) -> HalBundle:
 
     imu_gps = XsensImuGps(port(s.xsens), clock)
     imu_gps.configure()
-    import serial
     return HalBundle(
         clock=clock,
         imu_gps=imu_gps,
@@ -56,12 +60,18 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def build_vehicle_stack(config: AutopilotConfig) -> Stack:
-    """The vehicle stack: serial HAL on the monotonic clock, stall guard thread on."""
+def check_config(config: AutopilotConfig) -> tuple[ParamRegistry, Controller]:
+    """Everything that can be wrong in the files, checked before any device is opened."""
     if config.sensors.sitl:
         raise ConfigError(f'{config.path}: sensors = "sitl": use usv-sitl for the simulator')
-    stack = build_stack(config, build_vehicle_hal(config), cost_timer=time.perf_counter,
-                        stall_guard=True)
+    return build_params(config), build_controller(config)
+
+
+def build_vehicle_stack(config: AutopilotConfig, params: ParamRegistry,
+                        controller: Controller) -> Stack:
+    """The vehicle stack: serial HAL on the monotonic clock, stall guard thread on."""
+    stack = build_stack(config, build_vehicle_hal(config), params=params, controller=controller,
+                        cost_timer=time.perf_counter, stall_guard=True)
     ground_link.attach(stack)          # the [mavlink] endpoints
     return stack
 
@@ -82,14 +92,11 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     try:
         config = load_config(args.config)
+        params, controller = check_config(config)
         if args.check:
-            from apps.stack import build_params
-            from autopilot.core import build_controller
-            build_params(config)
-            build_controller(config)
             print(f"{args.config}: OK")
             return 0
-        stack = build_vehicle_stack(config)
+        stack = build_vehicle_stack(config, params, controller)
     except ConfigError as exc:
         print(f"usv-autopilot: {exc}", file=sys.stderr)
         return 2

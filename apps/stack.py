@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from autopilot.config import AutopilotConfig
+from autopilot.control.base import Controller
 from autopilot.core import Autopilot, build_controller, log_fields
 from autopilot.errors import ConfigError, ParameterError
 from autopilot.logs import ControlLog
@@ -157,14 +158,15 @@ class Stack:
 
 
 def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistry | None = None,
-                truth: Callable[[], object] | None = None, feedback: str = "estimate",
+                controller: Controller | None = None, truth: Callable[[], object] | None = None,
+                feedback: str = "estimate",
                 cost_timer: Callable[[], float] | None = None,
                 stall_guard: bool = False) -> Stack:
     """Everything of one process on ``hal``; ``stall_guard`` for the real-time vehicle."""
     params = params if params is not None else build_params(config)
     if stall_guard:
         hal.motors = GuardedMotorOutput(hal.motors)
-    controller = build_controller(config)
+    controller = controller if controller is not None else build_controller(config)
     log = None
     if config.log.enabled:
         try:

@@ -1,0 +1,113 @@
+"""The programs as processes: usv-sitl, usv-autopilot (bad configs exit 2), usv-log, the unit file."""
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+EXAMPLE = os.path.join(ROOT, "config", "usv-autopilot.toml")
+UNIT = os.path.join(ROOT, "deploy", "usv-autopilot.service")
+
+pytestmark = pytest.mark.system
+
+
+def program(name, module):
+    exe = shutil.which(name)
+    return [exe] if exe else [sys.executable, "-m", module]
+
+
+def run(cmd, **kwargs):
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT, **kwargs)
+
+
+def test_usv_sitl_fast_flies_auto_and_writes_a_log(tmp_path):
+    result = run(program("usv-sitl", "apps.sitl_main") + [
+        "--fast", "--duration", "30", "--arm", "--mode", "auto", "--speed", "1.0",
+        "--heading", "90", "--status-every", "10", "--log-dir", str(tmp_path)])
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert any(" AUTO " in line and "ARMED" in line for line in lines)
+    summary = next(line for line in lines if line.startswith("usv-sitl: 30.0 s simulated"))
+    assert "1501 ticks" in summary and "0 overruns" in summary
+    log = run(program("usv-log", "apps.log_main") + ["summary", str(tmp_path)])
+    assert log.returncode == 0 and "AUTO" in log.stdout and "1501 rows" in log.stdout
+    png = tmp_path / "log.png"
+    plot = run(program("usv-log", "apps.log_main") + ["plot", str(tmp_path), "--out", str(png)])
+    assert plot.returncode == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_usv_sitl_with_no_arguments_runs_in_real_time():
+    proc = subprocess.Popen(program("usv-sitl", "apps.sitl_main"), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        first = proc.stdout.readline()             # the status line of the first tick
+        assert first.startswith("t=") and "HOLD" in first and "disarmed" in first
+        try:
+            proc.wait(timeout=2.5)                  # real time: still running after 2.5 s
+        except subprocess.TimeoutExpired:
+            pass
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    simulated = float(re.search(r"usv-sitl: ([\d.]+) s simulated in ([\d.]+) s wall", out).group(1))
+    wall = float(re.search(r"simulated in ([\d.]+) s wall", out).group(1))
+    assert simulated > 1.5 and simulated <= wall + 0.1        # paced: never ahead of the wall
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ("[loop]\nrate_hz = 400\n", "[loop].rate_hz: 400 outside 1..200"),
+    ("[failsafe]\ntimeout = 2\n", "[failsafe].timeout: unknown key"),
+    ("[loop\nrate_hz = 50\n", ":1: TOML syntax error"),
+    ('sensors = "sitl"\n', 'use usv-sitl'),
+    ("[params]\nvalues = { FS_TIMEOUT = 99 }\n", "parameter FS_TIMEOUT: 99 outside 0..30"),
+    ("[control]\ncontroller = \"lqr\"\n", "[control].controller: unknown 'lqr'"),
+])
+def test_usv_autopilot_bad_config_exits_2_with_one_line(tmp_path, text, fragment):
+    path = tmp_path / "bad.toml"
+    body = open(EXAMPLE).read() if text.startswith("[params]") or text.startswith("[control]") else ""
+    if body:   # a complete vehicle file with one bad field appended in its own section
+        body = re.sub(r"\n\[params\][^\[]*", "\n", body) if text.startswith("[params]") else body
+        body = re.sub(r"\n\[control\][^\[]*", "\n", body) if text.startswith("[control]") else body
+    path.write_text(body + text)
+    result = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", str(path)])
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0] and str(path) in lines[0]
+
+
+def test_usv_autopilot_check_accepts_the_example_and_missing_devices_exit_1(tmp_path):
+    check = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", EXAMPLE, "--check"])
+    assert check.returncode == 0 and check.stdout.strip().endswith("OK")
+    text = open(EXAMPLE).read().replace("/dev/ttyUSB0", str(tmp_path / "no-such-port"))
+    path = tmp_path / "c.toml"
+    path.write_text(text)
+    result = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", str(path)])
+    assert result.returncode == 1 and "cannot start the hardware" in result.stderr
+
+
+def test_usv_log_rejects_non_logs(tmp_path):
+    bogus = tmp_path / "x.usvlog"
+    bogus.write_text("not a log")
+    result = run(program("usv-log", "apps.log_main") + ["summary", str(bogus)])
+    assert result.returncode == 2 and "bad magic" in result.stderr
+
+
+@pytest.mark.skipif(shutil.which("systemd-analyze") is None, reason="systemd-analyze not installed")
+def test_unit_file_passes_systemd_analyze_verify(tmp_path):
+    exe = shutil.which("usv-autopilot") or shutil.which("true")
+    unit = tmp_path / "usv-autopilot.service"
+    text = open(UNIT).read()
+    assert "Type=notify" in text and "WatchdogSec=" in text and "Restart=on-failure" in text
+    assert "CPUSchedulingPolicy=fifo" in text
+    unit.write_text(text.replace("/usr/local/bin/usv-autopilot", exe))
+    result = run(["systemd-analyze", "verify", str(unit)])
+    assert result.returncode == 0, result.stderr
+    assert result.stderr.strip() == "", result.stderr
