@@ -1,0 +1,291 @@
+"""The paper's trials as SITL scenarios: the contract of shared/SCENARIOS.md.
+
+A scenario fixes the start, the command (open-loop jets, or speed/heading setpoints), the
+event (payload drop, tow) and the metric windows.  A *pilot* flies it: ``OpenLoopPilot``
+(acceleration and zig-zag tests), ``TruthPilot`` (the controller fed the true state) or the
+full autopilot stack on the estimate (``sim.stack.StackPilot``: byte-level sensors, EKF,
+the autopilot loop).  Metrics always come from the simulator's true state.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+from sim.environment import (TRIALS_CURRENT, TRIALS_WIND, CurrentSpec, Environment, PayloadEvent,
+                             TowSpec, WindSpec)
+from sim.simulator import Simulator
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    name: str
+    summary: str
+    duration_s: float
+    closed_loop: bool
+    condition: str = "lightship"
+    u_d_m_s: float = 0.0
+    psi_d_deg: float = 0.0
+    under_way: bool = False
+    event_t_s: float | None = None
+    event: str = ""                          # "heading-step" | "drop" | "tow" | "drop-tow"
+    before: tuple[float, float] | None = None
+    after: tuple[float, float] | None = None
+    default_calm: bool = False               # the open-loop trials were run in calm water (IV)
+
+
+SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
+    Scenario("accel", "acceleration test: both jets at --throttle for 60 s, then 0 (IV.A, Figs. 7-12)",
+             80.0, False, after=(40.0, 60.0), default_calm=True),
+    Scenario("zigzag", "zig-zag: port 100 %/stbd 0 % for 7 s, then swapped, repeated (IV.B, Fig. 14)",
+             70.0, False, default_calm=True),
+    Scenario("setpoint", "1.5 m/s, heading psi(0), 90 deg heading step at 15 s (VI.C, Table IV)",
+             120.0, True, u_d_m_s=1.5, psi_d_deg=0.0, event_t_s=15.0, event="heading-step",
+             before=(10.0, 15.0), after=(60.0, 120.0)),
+    Scenario("mass-drop", "full displacement, 1.0 m/s at 150 deg, 26 kg payload drops at 78 s (VII.A, Table V)",
+             150.0, True, condition="full", u_d_m_s=1.0, psi_d_deg=150.0, under_way=True, event_t_s=78.0,
+             event="drop", before=(40.0, 75.0), after=(95.0, 150.0)),
+    Scenario("tow", "lightship, 1.0 m/s at 150 deg, 84 N body towed from 42 s (VII.B, Table VI)",
+             120.0, True, u_d_m_s=1.0, psi_d_deg=150.0, under_way=True, event_t_s=42.0, event="tow",
+             before=(20.0, 40.0), after=(60.0, 120.0)),
+    Scenario("mass-drop-tow", "full displacement, payload drops at 87 s and is towed (VII.C, Table VII)",
+             160.0, True, condition="full", u_d_m_s=1.0, psi_d_deg=150.0, under_way=True, event_t_s=87.0,
+             event="drop-tow", before=(50.0, 85.0), after=(105.0, 160.0)),
+)}
+
+
+@dataclass(frozen=True, slots=True)
+class RunOptions:
+    """Everything `usv-sim run` accepts (validated by sim.cli)."""
+
+    controller: str | None = None
+    seed: int = 0
+    speed_m_s: float | None = None
+    heading_deg: float | None = None
+    event_t_s: float | None = None
+    tow_drag_N: float | None = None
+    condition: str | None = None
+    throttle: float = 1.0
+    wind: WindSpec | None = None
+    current: CurrentSpec | None = None
+    calm: bool = False
+    feedback: str = "estimate"
+    faults: tuple[str, ...] = ()
+    control_rate_hz: float = 50.0
+    dt_s: float = 0.01
+
+
+@dataclass
+class Trace:
+    """Time series recorded at the control rate (lists preallocated by length)."""
+
+    t: list[float] = field(default_factory=list)
+    u: list[float] = field(default_factory=list)
+    v: list[float] = field(default_factory=list)
+    r: list[float] = field(default_factory=list)
+    psi: list[float] = field(default_factory=list)
+    north: list[float] = field(default_factory=list)
+    east: list[float] = field(default_factory=list)
+    u_d: list[float] = field(default_factory=list)
+    psi_d: list[float] = field(default_factory=list)
+    port: list[float] = field(default_factory=list)
+    stbd: list[float] = field(default_factory=list)
+    saturated: list[bool] = field(default_factory=list)
+
+
+def wrap_pi(a: float) -> float:
+    """Angle wrapped to [-pi, pi)."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# ----------------------------------------------------------------------------- pilots
+class OpenLoopPilot:
+    """Jet commands as a function of time (the open-loop identification trials)."""
+
+    def __init__(self, sim: Simulator, schedule):
+        self.sim, self.schedule = sim, schedule
+        self.saturated = False
+
+    def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
+        self.sim.set_command(*self.schedule(self.sim.t_s))
+        self.sim.advance_to(t_next)
+
+
+class TruthPilot:
+    """The controller at the control rate on the simulator's true state (--feedback truth)."""
+
+    def __init__(self, sim: Simulator, controller, rate_hz: float):
+        from autopilot.control.base import ControlInput
+        self.sim, self.ctrl, self.dt = sim, controller, 1.0 / rate_hz
+        self._input = ControlInput
+        self.saturated = False
+        self.diagnostics: dict[str, float] = {}
+
+    def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
+        s = self.sim.state
+        out = self.ctrl.update(self._input(s.t_s, self.dt, s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad, u_d, psi_d))
+        self.saturated = out.saturated
+        self.diagnostics = out.diagnostics
+        self.sim.set_command(out.port, out.stbd)
+        self.sim.advance_to(t_next)
+
+
+# ----------------------------------------------------------------------------- building
+def resolve(sc: Scenario, opt: RunOptions) -> tuple[Scenario, Environment]:
+    """Apply the overrides to a scenario; windows move with the event."""
+    ev = sc.event_t_s
+    if opt.event_t_s is not None and ev is not None:
+        shift = opt.event_t_s - ev
+        sc = replace(sc, event_t_s=opt.event_t_s,
+                     before=(sc.before[0] + shift, sc.before[1] + shift) if sc.before else None,
+                     after=(sc.after[0] + shift, sc.after[1] + shift) if sc.after else None,
+                     duration_s=max(sc.duration_s, sc.duration_s + shift))
+    sc = replace(sc,
+                 u_d_m_s=opt.speed_m_s if opt.speed_m_s is not None else sc.u_d_m_s,
+                 psi_d_deg=opt.heading_deg if opt.heading_deg is not None else sc.psi_d_deg,
+                 condition=opt.condition or sc.condition)
+    calm = opt.calm or (sc.default_calm and opt.wind is None and opt.current is None)
+    wind = None if opt.calm else (opt.wind or (None if calm else TRIALS_WIND))
+    current = None if opt.calm else (opt.current or (None if calm else TRIALS_CURRENT))
+    tow_drag = opt.tow_drag_N if opt.tow_drag_N is not None else 84.0
+    tow = None
+    events: tuple[PayloadEvent, ...] = ()
+    if sc.name == "accel" and opt.tow_drag_N is not None:
+        tow = TowSpec(0.0, tow_drag)
+    if sc.event in ("tow", "drop-tow"):
+        tow = TowSpec(sc.event_t_s, tow_drag)
+    if sc.event in ("drop", "drop-tow"):
+        events = (PayloadEvent(sc.event_t_s, "lightship"),)
+    return sc, Environment(wind=wind, current=current, tow=tow, payload_events=events)
+
+
+def setpoints(sc: Scenario, psi0: float, t: float) -> tuple[float, float]:
+    """(u_d, psi_d) of a closed-loop scenario at time t; psi0 is the start heading."""
+    psi_d = psi0
+    if sc.event == "heading-step" and t >= sc.event_t_s:
+        psi_d += math.radians(90.0)
+    return sc.u_d_m_s, psi_d
+
+
+def open_loop_schedule(sc: Scenario, throttle: float):
+    if sc.name == "accel":
+        return lambda t: (throttle, throttle) if t < 60.0 else (0.0, 0.0)
+    return lambda t: (1.0, 0.0) if int(t / 7.0 + 1e-9) % 2 == 0 else (0.0, 1.0)
+
+
+def window_mean(tr: Trace, w: tuple[float, float] | None, values: list[float]) -> float | None:
+    if w is None:
+        return None
+    sel = [x for t, x in zip(tr.t, values) if w[0] <= t <= w[1]]
+    return sum(sel) / len(sel) if sel else None
+
+
+def metrics(sc: Scenario, tr: Trace) -> dict:
+    speed_err = [abs(u - ud) for u, ud in zip(tr.u, tr.u_d)]
+    head_err = [abs(math.degrees(wrap_pi(p - pd))) for p, pd in zip(tr.psi, tr.psi_d)]
+    m = {
+        "speed_error_before_mps": None, "speed_error_after_mps": None,
+        "heading_error_before_deg": None, "heading_error_after_deg": None,
+        "steady_speed_mps": None,
+        "peak_yaw_rate_deg_s": max((abs(math.degrees(r)) for r in tr.r), default=0.0),
+        "max_speed_mps": max(tr.u, default=0.0),
+    }
+    if sc.closed_loop:
+        m["speed_error_before_mps"] = window_mean(tr, sc.before, speed_err)
+        m["speed_error_after_mps"] = window_mean(tr, sc.after, speed_err)
+        m["heading_error_before_deg"] = window_mean(tr, sc.before, head_err)
+        m["heading_error_after_deg"] = window_mean(tr, sc.after, head_err)
+        sat = window_mean(tr, sc.after, [1.0 if s else 0.0 for s in tr.saturated])
+        m["saturated_after_fraction"] = sat
+    elif sc.name == "accel":
+        m["steady_speed_mps"] = window_mean(tr, sc.after, tr.u)
+    return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in m.items()}
+
+
+def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
+    """Fly one scenario; returns the JSON document of SCENARIOS.md and the trace."""
+    wall0 = time.perf_counter()
+    sc, env = resolve(SCENARIOS[name], opt)
+    u0 = sc.u_d_m_s if sc.under_way else 0.0
+    psi0 = math.radians(sc.psi_d_deg)       # every trial starts on its desired heading
+    sim = Simulator(condition=sc.condition, env=env, seed=opt.seed, dt_s=opt.dt_s, u0_m_s=u0, psi0_rad=psi0)
+    events: list[dict] = []
+    controller_name = None
+    estimation = None
+    if not sc.closed_loop:
+        pilot = OpenLoopPilot(sim, open_loop_schedule(sc, opt.throttle))
+    else:
+        from autopilot.control import DEFAULT_CONTROLLER, make_controller
+        controller_name = opt.controller or DEFAULT_CONTROLLER
+        if opt.feedback == "truth":
+            pilot = TruthPilot(sim, make_controller(controller_name), opt.control_rate_hz)
+        else:
+            from sim.stack import StackPilot
+            pilot = StackPilot(sim, controller_name, opt)
+    if sc.event_t_s is not None and sc.event != "heading-step":
+        events.append({"t": sc.event_t_s, "kind": "scenario", "detail": {
+            "drop": "payload drops: full -> lightship", "tow": f"towed body attaches ({env.tow.drag_at_1_m_s_N if env.tow else 0:g} N at 1 m/s)",
+            "drop-tow": "payload drops and is towed"}[sc.event]})
+    n = int(round(sc.duration_s * opt.control_rate_hz))
+    Ts = 1.0 / opt.control_rate_hz
+    tr = Trace()
+    for k in range(n + 1):
+        s = sim.state
+        u_d, psi_d = setpoints(sc, psi0, s.t_s) if sc.closed_loop else (0.0, s.psi_rad)
+        tr.t.append(s.t_s); tr.u.append(s.u_m_s); tr.v.append(s.v_m_s); tr.r.append(s.r_rad_s)
+        tr.psi.append(s.psi_rad); tr.north.append(s.north_m); tr.east.append(s.east_m)
+        tr.u_d.append(u_d); tr.psi_d.append(psi_d); tr.port.append(s.cmd_port); tr.stbd.append(s.cmd_stbd)
+        tr.saturated.append(pilot.saturated)
+        if k < n:
+            pilot.advance((k + 1) * Ts, u_d, psi_d)
+    if hasattr(pilot, "finish"):
+        estimation, more = pilot.finish()
+        events.extend(more)
+    events.sort(key=lambda e: e["t"])
+    doc = {
+        "scenario": name, "controller": controller_name, "seed": opt.seed,
+        "duration_s": sc.duration_s, "wall_time_s": round(time.perf_counter() - wall0, 3),
+        "windows": {"before": list(sc.before) if sc.before else None, "after": list(sc.after) if sc.after else None},
+        "metrics": metrics(sc, tr),
+        "events": events,
+        "condition": sc.condition, "feedback": opt.feedback if sc.closed_loop else None,
+        "environment": {"wind": [env.wind.speed_m_s, env.wind.from_deg] if env.wind else None,
+                        "current": [env.current.speed_m_s, env.current.toward_deg] if env.current else None},
+    }
+    if estimation is not None:
+        doc["estimation"] = estimation
+    return doc, tr
+
+
+def lambda_percent(a: float | None, b: float | None) -> float | None:
+    """Section VI.C: A performs lambda = (B - A) / max(A, B) x 100 % better than B."""
+    if a is None or b is None or max(a, b) == 0.0:
+        return None
+    return round((b - a) / max(a, b) * 100.0, 1)
+
+
+COMPARED = ("speed_error_before_mps", "speed_error_after_mps", "heading_error_before_deg", "heading_error_after_deg")
+
+
+def compare(name: str, controllers: list[str], seeds: int, opt: RunOptions) -> tuple[dict, dict[str, Trace]]:
+    """Run each controller over seeds 0..K-1 and average the metrics (Tables IV-VII)."""
+    wall0 = time.perf_counter()
+    results, traces = {}, {}
+    for c in controllers:
+        docs = []
+        for seed in range(seeds):
+            doc, tr = run(name, replace(opt, controller=c, seed=seed))
+            docs.append(doc)
+            if seed == 0:
+                traces[c] = tr
+        avg = {}
+        for key in docs[0]["metrics"]:
+            vals = [d["metrics"][key] for d in docs if d["metrics"][key] is not None]
+            avg[key] = round(sum(vals) / len(vals), 4) if vals else None
+        results[c] = avg
+    base = controllers[0]
+    lam = {f"{c}_vs_{base}": {k: lambda_percent(results[c][k], results[base][k]) for k in COMPARED}
+           for c in controllers[1:]}
+    doc = {"scenario": name, "seeds": seeds, "results": results, "lambda_percent": lam,
+           "wall_time_s": round(time.perf_counter() - wall0, 3)}
+    return doc, traces
