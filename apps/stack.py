@@ -50,13 +50,22 @@ def build_params(config: AutopilotConfig) -> ParamRegistry:
 
 
 class Notifier:
-    """systemd notifications (READY=1, WATCHDOG=1, STATUS=...), only when NOTIFY_SOCKET is set."""
+    """systemd notifications (READY=1, WATCHDOG=1, STATUS=...), only when NOTIFY_SOCKET is set.
+
+    The socket is non-blocking: a notification that cannot be sent at once is dropped and
+    counted (``dropped``), never allowed to stall the control loop.
+    """
 
     def __init__(self) -> None:
         self._notifier = None
+        self.dropped = 0
         if os.environ.get("NOTIFY_SOCKET"):
             import sdnotify
-            self._notifier = sdnotify.SystemdNotifier()
+            try:
+                self._notifier = sdnotify.SystemdNotifier(debug=True)
+                self._notifier.socket.setblocking(False)
+            except OSError as exc:
+                raise ConfigError(f"NOTIFY_SOCKET {os.environ['NOTIFY_SOCKET']!r}: {exc}") from None
 
     @property
     def active(self) -> bool:
@@ -64,7 +73,10 @@ class Notifier:
 
     def notify(self, message: str) -> None:
         if self._notifier is not None:
-            self._notifier.notify(message)
+            try:
+                self._notifier.notify(message)
+            except OSError:
+                self.dropped += 1
 
 
 class GuardedMotorOutput(MotorOutput):
@@ -183,7 +195,8 @@ def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistr
     params.on_change(lambda name, value: setattr(stack, "_params_dirty", True))
     loop.add_task(loop.rate_hz, autopilot.tick, "autopilot")
     if log is not None:
-        loop.add_task(config.log.rate_hz or loop.rate_hz, autopilot.write_log_row, "log")
+        log_hz = min(config.log.rate_hz or loop.rate_hz, loop.rate_hz)
+        loop.add_task(log_hz, autopilot.write_log_row, "log")
     loop.add_task(MAINTENANCE_HZ, stack.maintenance, "maintenance")
     if stack.notifier.active:
         loop.add_task(WATCHDOG_NOTIFY_HZ, lambda: stack.notifier.notify("WATCHDOG=1"), "systemd")
