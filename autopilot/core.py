@@ -102,6 +102,7 @@ class Autopilot:
         self.last_tick_s: float | None = None
         self._last_control_s = now
         self._estimate: Estimate | None = None
+        self._estimate_ok = False
         self._output = (0.0, 0.0, 0.0, 0.0, False)   # port, stbd, tau_x, tau_z, saturated
         self._diagnostics: dict[str, float] = {}
         self._motors_ok = True
@@ -257,7 +258,9 @@ class Autopilot:
         for heading in headings:
             ekf.update_compass(heading)
         self._estimate = ekf.estimate()
-        self.monitor.ekf_healthy = ekf.healthy and _finite_estimate(self._estimate)
+        self._estimate_ok = ekf.healthy and _finite_estimate(self._estimate)
+        # the EKF failsafe watches a filter that has converged once (start-up is not a fault)
+        self.monitor.ekf_healthy = self._estimate_ok or not ekf.converged
 
     def _start_ekf(self, frame: LocalFrame) -> None:
         self.frame = frame
@@ -364,7 +367,7 @@ class Autopilot:
     def _estimate_unusable(self) -> bool:
         if self.feedback == "truth":
             return False
-        return self._estimate is None or not self.monitor.ekf_healthy
+        return self._estimate is None or not self._estimate_ok
 
     def _write_motors(self, cmd: MotorCommand) -> None:
         try:

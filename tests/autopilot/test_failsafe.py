@@ -126,3 +126,22 @@ def test_one_off_faults_hold_then_clear():
     assert seen[("nan", True)] == (pytest.approx(2.0), HOLD)
     assert seen[("nan", False)][0] == pytest.approx(3.0, abs=TICK)
     assert m.bits == 0
+
+
+def test_ekf_unhealthy_holds_at_once_unless_disabled():
+    params = default_registry()
+    params.set("ARMING_RC_REQ", 0)
+    m = FailsafeMonitor(params)
+    feed_all = fresh_sensors(m)
+
+    def feed(t):
+        feed_all(t)
+        m.ekf_healthy = not 2.0 <= t < 4.0
+
+    seen = run(m, 0.0, 5.0, feed)
+    assert seen[("ekf", True)] == (pytest.approx(2.0), HOLD)
+    assert seen[("ekf", False)][0] == pytest.approx(4.0)
+    params.set("FS_EKF_ENABLE", 0)
+    m = FailsafeMonitor(params)
+    feed_all = fresh_sensors(m)
+    assert run(m, 0.0, 5.0, feed)[("ekf", True)][1] == NONE    # reported, no action
