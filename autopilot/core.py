@@ -218,7 +218,7 @@ class Autopilot:
         self._apply_failsafes(now)
         port, stbd = self._command(now)
         if stalled:
-            self.hal.motors.write(MOTORS_OFF, False)   # motors off, whatever the mode
+            self._write_motors(MOTORS_OFF, armed=False)   # motors off, whatever the mode
         else:
             self._write_motors(MotorCommand(port, stbd))
         self.status = self._make_status(now)
@@ -369,9 +369,9 @@ class Autopilot:
             return False
         return self._estimate is None or not self._estimate_ok
 
-    def _write_motors(self, cmd: MotorCommand) -> None:
+    def _write_motors(self, cmd: MotorCommand, armed: bool | None = None) -> None:
         try:
-            self.hal.motors.write(cmd, self.armed)
+            self.hal.motors.write(cmd, self.armed if armed is None else armed)
             ok = True
         except (OSError, ValueError) as exc:
             ok = False
