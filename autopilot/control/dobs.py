@@ -27,20 +27,57 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
    law is an integral controller whose integrator is fed the *delivered* force, so it
    cannot wind up while a jet is saturated.
 
-3. Heading: eq. (24) with the reference feed-forward and integral action,
+3. Heading.  The plant the heading law has to hold (vessel/, linearised on a straight run
+   at v = r = 0, jets at trim; python: sim.vessel.VesselDynamics.nu_r_dot by differences)
+   is UNSTABLE in yaw, not merely neutral.  Table III's "linear" sway damping Y_v = Yv_k|v|
+   vanishes at v = 0, so nothing damps sway there, and the sway force Y_r*U*r plus the
+   Coriolis term -(m - X_udot)*u*r reach the yaw axis through the added-mass coupling
+   (N_vdot, Y_rdot) of M.  The yaw-rate pole of the straight run, r_dot = p*r + b*tau_z:
 
-       tau_z = (I_z - N_rdot)*(r_r_dot - k1*e_psi - k2*(r - r_r)) - (-X_udot + Y_vdot)*u*v
-               - N_r*r - d_z_hat,      d_z_hat = (I_z - N_rdot)*k_i*int(e_psi dt)
-       e_psi = wrap(psi - psi_r)
+       condition   p at 1.0 / 1.5 m/s [1/s]   b*(I_z - N_rdot)_lightship  (= beta)
+       slick       0.47 / 0.77                 2.1
+       lightship   2.06 / 3.11                 1.06
+       full        2.66 / 4.01                 0.86
 
-   so a steady yaw moment (wind, current, an off-centre tow) leaves no heading error.
+   so p ~ 2.7*U 1/s at worst (U in m/s), and the true inertia seen by the law differs from
+   the nominal by the factor beta.  Once |v| exceeds ~0.05 m/s the |v|v damping makes the
+   plant stable again -- hence a limit cycle rather than a divergence.  With the motor
+   lag T_m = 0.2 s in the loop, a rate gain k on r gives T_m s^2 + (1 - p T_m) s + (beta k - p)
+   = 0: beta k must exceed p, and the damping term 1 - p T_m is 0.2 at full/1.5 m/s.  The
+   previous gains (k2 = 4, no lag handling, Munk term below) linearise to poles
+   +0.28 +- 2.28j (lightship 1.5 m/s), +0.09 +- 1.73j (full 1.0) and +1.17 +- 1.40j (full 1.5):
+   the +-1.5 deg, 2.5 s heading limit cycle with one jet swinging 0 <-> 1, whose
+   yaw-priority allocation raised the common-mode thrust (speed 0.13 m/s high).  The law:
+
+       tau_z = (I_z - N_rdot)*(r_r_dot - k1*e_psi - k_r(U)*(r_hat - r_r)) - N_r*r_hat - d_z_hat
+       k_r(U) = k2 + k2_per_speed*U          (the destabilising coupling grows with U)
+       d_z_hat = (I_z - N_rdot)*k_i*int(e_psi dt),   e_psi = wrap(psi - psi_r)
+
+   a. Rate gain scheduled on the measured speed, never on the payload: k_r = 3 + 3U 1/s
+      keeps beta*k_r - p >= 2.4 1/s in all three conditions from 0.5 to 2 m/s.
+   b. Motor-lag lead.  The controller models the delivered jet commands (first-order lag
+      T_m, from the commands it really sent), hence the delivered moment tau_m, and sends
+      tau_cmd = tau_m + (T_m/T_c)*(tau_z - tau_m): the delivered moment then follows tau_z
+      with T_c = 0.1 s instead of T_m (a lead (T_m s + 1)/(T_c s + 1) on a noiseless state).
+   c. Yaw-rate observer.  The gyro's white noise (0.1 deg/s a sample), times k_r*I*T_m/T_c,
+      is ~16 N*m of moment noise: near full thrust (the tow) it clips the jets and the
+      yaw-priority allocation gives up surge.  So the law uses r_hat, a complementary
+      filter of the gyro and the modelled moment, r_hat_dot = tau_m/(I_z - N_rdot) +
+      L*(r - r_hat), L = 30 1/s: noise above L is cut while the modelled part passes
+      without lag; what the model leaves out (p*r, beta, disturbances) is corrected at L.
+      Check (tow, seeds 0-2, true state plus white noise 0.1 deg/s on r, 0.05 deg on psi,
+      0.02 m/s on u and v): speed error after 0.039 m/s on the raw gyro, 0.026 with r_hat.
+   d. No Munk term.  Eq. (23)'s -(-X_udot + Y_vdot)*u*v compensates 136 u*v N*m; the model's
+      own eq. (8) scales the Y_vdot part of C_A by 1/200, leaving (0.005 Y_vdot - X_udot)u v
+      ~ 16 u*v N*m (under 2 N*m here), which the integral absorbs.  The unscaled term was
+      positive v feedback (it moves the full/1.5 m/s poles from +1.05 to +1.17) on the
+      state the EKF knows least.
+   The gains k1 = 2, k_i = 0.3 put the slow heading poles near -0.17 +- 0.15j 1/s (nominal
+   cubic s^3 + k_r s^2 + k1 s + k_i).  Linearised closed loop, 50 Hz, RK4 plant, calm water,
+   T_m = 0.2 s, all three conditions at 0.5-2.0 m/s: every pole in the left half-plane,
+   the least damped ratio 0.27 (slick, the slow heading pair); full at 1.5 m/s 0.76.
    d_z_hat is bounded and held (conditional integration) while the moment it would grow
-   exceeds what the jets can make.  The heading error poles (k1 = 1.2, k2 = 4.0,
-   k_i = 0.15) are -3.7 and -0.16 +- 0.13j 1/s.  Why integral action and not a second
-   observer: a yaw disturbance observer on the lightship inertia made the heading loop
-   oscillate on the full-displacement boat (26 % more yaw inertia, the 0.2 s motor lag and
-   the sway-yaw coupling), growing to full differential thrust at any gain tried; the
-   strong rate damping k2 is what keeps the full-displacement boat steady.
+   exceeds what the jets can make.
 
 4. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
    0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.
@@ -72,18 +109,25 @@ class DobsGains:
     heading_ref_omega: float = 0.3         # rad/s, critically damped heading reference
     heading_ref_rate_max_rad_s: float = math.radians(8.0)
     heading_ref_accel_max_rad_s2: float = math.radians(3.0)
-    k1: float = 1.2                        # heading-error gain, 1/s^2 (radians)
-    k2: float = 4.0                        # yaw-rate-error gain, 1/s
-    k_i: float = 0.15                      # heading-error integral gain, 1/s^3
+    k1: float = 2.0                        # heading-error gain, 1/s^2 (radians)
+    k2: float = 3.0                        # yaw-rate-error gain at rest, 1/s
+    k2_per_speed: float = 3.0              # its growth with speed, 1/s per m/s: k_r = k2 + k2_per_speed*U
+    k_i: float = 0.3                       # heading-error integral gain, 1/s^3
     yaw_disturbance_limit_Nm: float = 100.0   # bound of the integral yaw moment
-    motor_lag_s: float = 0.2               # nominal motor + jet spool-up time constant
+    motor_lag_s: float = 0.2               # nominal motor + jet spool-up time constant T_m
+    moment_time_constant_s: float = 0.1    # T_c: the delivered moment follows tau_z this fast
+    rate_observer_bw: float = 30.0         # L of the yaw-rate observer, 1/s
 
     def __post_init__(self) -> None:
-        check_gains(self, positive=tuple(f for f in self.__dataclass_fields__ if f != "motor_lag_s"),
-                    non_negative=("motor_lag_s",))
+        check_gains(self, positive=tuple(f for f in self.__dataclass_fields__
+                                         if f not in ("motor_lag_s", "k2_per_speed")),
+                    non_negative=("motor_lag_s", "k2_per_speed"))
         if self.surge_observer_bw * DT_MAX_S > 1.0:
             raise ParameterError(f"DobsGains.surge_observer_bw must be <= {1.0 / DT_MAX_S} 1/s "
                                  f"(explicit Euler at the longest step), got {self.surge_observer_bw!r}")
+        if self.moment_time_constant_s > self.motor_lag_s > 0.0:
+            raise ParameterError(f"DobsGains.moment_time_constant_s must be <= motor_lag_s "
+                                 f"({self.motor_lag_s!r} s: a lead, not a lag), got {self.moment_time_constant_s!r}")
 
 
 class HeadingReference:
@@ -112,19 +156,45 @@ class HeadingReference:
         return r_dot
 
 
+class YawRateObserver:
+    """r_hat of r_dot = tau_m / I (module docstring 3c): gyro corrections at bandwidth L [1/s]."""
+
+    def __init__(self, inertia_kgm2: float, bandwidth_1_s: float) -> None:
+        self.inertia = inertia_kgm2
+        self.bandwidth = bandwidth_1_s
+        self.r_hat = 0.0
+
+    def start(self, r_rad_s: float) -> None:
+        self.r_hat = r_rad_s
+
+    def correct(self, r_rad_s: float, dt_s: float) -> float:
+        """Blend in the measured rate: r_hat += min(1, L*dt)*(r - r_hat); returns r_hat."""
+        self.r_hat += min(1.0, self.bandwidth * dt_s) * (r_rad_s - self.r_hat)
+        return self.r_hat
+
+    def predict(self, tau_m_Nm: float, dt_s: float) -> None:
+        """Integrate the modelled delivered moment over the coming step."""
+        self.r_hat += dt_s * tau_m_Nm / self.inertia
+
+
 def surge_force_dobs(model: ControlModel, u: float, v: float, r: float, u_r: float,
-                     u_r_dot: float, k_u: float, d_x_hat: float) -> float:
-    """Surge law (module docstring, from eq. 19): h(u_r_dot - k_u(u - u_r)) - (m - Y_vdot)vr + D(u) - d_x  [N]."""
-    return (model.h_kg * (u_r_dot - k_u * (u - u_r)) - model.m_sway_kg * v * r
-            + surge_drag_N(model, u) - d_x_hat)
+                     u_r_dot: float, k_u: float, drag_N: float, d_x_hat: float) -> float:
+    """Surge law (module docstring, from eq. 19): h(u_r_dot - k_u(u - u_r)) - (m - Y_vdot)vr + D(u) - d_x  [N].
+
+    ``drag_N`` is D(u) = surge_drag_N(model, u), computed once per tick by the caller."""
+    return model.h_kg * (u_r_dot - k_u * (u - u_r)) - model.m_sway_kg * v * r + drag_N - d_x_hat
 
 
-def yaw_moment_dobs(model: ControlModel, u: float, v: float, r: float, e_psi: float,
-                    r_r: float, r_r_dot: float, k1: float, k2: float, d_z_hat: float) -> float:
-    """Heading law (module docstring, from eq. 24) with reference and disturbance terms  [N*m]."""
-    N_r = model.N_r_per_speed * math.hypot(u, v)
-    return (model.I_yaw_kgm2 * (r_r_dot - k1 * e_psi - k2 * (r - r_r))
-            - model.uv_coeff_kg * u * v - N_r * r - d_z_hat)
+def yaw_moment_dobs(model: ControlModel, U: float, r_hat: float, e_psi: float, r_r: float,
+                    r_r_dot: float, k1: float, k_r: float, d_z_hat: float) -> float:
+    """Heading law (module docstring 3, from eq. 24): I(r_r_dot - k1 e - k_r(r_hat - r_r)) - N_r r_hat - d_z  [N*m]."""
+    return (model.I_yaw_kgm2 * (r_r_dot - k1 * e_psi - k_r * (r_hat - r_r))
+            - model.N_r_per_speed * U * r_hat - d_z_hat)
+
+
+def lead_moment(tau_z_Nm: float, tau_m_Nm: float, motor_lag_s: float, time_constant_s: float) -> float:
+    """Motor-lag lead (module docstring 3b): tau_m + (T_m/T_c)(tau_z - tau_m)  [N*m]."""
+    return tau_m_Nm + max(1.0, motor_lag_s / time_constant_s) * (tau_z_Nm - tau_m_Nm)
 
 
 class DobsController(Controller):
@@ -137,11 +207,13 @@ class DobsController(Controller):
         self.gains = g = gains or DobsGains()
         self.surge_obs = DisturbanceObserver(model.h_kg, g.surge_observer_bw, g.surge_disturbance_limit_N)
         self.heading_ref = HeadingReference(g)
+        self.rate_obs = YawRateObserver(model.I_yaw_kgm2, g.rate_observer_bw)
+        self.moment_arm_m = 0.5 * model.B_m        # eq. (15): tau_z = (T_port - T_stbd) B/2
         self.reset()
 
     def reset(self) -> None:
         self.u_r = None                 # speed reference state, set on the first update
-        self.jets = [0.0, 0.0]          # modelled delivered jet commands (after the motor lag)
+        self.jets = None                # modelled delivered jet commands (after the motor lag)
         self.d_z_hat = 0.0              # integral yaw moment = I*k_i*int(e_psi) [N*m]
 
     def update(self, x: ControlInput) -> ControlOutput:
@@ -154,33 +226,42 @@ class DobsController(Controller):
             self.u_r = u
             self.surge_obs.start(u)
             self.heading_ref.start(s.psi_rad, r)
-            self.jets = [None, None]
+            self.rate_obs.start(r)
         u_r_dot = shaped_acceleration(s.u_d_m_s, self.u_r, g.speed_ref_gain, g.speed_accel_max_m_s2)
         r_r_dot = self.heading_ref.step(s.psi_d_rad, dt)
         self.u_r += dt * u_r_dot
         e_psi = wrap_pi(s.psi_rad - self.heading_ref.psi)
+        r_hat = self.rate_obs.correct(r, dt)
 
         d_x = self.surge_obs.estimate(u)
         d_z = self.d_z_hat
-        tau_x = surge_force_dobs(model, u, v, r, self.u_r, u_r_dot, g.k_u, d_x)
-        tau_z = yaw_moment_dobs(model, u, v, r, e_psi, self.heading_ref.r, r_r_dot, g.k1, g.k2, d_z)
-        T_j, B = model.T_jet_max_N, model.B_m
-        port, stbd, saturated = allocate_yaw_priority(tau_x, tau_z, B, T_j)
+        U = math.hypot(u, v)
+        drag = surge_drag_N(model, u)
+        tau_x = surge_force_dobs(model, u, v, r, self.u_r, u_r_dot, g.k_u, drag, d_x)
+        tau_z = yaw_moment_dobs(model, U, r_hat, e_psi, self.heading_ref.r, r_r_dot, g.k1,
+                                g.k2 + g.k2_per_speed * U, d_z)
+        T_j, arm = model.T_jet_max_N, self.moment_arm_m
+        tau_cmd = tau_z if self.jets is None else lead_moment(
+            tau_z, self._moment(*self.jets), g.motor_lag_s, g.moment_time_constant_s)
+        port, stbd, saturated = allocate_yaw_priority(tau_x, tau_cmd, model.B_m, T_j)
 
         jet_p, jet_s = self._delivered(port, stbd, dt)
-        self.surge_obs.advance(T_j * (jet_p + jet_s) + model.m_sway_kg * v * r - surge_drag_N(model, u), dt)
-        if abs(tau_z) < T_j * 0.5 * B or tau_z * e_psi > 0.0:     # anti-windup: conditional integration
+        self.rate_obs.predict(self._moment(jet_p, jet_s), dt)
+        self.surge_obs.advance(T_j * (jet_p + jet_s) + model.m_sway_kg * v * r - drag, dt)
+        if abs(tau_z) < T_j * arm or tau_z * e_psi > 0.0:     # anti-windup: conditional integration
             self.d_z_hat = clamp(d_z + model.I_yaw_kgm2 * g.k_i * e_psi * dt,
                                  -g.yaw_disturbance_limit_Nm, g.yaw_disturbance_limit_Nm)
         return ControlOutput(port, stbd, tau_x, tau_z, saturated, {
             "d_x_hat_N": d_x, "d_z_hat_Nm": d_z, "u_r_m_s": self.u_r,
-            "psi_r_rad": self.heading_ref.psi})
+            "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd})
+
+    def _moment(self, port: float, stbd: float) -> float:
+        """Yaw moment of two jet commands, eqs. (1) and (15)  [N*m]."""
+        return (port - stbd) * self.model.T_jet_max_N * self.moment_arm_m
 
     def _delivered(self, port: float, stbd: float, dt_s: float) -> tuple[float, float]:
         """Jet commands after the nominal first-order motor lag (what the observers should see)."""
-        p, s = self.jets
-        if p is None:
-            p, s = port, stbd
+        p, s = self.jets or (port, stbd)
         a = dt_s / (self.gains.motor_lag_s + dt_s) if dt_s > 0.0 else 0.0
-        self.jets = [p + a * (port - p), s + a * (stbd - s)]
-        return self.jets[0], self.jets[1]
+        self.jets = (p + a * (port - p), s + a * (stbd - s))
+        return self.jets

@@ -33,9 +33,10 @@ def clamp(value: float, low: float, high: float) -> float:
     return low if value < low else high if value > high else value
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class State:
-    """A ControlInput inside the envelope (angles wrapped, dt limited)."""
+    """A ControlInput inside the envelope (angles wrapped, dt limited).  Not frozen: a
+    frozen dataclass's __init__ costs a setattr call per field, in every control tick."""
 
     dt_s: float
     u_m_s: float

@@ -110,12 +110,35 @@ def test_dobs_surge_law_hand_computed():
 
 
 def test_dobs_heading_law_hand_computed():
-    out = make_controller("dobs", MODEL).update(inp(u=1.0, u_d=1.0, psi=0.3, psi_d=0.8, dt=0.02))
-    accel = min(0.3 ** 2 * 0.5, math.radians(3.0))           # critically damped reference, limited
-    r_r = 0.02 * accel
-    e = 0.3 - (0.3 + 0.02 * r_r)
-    tau_z = I_KGM2 * (accel - 1.2 * e - 4.0 * (0.0 - r_r))    # v = r = 0: no Munk / damping terms
+    """Two steps: the law (k1 = 2, k_r = 3 + 3U, k_i = 0.3), then the lead and the rate observer."""
+    ctrl = make_controller("dobs", MODEL)
+    I, dt, arm = I_KGM2, 0.02, B_M / 2
+    out = ctrl.update(inp(u=1.0, r=0.01, psi=0.3, psi_d=0.8, dt=dt))
+    # heading reference starts at psi, r; critically damped (omega 0.3), inside its 3 deg/s^2 limit
+    accel = 0.3 ** 2 * 0.5 - 2 * 0.3 * 0.01
+    r_r = 0.01 + dt * accel
+    psi_r = 0.3 + dt * r_r
+    e = 0.3 - psi_r
+    k_r = 3.0 + 3.0 * 1.0                                    # U = 1 m/s
+    tau_z = I * (accel - 2.0 * e - k_r * (0.01 - r_r)) - NR_PER_U * 1.0 * 0.01   # r_hat = r at the start
     assert out.tau_z_Nm == pytest.approx(tau_z, rel=1e-9)
+    assert out.diagnostics["tau_z_cmd_Nm"] == pytest.approx(tau_z, rel=1e-9)   # no lead on the first step
+    assert (out.port - out.stbd) * T_JET_N * arm == pytest.approx(tau_z, rel=1e-9)
+    # modelled delivered jets = these commands; the observer integrates their moment
+    r_hat_pred = 0.01 + dt * tau_z / I
+    d_z = I * 0.3 * e * dt
+    out2 = ctrl.update(inp(u=1.0, r=0.012, psi=0.3002, psi_d=0.8, dt=dt))
+    r_hat = r_hat_pred + min(1.0, 30.0 * dt) * (0.012 - r_hat_pred)
+    assert out2.diagnostics["r_hat_rad_s"] == pytest.approx(r_hat, rel=1e-12)
+    accel2 = 0.3 ** 2 * (0.8 - psi_r) - 2 * 0.3 * r_r
+    r_r2 = r_r + dt * accel2
+    e2 = 0.3002 - (psi_r + dt * r_r2)
+    tau_z2 = I * (accel2 - 2.0 * e2 - k_r * (r_hat - r_r2)) - NR_PER_U * r_hat - d_z
+    assert out2.tau_z_Nm == pytest.approx(tau_z2, rel=1e-9)
+    # lead: delivered moment tau_z (step 1) + (T_m / T_c = 0.2 / 0.1) * (tau_z2 - tau_z)
+    tau_cmd = tau_z + 2.0 * (tau_z2 - tau_z)
+    assert out2.diagnostics["tau_z_cmd_Nm"] == pytest.approx(tau_cmd, rel=1e-9)
+    assert (out2.port - out2.stbd) * T_JET_N * arm == pytest.approx(tau_cmd, rel=1e-9)
 
 
 def test_dobs_estimates_bounded_and_no_windup_when_saturated():
@@ -203,6 +226,15 @@ def test_abs_holds_speed_better_than_bs_on_the_setpoint_trial():
     for window in ("before", "after"):
         key = f"speed_error_{window}_mps"
         assert (bs[key] - abs_[key]) / max(bs[key], abs_[key]) >= 0.4      # lambda >= 40 %
+
+
+def test_default_controller_has_no_heading_limit_cycle_on_the_full_displacement_boat():
+    """Full displacement is yaw-unstable at small sway speed (dobs docstring 3): the old law
+    limit-cycled there (+-1.5 deg, 2.5 s, speed 0.13 m/s high); the default must hold both."""
+    full = fly("mass-drop", DEFAULT_CONTROLLER)
+    assert full["speed_error_before_mps"] < 0.02 and full["heading_error_before_deg"] < 0.3
+    turn = fly("setpoint", DEFAULT_CONTROLLER, calm=True, condition="full")   # 1.5 m/s, the worst case
+    assert turn["speed_error_after_mps"] < 0.01 and turn["heading_error_after_deg"] < 0.1
 
 
 def test_default_controller_tows_at_1_m_s_and_reports_running_out_of_thrust_at_1_2():
