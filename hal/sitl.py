@@ -116,7 +116,7 @@ class _Schedule:
         if t_s + 1e-9 < self.next_s:
             return False
         self.next_s += self.period_s
-        if self.next_s <= t_s:          # a sensor slower than one step catches up without bursts
+        if self.next_s <= t_s:          # faster than the physics step: once per step, no bursts
             self.next_s = t_s + self.period_s
         return True
 
