@@ -8,7 +8,8 @@ tick_us_median / tick_us_p99   one full loop tick (all loop tasks: sensor driver
 sitl_realtime_factor           simulated / wall seconds of the full stack (byte-level
                                sensors) flying the mass-drop-tow scenario (160 s)
 jitter_us_p99 / overruns       wake-up lateness on the wall clock at 50 Hz in real time
-                               (SITL paced 1:1), and ticks later than one period
+                               (SITL paced 1:1), and ticks later than one period; under
+                               SCHED_FIFO where the system allows it (as the unit file)
 startup_s                      `usv-sitl` process start to its first tick done
 rss_mb                         peak resident memory of this process
 With ``--json -`` the JSON document goes to standard output and the table to standard error.
@@ -35,6 +36,7 @@ from sim.scenarios import SCENARIOS, RunOptions, resolve  # noqa: E402
 TARGETS = {"tick_us_median": 150.0, "tick_us_p99": 400.0, "sitl_realtime_factor": 100.0,
            "jitter_us_p99": 1000.0, "overruns": 0}
 SPEED_M_S, HEADING_DEG = 1.0, 150.0
+RT_PRIORITY = 50          # as CPUSchedulingPriority in deploy/usv-autopilot.service
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -79,19 +81,33 @@ def lockstep_figures(seed: int) -> dict:
             "ticks_measured": min(ticks, len(costs))}
 
 
+def realtime_scheduling() -> str:
+    """SCHED_FIFO as the systemd unit asks for (CPUSchedulingPolicy=fifo), where allowed."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(RT_PRIORITY))
+        return "fifo"
+    except (OSError, AttributeError):
+        return "other"
+
+
 def realtime_figures(seed: int, seconds: float) -> dict:
     lateness: list[float] = []
     with tempfile.TemporaryDirectory() as log_dir:
         stack, _ = scenario_stack(log_dir, seed, speedup=1.0, lateness=lateness)
+        policy = realtime_scheduling()
         lateness.clear()
-        stack.run(stack.autopilot.status.t_s + seconds)
+        try:
+            stack.run(stack.autopilot.status.t_s + seconds)
+        finally:
+            if policy == "fifo":
+                os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         stack.close()
     period_s = 1.0 / 50.0
     late_us = [x * 1e6 for x in lateness]
     return {"jitter_us_p99": round(percentile(late_us, 99), 1),
             "jitter_us_max": round(max(late_us), 1),
             "overruns": sum(1 for x in lateness if x > period_s),
-            "realtime_s": seconds}
+            "realtime_s": seconds, "scheduling": policy}
 
 
 def startup_seconds() -> float:
