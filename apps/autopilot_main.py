@@ -64,7 +64,8 @@ def check_config(config: AutopilotConfig) -> tuple[ParamRegistry, Controller]:
     """Everything that can be wrong in the files, checked before any device is opened."""
     if config.sensors.sitl:
         raise ConfigError(f'{config.path}: sensors = "sitl": use usv-sitl for the simulator')
-    return build_params(config), build_controller(config)
+    controller = build_controller(config)
+    return build_params(config, controller), controller
 
 
 def build_vehicle_stack(config: AutopilotConfig, params: ParamRegistry,

@@ -24,6 +24,7 @@ from autopilot.config import AutopilotConfig
 from autopilot.control.base import Controller
 from autopilot.core import Autopilot, build_controller, log_fields
 from autopilot.errors import ConfigError, ParameterError
+from autopilot.gains import gain_specs, is_gain_name
 from autopilot.logs import ControlLog
 from autopilot.loop import FixedRateLoop
 from autopilot.params import ParamRegistry, default_registry
@@ -33,9 +34,9 @@ MAINTENANCE_HZ = 1.0
 WATCHDOG_NOTIFY_HZ = 4.0
 
 
-def build_params(config: AutopilotConfig) -> ParamRegistry:
-    """Defaults, then the config file's boot values, then the persisted parameter file."""
-    params = default_registry()
+def build_params(config: AutopilotConfig, controller: Controller) -> ParamRegistry:
+    """Defaults (gains: the controller's), the config file's boot values, the persisted file."""
+    params = default_registry(gain_specs(controller))
     try:
         params.set_many(config.param_values())
     except ParameterError as exc:
@@ -43,7 +44,7 @@ def build_params(config: AutopilotConfig) -> ParamRegistry:
     path = config.params.file
     if path is not None and os.path.exists(path):
         try:
-            params.load_parm(path)
+            params.load_parm(path, keep_unknown=is_gain_name)
         except (ParameterError, OSError) as exc:
             raise ConfigError(f"{config.path}: [params].file: {exc}") from None
     return params
@@ -175,10 +176,10 @@ def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistr
                 cost_timer: Callable[[], float] | None = None,
                 stall_guard: bool = False) -> Stack:
     """Everything of one process on ``hal``; ``stall_guard`` for the real-time vehicle."""
-    params = params if params is not None else build_params(config)
+    controller = controller if controller is not None else build_controller(config)
+    params = params if params is not None else build_params(config, controller)
     if stall_guard:
         hal.motors = GuardedMotorOutput(hal.motors)
-    controller = controller if controller is not None else build_controller(config)
     log = None
     if config.log.enabled:
         try:

@@ -21,6 +21,7 @@ from autopilot.config import AutopilotConfig
 from autopilot.control.base import ControlInput, Controller
 from autopilot.errors import ConfigError
 from autopilot.estimation import EkfParams, NavigationEkf
+from autopilot.gains import GainBinding
 from autopilot.logs import ControlLog, Event
 from autopilot.modes import OpenLoopManoeuvre, clip, dead_zone, mix_differential
 from autopilot.params import ParamRegistry, default_registry
@@ -72,6 +73,7 @@ class Autopilot:
         self.hal = hal
         self.params = params if params is not None else default_registry()
         self.controller = controller if controller is not None else build_controller(config)
+        self.gains = GainBinding(self, self.params)
         self.log = log
         self._diag_names = tuple(name[len("diag_"):] for name in log.fields[len(LOG_FIELDS):]) \
             if log is not None else ()

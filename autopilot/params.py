@@ -78,6 +78,8 @@ class ParamRegistry:
         self._values: dict[str, float] = {}
         self._order: list[str] = []
         self._listeners: list[Callable[[str, float], None]] = []
+        self._validators: list[Callable[[str, float], None]] = []
+        self._foreign: dict[str, float] = {}    # kept from a loaded file, not used here
         for spec in specs:
             self.register(spec)
 
@@ -92,6 +94,10 @@ class ParamRegistry:
     def on_change(self, listener: Callable[[str, float], None]) -> None:
         """Call ``listener(name, value)`` after every accepted change."""
         self._listeners.append(listener)
+
+    def add_validator(self, validator: Callable[[str, float], None]) -> None:
+        """``validator(name, value)`` may veto a change (raise ParameterError) before it is stored."""
+        self._validators.append(validator)
 
     # ------------------------------------------------------------------ access
     def __len__(self) -> int:
@@ -132,6 +138,8 @@ class ParamRegistry:
         """Validate and store; returns the stored value.  ParameterError keeps the old one."""
         checked = self.spec(name).check(value)
         if checked != self._values[name]:
+            for validator in self._validators:
+                validator(name, checked)
             self._values[name] = checked
             for listener in self._listeners:
                 listener(name, checked)
@@ -152,21 +160,27 @@ class ParamRegistry:
         for name, value in self.items():
             text = repr(value) if self._specs[name].kind == "float" else str(int(value))
             lines.append(f"{name:<{NAME_MAX_CHARS}} {text}")
+        if self._foreign:
+            lines.append("# kept from an earlier file, not used by this configuration")
+            lines.extend(f"{name:<{NAME_MAX_CHARS}} {value!r}" for name, value in self._foreign.items())
         return "\n".join(lines) + "\n"
 
     def save_parm(self, path: str | os.PathLike) -> None:
         """Write every parameter atomically (temp file, fsync, rename, fsync dir)."""
         write_atomic(path, self.format_parm().encode("ascii"))
 
-    def load_parm(self, path: str | os.PathLike, ignore_unknown: bool = False) -> int:
+    def load_parm(self, path: str | os.PathLike,
+                  keep_unknown: bool | Callable[[str], bool] = False) -> int:
         """Load a ``.parm`` file; all or nothing.  Returns the number of values applied.
 
-        A malformed line, an unknown name (unless ``ignore_unknown``) or a value out of
-        bounds raises ParameterError naming the file and line, and changes nothing.
+        A malformed line, an unknown name or a value out of bounds raises ParameterError
+        naming the file and line, and changes nothing.  Unknown names accepted by
+        ``keep_unknown`` (e.g. the gains of a controller not flown now) are kept as they
+        are and written back by ``save_parm``, so switching controllers loses nothing.
         """
         with open(path, encoding="ascii", errors="replace") as stream:
             text = stream.read()
-        values = {}
+        values, foreign = {}, {}
         for line_no, raw in enumerate(text.splitlines(), start=1):
             where = f"{os.fspath(path)}:{line_no}"
             fields = raw.split("#")[0].replace(",", " ").split()
@@ -176,7 +190,8 @@ class ParamRegistry:
                 raise ParameterError(f"{where}: expected 'NAME VALUE', got {raw.strip()!r}")
             name, text_value = fields
             if name not in self._specs:
-                if ignore_unknown:
+                if keep_unknown is True or (callable(keep_unknown) and keep_unknown(name)):
+                    foreign[name] = parse_parm_value(text_value)
                     continue
                 raise ParameterError(f"{where}: unknown parameter {name!r}")
             try:
@@ -185,6 +200,7 @@ class ParamRegistry:
             except ParameterError as exc:
                 raise ParameterError(f"{where}: {exc}") from None
         self.set_many(values)
+        self._foreign.update(foreign)
         return len(values)
 
 

@@ -173,7 +173,7 @@ def test_parameters_persist_through_the_stack(tmp_path):
     stack.run(1.5)                                            # maintenance task saves it
     stack.close()
     saved = default_registry()
-    saved.load_parm(path)
+    saved.load_parm(path, keep_unknown=True)          # the controller gains are not in it
     assert saved.get("CRUISE_SPEED") == 1.7
     again, _ = build_sitl_stack(config)
     assert again.params.get("CRUISE_SPEED") == 1.7
