@@ -34,8 +34,10 @@ MAINTENANCE_HZ = 1.0
 WATCHDOG_NOTIFY_HZ = 4.0
 
 
-def build_params(config: AutopilotConfig, controller: Controller) -> ParamRegistry:
+def build_params(config: AutopilotConfig, controller: Controller | None = None) -> ParamRegistry:
     """Defaults (gains: the controller's), the config file's boot values, the persisted file."""
+    if controller is None:
+        controller = build_controller(config)
     params = default_registry(gain_specs(controller))
     try:
         params.set_many(config.param_values())
