@@ -162,7 +162,7 @@ def resolve(sc: Scenario, opt: RunOptions) -> tuple[Scenario, Environment]:
 def setpoints(sc: Scenario, psi0: float, t: float) -> tuple[float, float]:
     """(u_d, psi_d) of a closed-loop scenario at time t; psi0 is the start heading."""
     psi_d = psi0
-    if sc.event == "heading-step" and t >= sc.event_t_s:
+    if sc.event == "heading-step" and t > sc.event_t_s + 1e-9:   # VI.C: psi(0) + 90 deg for t > 15 s
         psi_d += math.radians(90.0)
     return sc.u_d_m_s, psi_d
 

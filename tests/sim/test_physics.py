@@ -94,18 +94,18 @@ def test_head_wind_slows_and_following_current_speeds_up_over_ground():
 
 def test_towed_body_drags_84N_at_1mps_and_yaws_the_boat_in_a_turn():
     sim = Simulator(env=Environment(tow=TowSpec(0.0, 84.0)), u0_m_s=1.0)
-    c = 0.5 * (steady(sim, 0.0, 0.0, 0.01, (0, 1)) or 0)  # attach the body
-    sim = Simulator(env=Environment(tow=TowSpec(0.0, 84.0)), u0_m_s=1.0)
-    sim.set_command(1.0, 1.0)
-    while sim.state.u_m_s > 1.0 or sim.t_s < 1.0:
-        sim.step()
-    assert sim.state.tow_tension_N == pytest.approx(84.0 * sim.state.u_m_s ** 2, rel=0.05)
-    # In a starboard turn the body trails to port of the stern: the line pulls the stern
-    # to port, i.e. a yaw moment to starboard on a tow point aft of the CG.
+    sim.set_command(0.8, 0.8)
+    sim.advance_to(20.0)
+    u = sim.state.u_m_s
+    assert 0.9 < u < 1.2
+    assert sim.state.tow_tension_N == pytest.approx(84.0 * u * u, rel=0.02)   # quadratic, 84 N at 1 m/s
+    # In a starboard turn the body cuts the corner, on the starboard quarter: the line pulls
+    # the stern to starboard, a yaw moment to port on the tow point aft of the CG that
+    # resists the turn.
     sim.set_command(1.0, 0.0)
-    sim.advance_to(sim.t_s + 4.0)
+    sim.advance_to(24.0)
     fx, fy, fn = sim.tow.force
-    assert fx < 0 and fy < 0 and fn > 0
+    assert sim.state.r_rad_s > 0 and fx < 0 and fy > 0 and fn < 0
 
 
 def test_payload_drop_switches_condition_and_speeds_up():
