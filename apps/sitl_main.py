@@ -59,14 +59,16 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
                      u0_m_s: float = 0.0, psi0_rad: float = 0.0, faults: Sequence[str] = (),
                      transport: str = "pipe", feedback: str = "estimate",
                      speedup: float | None = None,
-                     lateness_s: list | None = None) -> tuple[Stack, SitlHal]:
+                     lateness_s: list | None = None,
+                     simulator: Simulator | None = None) -> tuple[Stack, SitlHal]:
     """The full autopilot stack on a SitlHal; ``speedup`` None = lockstep, as fast as possible.
 
     ``condition`` is the simulated vehicle's true displacement; the controller is tuned to
-    ``config.vehicle.condition`` (lightship) and is told nothing else.
+    ``config.vehicle.condition`` (lightship) and is told nothing else.  A ready
+    ``simulator`` (the scenarios build theirs) replaces condition/env/u0/psi0.
     """
     config = config or AutopilotConfig(log=LogConfig(enabled=False))
-    sim = Simulator(condition=condition, env=env, seed=seed, u0_m_s=u0_m_s, psi0_rad=psi0_rad)
+    sim = simulator or Simulator(condition=condition, env=env, seed=seed, u0_m_s=u0_m_s, psi0_rad=psi0_rad)
     sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults))
     hal = sitl.bundle
     if speedup is not None:

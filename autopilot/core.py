@@ -125,6 +125,11 @@ class Autopilot:
         self._event("arming", "armed (forced)" if force else "armed")
         return True, "armed"
 
+    @property
+    def saturated(self) -> bool:
+        """The controller's allocation gave something up at the last tick (a jet at 0 or 1)."""
+        return self._output[4]
+
     def prearm_failure(self) -> str:
         """Why the vehicle may not arm now ("" = all checks pass)."""
         now = self.hal.clock.now()

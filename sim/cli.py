@@ -5,12 +5,12 @@ import argparse
 import json
 import sys
 
+from hal.sitl_sensors import parse_fault
 from sim.environment import CurrentSpec, WindSpec
 from sim.scenarios import SCENARIOS, RunOptions, compare, run
 from vessel import CONDITIONS
 
 FEEDBACK = ("truth", "estimate")
-FAULT_KINDS = ("gps-loss", "gps-glitch", "compass-freeze", "imu-stale")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -50,15 +50,10 @@ def _ranged(lo: float, hi: float, what: str):
 
 
 def _fault(text: str) -> str:
-    kind, _, rest = text.partition("@")
-    if kind not in FAULT_KINDS or not rest:
-        raise argparse.ArgumentTypeError(f"fault {text!r}: expected KIND@T[:DURATION_S], KIND one of {', '.join(FAULT_KINDS)}")
-    t, _, dur = rest.partition(":")
     try:
-        if float(t) < 0 or (dur and float(dur) <= 0):
-            raise ValueError
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"fault {text!r}: T must be >= 0 and DURATION_S > 0 seconds") from None
+        parse_fault(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
     return text
 
 

@@ -206,22 +206,29 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
     """Fly one scenario; returns the JSON document of SCENARIOS.md and the trace."""
     wall0 = time.perf_counter()
     sc, env = resolve(SCENARIOS[name], opt)
-    u0 = sc.u_d_m_s if sc.under_way else 0.0
     psi0 = math.radians(sc.psi_d_deg)       # every trial starts on its desired heading
-    sim = Simulator(condition=sc.condition, env=env, seed=opt.seed, dt_s=opt.dt_s, u0_m_s=u0, psi0_rad=psi0)
+    on_estimate = sc.closed_loop and opt.feedback == "estimate"
     events: list[dict] = []
     controller_name = None
-    estimation = None
+    offset = 0.0
+    if on_estimate:   # the autopilot brings the boat under way itself (see sim.stack)
+        from sim.stack import StackPilot, preroll_s, shifted_environment
+        offset = preroll_s(sc.under_way)
+        sim = Simulator(condition=sc.condition, env=shifted_environment(env, offset), seed=opt.seed,
+                        dt_s=opt.dt_s, psi0_rad=psi0)
+    else:
+        sim = Simulator(condition=sc.condition, env=env, seed=opt.seed, dt_s=opt.dt_s,
+                        u0_m_s=sc.u_d_m_s if sc.under_way else 0.0, psi0_rad=psi0)
     if not sc.closed_loop:
         pilot = OpenLoopPilot(sim, open_loop_schedule(sc, opt.throttle))
     else:
         from autopilot.control import DEFAULT_CONTROLLER, make_controller
         controller_name = opt.controller or DEFAULT_CONTROLLER
-        if opt.feedback == "truth":
-            pilot = TruthPilot(sim, make_controller(controller_name), opt.control_rate_hz)
+        if on_estimate:
+            pilot = StackPilot(sim, controller_name, opt.faults, opt.seed, offset, sc.under_way,
+                               *setpoints(sc, psi0, 0.0))
         else:
-            from sim.stack import StackPilot
-            pilot = StackPilot(sim, controller_name, opt)
+            pilot = TruthPilot(sim, make_controller(controller_name), opt.control_rate_hz)
     if sc.event_t_s is not None and sc.event != "heading-step":
         events.append({"t": sc.event_t_s, "kind": "scenario", "detail": {
             "drop": "payload drops: full -> lightship", "tow": f"towed body attaches ({env.tow.drag_at_1_m_s_N if env.tow else 0:g} N at 1 m/s)",
@@ -229,10 +236,12 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
     n = int(round(sc.duration_s * opt.control_rate_hz))
     Ts = 1.0 / opt.control_rate_hz
     tr = Trace()
+    estimation = None
     for k in range(n + 1):
         s = sim.state
-        u_d, psi_d = setpoints(sc, psi0, s.t_s) if sc.closed_loop else (0.0, s.psi_rad)
-        tr.t.append(s.t_s); tr.u.append(s.u_m_s); tr.v.append(s.v_m_s); tr.r.append(s.r_rad_s)
+        t = s.t_s - offset
+        u_d, psi_d = setpoints(sc, psi0, t) if sc.closed_loop else (0.0, s.psi_rad)
+        tr.t.append(t); tr.u.append(s.u_m_s); tr.v.append(s.v_m_s); tr.r.append(s.r_rad_s)
         tr.psi.append(s.psi_rad); tr.north.append(s.north_m); tr.east.append(s.east_m)
         tr.u_d.append(u_d); tr.psi_d.append(psi_d); tr.port.append(s.cmd_port); tr.stbd.append(s.cmd_stbd)
         tr.saturated.append(pilot.saturated)

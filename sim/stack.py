@@ -1,0 +1,122 @@
+"""Fly a scenario with the whole autopilot on the estimate (``--feedback estimate``).
+
+The simulator feeds byte-level sensors (XBus, NMEA, SBUS) to the real drivers through
+``hal.sitl.SitlHal``; the autopilot loop (EKF, mode logic, controller, allocation) runs on
+the simulated clock and drives the jets through the Maestro PWM bytes, exactly as
+``usv-sitl`` and the vehicle do.  The scenario acts as the operator: it arms the boat,
+selects GUIDED and streams the speed/heading setpoints.
+
+Pre-roll: the trials start at rest or under way.  Before scenario time 0 the stack runs for
+``PREROLL_REST_S`` (at rest: power-up, EKF convergence, arming, HOLD) or
+``PREROLL_UNDER_WAY_S`` (the autopilot itself brings the boat up to speed on the desired
+heading, as in the field).  The scenario's events and faults are shifted by the pre-roll so
+they happen at their scenario times; reported times are scenario times.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+from hal.sitl_sensors import Fault, parse_fault
+from sim.environment import Environment, PayloadEvent, TowSpec
+from sim.simulator import Simulator
+
+PREROLL_REST_S = 2.0
+PREROLL_UNDER_WAY_S = 40.0
+ARM_STEP_S = 0.1
+
+
+def preroll_s(under_way: bool) -> float:
+    return PREROLL_UNDER_WAY_S if under_way else PREROLL_REST_S
+
+
+def shifted_environment(env: Environment, offset_s: float) -> Environment:
+    """The scenario's events at simulator time = scenario time + offset."""
+    tow = replace(env.tow, attach_t_s=env.tow.attach_t_s + offset_s) if env.tow else None
+    events = tuple(PayloadEvent(e.t_s + offset_s, e.condition) for e in env.payload_events)
+    return replace(env, tow=tow, payload_events=events)
+
+
+def _shift_fault(text: str, offset_s: float) -> Fault:
+    f = parse_fault(text)
+    return Fault(f.kind, f.t_s + offset_s, f.duration_s)
+
+
+class StackPilot:
+    """The autopilot stack flying the simulator; ``advance`` runs its loop to scenario time t."""
+
+    def __init__(self, sim: Simulator, controller: str, faults: tuple[str, ...], seed: int,
+                 offset_s: float, under_way: bool, u_d: float, psi_d: float):
+        from apps.sitl_main import build_sitl_stack
+        from autopilot.config import AutopilotConfig, ControlConfig, LogConfig
+        from autopilot.status import Mode
+        self.sim, self.offset_s = sim, offset_s
+        config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, {}))
+        self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim,
+                                                 faults=[_shift_fault(f, offset_s) for f in faults])
+        self.ap = self.stack.autopilot
+        self.mode_guided = Mode.GUIDED
+        self._setpoint = (math.nan, math.nan)
+        self._err = {"psi2": 0.0, "u2": 0.0, "pos2": 0.0, "pos_max": 0.0, "n": 0}
+        self.saturated = False
+        self._preroll(under_way, u_d, psi_d)
+
+    def _preroll(self, under_way: bool, u_d: float, psi_d: float) -> None:
+        t = 0.0
+        while True:
+            t += ARM_STEP_S
+            self.stack.loop.run(t)
+            accepted, reason = self.ap.arm()
+            if accepted:
+                break
+            if t >= self.offset_s - 1.0:
+                raise RuntimeError(f"scenario pre-roll: could not arm by t={t:.1f} s: {reason}")
+        if under_way:
+            self._command(u_d, psi_d)
+        self.stack.loop.run(self.offset_s)
+        if not under_way:
+            self._command(u_d, psi_d)
+
+    def _command(self, u_d: float, psi_d: float) -> None:
+        if (u_d, psi_d) != self._setpoint:
+            self._setpoint = (u_d, psi_d)
+            self.ap.set_speed(u_d)
+            self.ap.set_heading(psi_d)
+        if self.ap.mode != self.mode_guided and not self.ap.status.failsafes:
+            self.ap.set_mode(self.mode_guided, "scenario")
+
+    def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
+        self._command(u_d, psi_d)
+        self.stack.loop.run(t_next + self.offset_s)
+        self.saturated = self.ap.saturated
+        self._accumulate()
+
+    def _accumulate(self) -> None:
+        e = self.ap.status.estimate
+        if e is None:
+            return
+        s = self.sitl.truth
+        n, east, _ = self.sitl.frame.to_ned(e.lat_deg, e.lon_deg, 0.0)
+        d_pos = math.hypot(n - s.north_m, east - s.east_m)
+        d_psi = (s.psi_rad - e.psi_rad + math.pi) % (2.0 * math.pi) - math.pi
+        a = self._err
+        a["psi2"] += d_psi * d_psi
+        a["u2"] += (s.u_m_s - e.u_m_s) ** 2
+        a["pos2"] += d_pos * d_pos
+        a["pos_max"] = max(a["pos_max"], d_pos)
+        a["n"] += 1
+
+    def finish(self) -> tuple[dict, list[dict]]:
+        """The ``estimation`` block of SCENARIOS.md and the events, in scenario time."""
+        a = self._err
+        k = max(1, a["n"])
+        estimation = {"heading_rms_deg": round(math.degrees(math.sqrt(a["psi2"] / k)), 4),
+                      "speed_rms_mps": round(math.sqrt(a["u2"] / k), 4),
+                      "position_rms_m": round(math.sqrt(a["pos2"] / k), 3),
+                      "position_max_m": round(a["pos_max"], 3)}
+        off = self.offset_s
+        events = [{"t": round(ev.t_s - off, 3), "kind": ev.kind, "detail": ev.detail}
+                  for ev in self.ap.events if ev.t_s >= off]
+        events += [dict(ev, t=round(ev["t"] - off, 3)) for ev in self.sitl.events if ev["t"] >= off]
+        self.stack.close()
+        return estimation, events
