@@ -229,6 +229,8 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
                                *setpoints(sc, psi0, 0.0))
         else:
             pilot = TruthPilot(sim, make_controller(controller_name), opt.control_rate_hz)
+    if not sc.under_way:
+        psi0 = sim.state.psi_rad            # VI.C: psi_d = psi(t = 0), after any pre-roll drift
     if sc.event_t_s is not None and sc.event != "heading-step":
         events.append({"t": sc.event_t_s, "kind": "scenario", "detail": {
             "drop": "payload drops: full -> lightship", "tow": f"towed body attaches ({env.tow.drag_at_1_m_s_N if env.tow else 0:g} N at 1 m/s)",

@@ -21,7 +21,7 @@ from hal.sitl_sensors import Fault, parse_fault
 from sim.environment import Environment, PayloadEvent, TowSpec
 from sim.simulator import Simulator
 
-PREROLL_REST_S = 2.0
+PREROLL_REST_S = 1.0
 PREROLL_UNDER_WAY_S = 40.0
 ARM_STEP_S = 0.1
 
