@@ -69,7 +69,7 @@ class StackPilot:
             accepted, reason = self.ap.arm()
             if accepted:
                 break
-            if t >= self.offset_s - 1.0:
+            if t >= self.offset_s - ARM_STEP_S:
                 raise RuntimeError(f"scenario pre-roll: could not arm by t={t:.1f} s: {reason}")
         if under_way:
             self._command(u_d, psi_d)
