@@ -100,6 +100,7 @@ class Autopilot:
         self._rc_switch: Mode | None = None
         self._rc_map: RcChannelMap | None = None
         self._rc_map_good = RcChannelMap()
+        self._rc_params_ok = True
         self.params.on_change(self._param_changed)
         self.last_tick_s: float | None = None
         self._last_control_s = now
@@ -141,6 +142,9 @@ class Autopilot:
             return "EKF not converged"
         if self.params.get_bool("ARMING_RC_REQ") and not m.rc_present(now):
             return "RC not present"
+        self.rc_map()
+        if not self._rc_params_ok:
+            return "RC parameters invalid (RCMAP_*, MODE_CH, RC_MIN/TRIM/MAX)"
         return ""
 
     def disarm(self) -> tuple[bool, str]:
@@ -275,10 +279,11 @@ class Autopilot:
 
     def _apply_failsafes(self, now: float) -> None:
         for tr in self.monitor.update(now):
+            kind = "health" if tr.name in failsafe.HEALTH_ONLY else "failsafe"
             if not tr.active:
-                self._event("failsafe", f"{tr.name} cleared", now)
+                self._event(kind, f"{tr.name} cleared", now)
                 continue
-            self._event("failsafe", f"{tr.name}: {tr.detail} -> {tr.action}", now)
+            self._event(kind, f"{tr.name}: {tr.detail} -> {tr.action}", now)
             if not self.armed or tr.action == failsafe.NONE:
                 continue
             if tr.action == failsafe.DISARM:
@@ -293,9 +298,11 @@ class Autopilot:
             key = tuple(self.params.get_int(n) for n in RC_PARAMS)
             try:
                 self._rc_map = RcChannelMap(*key)
+                self._rc_params_ok = True
             except ValueError as exc:   # keep the previous assignment, say why
                 self._event("param", f"RC parameters rejected: {exc}")
                 self._rc_map = self._rc_map_good
+                self._rc_params_ok = False
             self._rc_map_good = self._rc_map
         return self._rc_map
 

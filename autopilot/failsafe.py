@@ -33,6 +33,7 @@ from autopilot.params import FS_ACTION_DISARM, FS_ACTION_HOLD, FS_ACTION_NONE, P
 
 HOLD, DISARM, NONE = "HOLD", "DISARM", "none"
 NAMES = ("rc", "gcs", "ekf", "imu", "compass", "gps", "loop", "nan", "task")
+HEALTH_ONLY = ("gps",)        # reported as "health" events: no action of their own
 FAULT_HOLD_S = 1.0    # a one-off fault (stall, NaN, task error) stays reported this long
 _ACTION_OF_FS = {FS_ACTION_NONE: NONE, FS_ACTION_HOLD: HOLD, FS_ACTION_DISARM: DISARM}
 

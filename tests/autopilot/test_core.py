@@ -29,6 +29,29 @@ def test_prearm_checks(vehicle):
     assert ap.status.armed
 
 
+def test_invalid_rc_parameters_block_arming(vehicle):
+    stack, sitl = vehicle
+    ap = stack.autopilot
+    stack.run(1.0)
+    stack.params.set("MODE_CH", 3)                       # same channel as the throttle
+    assert ap.arm() == (False, "RC parameters invalid (RCMAP_*, MODE_CH, RC_MIN/TRIM/MAX)")
+    assert any(e.kind == "param" and "RC parameters rejected" in e.detail for e in ap.events)
+    stack.params.set("MODE_CH", 5)
+    assert ap.arm() == (True, "armed")
+
+
+def test_gps_loss_is_a_health_event_and_keeps_auto():
+    stack, sitl = build_sitl_stack(faults=["gps-loss@10:5"])
+    ap = stack.autopilot
+    stack.run(1.0)
+    assert ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]
+    stack.run(20.0)
+    kinds = {(e.kind, e.detail.split(":")[0].split(" ")[0]) for e in ap.events}
+    assert ("health", "gps") in kinds and ("failsafe", "gps") not in kinds
+    assert ap.mode == Mode.AUTO                          # dead reckoning carried it through
+    stack.close()
+
+
 def test_forced_arming_and_disarm(vehicle):
     stack, _ = vehicle
     ap = stack.autopilot
