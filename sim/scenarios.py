@@ -59,6 +59,7 @@ class RunOptions:
     """Everything `usv-sim run` accepts (validated by sim.cli)."""
 
     controller: str | None = None
+    gains: dict = field(default_factory=dict)   # controller gains other than the defaults
     seed: int = 0
     speed_m_s: float | None = None
     heading_deg: float | None = None
@@ -225,10 +226,10 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
         from autopilot.control import DEFAULT_CONTROLLER, make_controller
         controller_name = opt.controller or DEFAULT_CONTROLLER
         if on_estimate:
-            pilot = StackPilot(sim, controller_name, opt.faults, opt.seed, offset, sc.under_way,
-                               *setpoints(sc, psi0, 0.0))
+            pilot = StackPilot(sim, controller_name, opt.gains, opt.faults, opt.seed, offset,
+                               sc.under_way, *setpoints(sc, psi0, 0.0))
         else:
-            pilot = TruthPilot(sim, make_controller(controller_name), opt.control_rate_hz)
+            pilot = TruthPilot(sim, make_controller(controller_name, **opt.gains), opt.control_rate_hz)
     if not sc.under_way:
         psi0 = sim.state.psi_rad            # VI.C: psi_d = psi(t = 0), after any pre-roll drift
     if sc.event_t_s is not None and sc.event != "heading-step":

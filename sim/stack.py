@@ -45,13 +45,13 @@ def _shift_fault(text: str, offset_s: float) -> Fault:
 class StackPilot:
     """The autopilot stack flying the simulator; ``advance`` runs its loop to scenario time t."""
 
-    def __init__(self, sim: Simulator, controller: str, faults: tuple[str, ...], seed: int,
+    def __init__(self, sim: Simulator, controller: str, gains: dict, faults: tuple[str, ...], seed: int,
                  offset_s: float, under_way: bool, u_d: float, psi_d: float):
         from apps.sitl_main import build_sitl_stack
         from autopilot.config import AutopilotConfig, ControlConfig, LogConfig
         from autopilot.status import Mode
         self.sim, self.offset_s = sim, offset_s
-        config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, {}))
+        config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)))
         self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim,
                                                  faults=[_shift_fault(f, offset_s) for f in faults])
         self.ap = self.stack.autopilot

@@ -1,0 +1,20 @@
+"""The scalar kernel of sim/vessel.py equals eq. (3) written with matrices."""
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from sim.vessel import VesselDynamics
+from tests.sim.matrix_form import nu_dot
+from vessel import CONDITIONS, hydro_for, load_vehicle
+
+VEHICLE = load_vehicle()
+speed = st.floats(-3.0, 3.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(CONDITIONS), speed, st.floats(-1.0, 1.0), st.floats(-0.6, 0.6),
+       st.floats(0, 200), st.floats(-150, 150))
+def test_scalar_kernel_matches_matrix_form(condition, u, v, r, X, N):
+    hy = hydro_for(VEHICLE, condition)
+    got = VesselDynamics(hy).nu_r_dot(u, v, r, X, 0.0, N)
+    want = nu_dot(hy, np.array([u, v, r]), np.array([X, 0.0, N]))
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-9)
