@@ -13,7 +13,7 @@ gcs        no GCS heartbeat for FS_GCS_TIMEOUT (5 s), once one  FS_ACTION once i
 ekf        EKF unhealthy (FS_EKF_ENABLE)                        HOLD at once
 imu        no IMU sample for FS_IMU_TIMEOUT (0.2 s)             HOLD at once
 compass    no compass heading for FS_CMP_TIMEOUT (1 s)          HOLD at once
-gps        no GPS fix for FS_GPS_TIMEOUT (2 s)                  none (EKF dead-reckons; health)
+gps        no GPS fix for FS_GPS_TIMEOUT (0.75 s)              none (EKF dead-reckons; health)
 loop       no tick for FS_LOOP_TIMEOUT (0.5 s): loop stalled    motors off this tick, HOLD
 nan        a NaN/inf in the estimate or the controller output   idle output this tick, HOLD
 task       a loop task raised                                   HOLD

@@ -263,7 +263,7 @@ VEHICLE_PARAMS: tuple[ParamSpec, ...] = (
     _p("FS_EKF_ENABLE", 1, 0, 1, "bool", description="EKF unhealthy or sensor stale -> HOLD"),
     _p("FS_IMU_TIMEOUT", 0.2, 0.01, 5.0, units="s", description="IMU stale after this long"),
     _p("FS_CMP_TIMEOUT", 1.0, 0.05, 10.0, units="s", description="compass stale after this long"),
-    _p("FS_GPS_TIMEOUT", 2.0, 0.1, 30.0, units="s", description="GPS stale after this long "
+    _p("FS_GPS_TIMEOUT", 0.75, 0.1, 30.0, units="s", description="GPS stale after this long "
        "(EKF dead-reckons; health only)"),
     _p("FS_LOOP_TIMEOUT", 0.5, 0.05, 10.0, units="s", description="loop stalled this long -> "
        "motors off"),

@@ -52,8 +52,9 @@ class StackPilot:
         from autopilot.status import Mode
         self.sim, self.offset_s = sim, offset_s
         config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)))
-        self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim,
-                                                 faults=[_shift_fault(f, offset_s) for f in faults])
+        shifted = [_shift_fault(f, offset_s) for f in faults]
+        self._fault_names = {str(f): text for f, text in zip(shifted, faults)}   # sim time -> scenario time
+        self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim, faults=shifted)
         self.ap = self.stack.autopilot
         self.mode_guided = Mode.GUIDED
         self._setpoint = (math.nan, math.nan)
@@ -117,6 +118,10 @@ class StackPilot:
         off = self.offset_s
         events = [{"t": round(ev.t_s - off, 3), "kind": ev.kind, "detail": ev.detail}
                   for ev in self.ap.events if ev.t_s >= off]
-        events += [dict(ev, t=round(ev["t"] - off, 3)) for ev in self.sitl.events if ev["t"] >= off]
+        for ev in self.sitl.events:
+            detail = ev["detail"]
+            for shifted, text in self._fault_names.items():
+                detail = detail.replace(shifted, text)
+            events.append(dict(ev, t=round(ev["t"] - off, 3), detail=detail))
         self.stack.close()
         return estimation, events
