@@ -58,13 +58,20 @@ class Wind:
         self.rng = rng
         self.gust_speed = 0.0     # m/s
         self.gust_dir = 0.0       # rad
+        self._normals: list[float] = []
+
+    def _normal_pair(self) -> tuple[float, float]:
+        """Two standard normal draws (drawn from the generator in blocks: same seed, same sequence)."""
+        if not self._normals:
+            self._normals = self.rng.standard_normal(4096).tolist()
+        return self._normals.pop(), self._normals.pop()
 
     def step(self, dt_s: float) -> None:
         if not self.spec.gusts:
             return
         a = math.exp(-dt_s / self.w["gust_time_constant_s"])
         s = math.sqrt(1.0 - a * a)
-        w1, w2 = self.rng.standard_normal(2)
+        w1, w2 = self._normal_pair()
         self.gust_speed = a * self.gust_speed + s * self.w["gust_sigma_fraction"] * self.spec.speed_m_s * w1
         self.gust_dir = a * self.gust_dir + s * math.radians(self.w["gust_direction_sigma_deg"]) * w2
 

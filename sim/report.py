@@ -63,7 +63,6 @@ def compare_text(doc: dict) -> str:
     names = list(res)
     sc = SCENARIOS[doc["scenario"]]
     what = {"heading-step": "Jump", "tow": "Drop", "drop": "Drop", "drop-tow": "Drop"}.get(sc.event, "Event")
-    u_d = None
     w = 50
     rows = [f"{'Controller:':<{w}}" + "".join(f"{n.upper():>10}" for n in names)]
 
@@ -77,7 +76,7 @@ def compare_text(doc: dict) -> str:
                 vals.append(_f(x, "", nd))
         rows.append(f"{label:<{w}}" + "".join(f"{v:>10}" for v in vals))
 
-    u_d = doc.get("u_d_m_s") or sc.u_d_m_s
+    u_d = doc["u_d_m_s"]
     row(f"Steady State Speed Error Before {what} (m/s):", "speed_error_before_mps", 3)
     row("Percent Error:", "speed_error_before_mps", 0, pct=True)
     row(f"Steady State Speed Error After {what} (m/s):", "speed_error_after_mps", 3)
@@ -155,9 +154,8 @@ def _closed_loop_figure(plt, doc: dict, traces: dict[str, Trace]) -> None:
 def plot_compare(doc: dict, traces: dict[str, Trace], path: str) -> None:
     plt = _pyplot()
     sc = SCENARIOS[doc["scenario"]]
-    events = [{"t": sc.event_t_s, "kind": "scenario"}] if sc.event_t_s and sc.event != "heading-step" else []
-    _closed_loop_figure(plt, {"scenario": sc.name, "windows": {"before": sc.before, "after": sc.after},
-                              "events": events}, traces)
+    events = [{"t": doc["event_t_s"], "kind": "scenario"}] if sc.event not in ("", "heading-step") else []
+    _closed_loop_figure(plt, dict(doc, events=events), traces)
     _save(plt, path)
 
 

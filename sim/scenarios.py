@@ -298,6 +298,9 @@ def compare(name: str, controllers: list[str], seeds: int, opt: RunOptions) -> t
     base = controllers[0]
     lam = {f"{c}_vs_{base}": {k: lambda_percent(results[c][k], results[base][k]) for k in COMPARED}
            for c in controllers[1:]}
+    sc, _ = resolve(SCENARIOS[name], opt)
     doc = {"scenario": name, "seeds": seeds, "results": results, "lambda_percent": lam,
+           "windows": {"before": list(sc.before) if sc.before else None, "after": list(sc.after) if sc.after else None},
+           "event_t_s": sc.event_t_s, "u_d_m_s": sc.u_d_m_s,
            "wall_time_s": round(time.perf_counter() - wall0, 3)}
     return doc, traces

@@ -101,19 +101,59 @@ class Simulator:
 
     # ------------------------------------------------------------------ dynamics
     def derivatives(self, x: list[float], ext: tuple[float, float, float]) -> tuple[float, ...]:
-        """x_dot for x = [N, E, psi, u, v, r]; ext = environment loads held over the step."""
+        """x_dot for x = [N, E, psi, u, v, r]; ext = environment loads held over the step.
+
+        The kernel of ``sim.vessel`` and ``sim.thrust`` inlined (this runs four times per
+        physics step), with the coefficients of ``_set_condition`` / ``_hold_jets``:
+
+        * nu_c in body axes, nu_r = nu - nu_c (eq. 3);
+        * jet thrust at its inflow speed u_r +- r B/2 (IV.A.1, ``WaterjetTruth.thrust_N``);
+        * tau of eq. (15); -C(nu_r) nu_r of eq. (8) (``VesselDynamics.coriolis``);
+        * -D(nu_r) nu_r of eqs. (9)-(11) (``VesselDynamics.damping``);
+        * per-hull drag of eqs. (12)-(14) with eq. (17) (``VesselDynamics.hull_drag``);
+        * eq. (3) solved with the inverse mass matrix (``VesselDynamics.nu_r_dot``);
+        * eq. (6), eta_dot = J(psi) nu, and nu_dot = nu_r_dot + d(nu_c)/dt in body axes.
+        """
         _, _, psi, u, v, r = x
+        (m, m11, neg_m11, X_udot, cs, Y_vdot, k_a, hb, B, Yv_k, Yr_k, Y_vv, Y_vr, Y_rv, Y_rr,
+         Nv_k, Nr_k, N_vv, N_vr, N_rv, N_rr, X_u, X_uu, u_max, d_max, slope_max,
+         i11, i12, i21, i22) = self._k
         c, s = math.cos(psi), math.sin(psi)
         cn, ce = self.current_ne
         uc, vc = cn * c + ce * s, -cn * s + ce * c
         ur, vr = u - uc, v - vc
-        hb = self.dyn.half_B
-        t_port = self.jet.thrust_N(self.applied[0], ur + r * hb)
-        t_stbd = self.jet.thrust_N(self.applied[1], ur - r * hb)
-        X, Y, N = thrust_tau(t_port, t_stbd, self.dyn.hy.B_m)
-        du, dv, dr = self.dyn.nu_r_dot(ur, vr, r, X + ext[0], Y + ext[1], N + ext[2])
-        dn, de, dpsi = kinematics(psi, u, v, r)
-        return dn, de, dpsi, du + r * vc, dv - r * uc, dr
+        # waterjets: T = T_max c - k1 u_a sqrt(c) - k2 u_a |u_a|, clipped to [0, T_max c]
+        ts_p, sq_p, ts_s, sq_s, k1, k2 = self._jets
+        ua = ur + r * hb
+        t_port = 0.0 if sq_p is None else ts_p - k1 * ua * sq_p - k2 * ua * abs(ua)
+        t_port = 0.0 if t_port < 0.0 else (ts_p if t_port > ts_p else t_port)
+        ua = ur - r * hb
+        t_stbd = 0.0 if sq_s is None else ts_s - k1 * ua * sq_s - k2 * ua * abs(ua)
+        t_stbd = 0.0 if t_stbd < 0.0 else (ts_s if t_stbd > ts_s else t_stbd)
+        # eq. (8): Coriolis and centripetal forces (x_G = y_G = 0, scaled C_A(1,3), C_A(3,1))
+        c13a = cs * (Y_vdot * vr + k_a * r)
+        cx, cy, cnm = (m * vr - c13a) * r, neg_m11 * ur * r, c13a * ur - X_udot * ur * vr
+        # eqs. (9)-(11): sway and yaw damping
+        U = math.sqrt(ur * ur + vr * vr)
+        av, ar = abs(vr), abs(r)
+        dy = (Yv_k * av * vr + Yr_k * U * r
+              + (Y_vv * av + Y_vr * ar) * vr + (Y_rv * av + Y_rr * ar) * r)
+        dnm = (Nv_k * U * vr + Nr_k * U * r
+               + (N_vv * av + N_vr * ar) * vr + (N_rv * av + N_rr * ar) * r)
+        # eqs. (12)-(14), (17): surge drag of each pontoon (port hull at y = -B/2)
+        a = abs(ur + r * hb)
+        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
+        d_port = 0.5 * (d if ur + r * hb >= 0.0 else -d)
+        a = abs(ur - r * hb)
+        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
+        d_stbd = 0.5 * (d if ur - r * hb >= 0.0 else -d)
+        # eq. (15) + environment, then eq. (3) for nu_r_dot
+        fx = t_port + t_stbd + ext[0] + cx + -(d_port + d_stbd)
+        fy = 0.0 + ext[1] + cy + dy
+        fn = (t_port - t_stbd) * 0.5 * B + ext[2] + cnm + dnm + (d_stbd - d_port) * hb
+        du, dv, dr = fx / m11, i11 * fy + i12 * fn, i21 * fy + i22 * fn
+        # eq. (6)
+        return u * c - v * s, u * s + v * c, r, du + r * vc, dv - r * uc, dr
 
     def _env_loads(self) -> tuple[float, float, float]:
         X = Y = N = 0.0
@@ -139,20 +179,21 @@ class Simulator:
         if self.wind:
             self.wind.step(dt)
         ext = self._env_loads()
-        x = self.x
-        f = self.derivatives
+        x, f, h = self.x, self.derivatives, 0.5 * dt
+        n, e, psi, u, v, r = x
         k1 = f(x, ext)
-        k2 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k1)], ext)
-        k3 = f([xi + 0.5 * dt * ki for xi, ki in zip(x, k2)], ext)
-        k4 = f([xi + dt * ki for xi, ki in zip(x, k3)], ext)
-        self.x = [xi + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-                  for xi, a1, a2, a3, a4 in zip(x, k1, k2, k3, k4)]
+        k2 = f([n + h * k1[0], e + h * k1[1], psi + h * k1[2], u + h * k1[3], v + h * k1[4], r + h * k1[5]], ext)
+        k3 = f([n + h * k2[0], e + h * k2[1], psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5]], ext)
+        k4 = f([n + dt * k3[0], e + dt * k3[1], psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5]], ext)
+        # the step's mean slope: reported as the state's rates (no extra evaluation per step)
+        slope = [(a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0 for a1, a2, a3, a4 in zip(k1, k2, k3, k4)]
+        self.x = [xi + dt * si for xi, si in zip(x, slope)]
         self.x[2] %= 2.0 * math.pi
+        self._x_dot = slope
         self._steps += 1
         self.t_s = self._steps * dt
         if self.tow and self._tow_attached:
             self.tow.step(self.x[0], self.x[1], self.x[2], dt, self.current_ne)
-        self._x_dot = None
 
     def advance_to(self, t_s: float) -> None:
         while self.t_s < t_s - 1e-9:
