@@ -69,6 +69,7 @@ class Simulator:
             c = self.trim_command(u0_m_s)
             self.cmd = [c, c]
             self.applied = [c, c]
+        self._hold_jets()
 
     # ------------------------------------------------------------------ inputs / events
     def set_command(self, port: float, stbd: float) -> None:
@@ -78,7 +79,22 @@ class Simulator:
 
     def _set_condition(self, condition: str) -> None:
         self.condition = condition
-        self.dyn = VesselDynamics(hydro_for(self.vehicle, condition))
+        dyn = self.dyn = VesselDynamics(hydro_for(self.vehicle, condition))
+        hy, u_max = dyn.hy, dyn.hy.drag_fit_max_speed_m_s
+        self._k = (hy.m_kg, dyn.m11, -(hy.m_kg - hy.X_udot), hy.X_udot, hy.coriolis_scale, hy.Y_vdot,
+                   0.5 * (hy.Y_rdot + hy.N_vdot), dyn.half_B, hy.B_m,
+                   hy.Yv_k, hy.Yr_k, hy.Y_vv, hy.Y_vr, hy.Y_rv, hy.Y_rr,
+                   hy.Nv_k, hy.Nr_k, hy.N_vv, hy.N_vr, hy.N_rv, hy.N_rr,
+                   hy.X_u, hy.X_uu, u_max, hy.X_uu * u_max * u_max + hy.X_u * u_max,
+                   2.0 * hy.X_uu * u_max + hy.X_u, *dyn.Mi)
+
+    def _hold_jets(self) -> None:
+        """Per-jet thrust coefficients of the applied commands, held over a step:
+        (T_max c, sqrt(c) or None when the jet is off) for port and starboard, k1, k2."""
+        jet, (cp, cs) = self.jet, self.applied
+        self._jets = (jet.T_max_N * cp, math.sqrt(cp) if cp > 0.0 else None,
+                      jet.T_max_N * cs, math.sqrt(cs) if cs > 0.0 else None,
+                      jet.k1_N_per_m_s, jet.k2_N_per_m2_s2)
 
     def trim_command(self, u_m_s: float) -> float:
         """Equal jet command holding surge speed u in calm water (for starts under way)."""
@@ -176,6 +192,7 @@ class Simulator:
             self.applied[1] = self.cmd[1] + (self.applied[1] - self.cmd[1]) * a
         else:
             self.applied[0], self.applied[1] = self.cmd
+        self._hold_jets()
         if self.wind:
             self.wind.step(dt)
         ext = self._env_loads()
