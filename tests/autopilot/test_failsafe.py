@@ -91,7 +91,7 @@ def test_gcs_failsafe_only_when_enabled_and_after_a_heartbeat():
 
 
 @pytest.mark.parametrize("sensor,attr,timeout", [
-    ("imu", "last_imu_s", 0.2), ("compass", "last_compass_s", 1.0), ("gps", "last_gps_s", 2.0)])
+    ("imu", "last_imu_s", 0.2), ("compass", "last_compass_s", 1.0), ("gps", "last_gps_s", 0.75)])
 def test_stale_sensors(sensor, attr, timeout):
     params = default_registry()
     params.set("ARMING_RC_REQ", 0)
