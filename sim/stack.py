@@ -18,7 +18,7 @@ import math
 from dataclasses import replace
 
 from hal.sitl_sensors import Fault, parse_fault
-from sim.environment import Environment, PayloadEvent, TowSpec
+from sim.environment import Environment, PayloadEvent
 from sim.simulator import Simulator
 
 PREROLL_REST_S = 1.0

@@ -1,7 +1,5 @@
 """The real-time side of the loop: systemd notifications and the vehicle's stall guard."""
-import os
 import socket
-import threading
 import time
 
 import pytest

@@ -1,5 +1,4 @@
 """Parameter registry: types, bounds, .parm format (MAVProxy-compatible), atomic persistence."""
-import os
 import random
 import signal
 import subprocess
