@@ -1,10 +1,10 @@
 """The paper's trials as SITL scenarios: the contract of shared/SCENARIOS.md.
 
-A scenario fixes the start, the command (open-loop jets, or speed/heading setpoints), the
-event (payload drop, tow) and the metric windows.  A *pilot* flies it: ``OpenLoopPilot``
-(acceleration and zig-zag tests), ``TruthPilot`` (the controller fed the true state) or the
-full autopilot stack on the estimate (``sim.stack.StackPilot``: byte-level sensors, EKF,
-the autopilot loop).  Metrics always come from the simulator's true state.
+A scenario fixes the start, the command (an open-loop TEST manoeuvre, or speed/heading
+setpoints), the event (payload drop, tow) and the metric windows.  The whole autopilot flies
+it (``sim.stack.StackPilot``: byte-level sensors, drivers, EKF, the autopilot loop, Maestro
+bytes), the controller on the estimate or, for debugging, on the true state.  Metrics always
+come from the simulator's true state.
 """
 from __future__ import annotations
 
@@ -12,9 +12,13 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 
+from autopilot.control import DEFAULT_CONTROLLER
+from autopilot.modes import TEST_ACCELERATION, TEST_ZIGZAG
+
 from sim.environment import (TRIALS_CURRENT, TRIALS_WIND, CurrentSpec, Environment, PayloadEvent,
                              TowSpec, WindSpec)
 from sim.simulator import Simulator
+from sim.stack import Manoeuvre, StackPilot, preroll_s, shifted_environment
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,38 +103,6 @@ def wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-# ----------------------------------------------------------------------------- pilots
-class OpenLoopPilot:
-    """Jet commands as a function of time (the open-loop identification trials)."""
-
-    def __init__(self, sim: Simulator, schedule):
-        self.sim, self.schedule = sim, schedule
-        self.saturated = False
-
-    def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
-        self.sim.set_command(*self.schedule(self.sim.t_s))
-        self.sim.advance_to(t_next)
-
-
-class TruthPilot:
-    """The controller at the control rate on the simulator's true state (--feedback truth)."""
-
-    def __init__(self, sim: Simulator, controller, rate_hz: float):
-        from autopilot.control.base import ControlInput
-        self.sim, self.ctrl, self.dt = sim, controller, 1.0 / rate_hz
-        self._input = ControlInput
-        self.saturated = False
-        self.diagnostics: dict[str, float] = {}
-
-    def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
-        s = self.sim.state
-        out = self.ctrl.update(self._input(s.t_s, self.dt, s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad, u_d, psi_d))
-        self.saturated = out.saturated
-        self.diagnostics = out.diagnostics
-        self.sim.set_command(out.port, out.stbd)
-        self.sim.advance_to(t_next)
-
-
 # ----------------------------------------------------------------------------- building
 def resolve(sc: Scenario, opt: RunOptions) -> tuple[Scenario, Environment]:
     """Apply the overrides to a scenario; windows move with the event."""
@@ -168,10 +140,11 @@ def setpoints(sc: Scenario, psi0: float, t: float) -> tuple[float, float]:
     return sc.u_d_m_s, psi_d
 
 
-def open_loop_schedule(sc: Scenario, throttle: float):
+def manoeuvre(sc: Scenario, throttle: float):
+    """The autopilot's TEST manoeuvre of an open-loop trial (IV.A, IV.B)."""
     if sc.name == "accel":
-        return lambda t: (throttle, throttle) if t < 60.0 else (0.0, 0.0)
-    return lambda t: (1.0, 0.0) if int(t / 7.0 + 1e-9) % 2 == 0 else (0.0, 1.0)
+        return Manoeuvre(TEST_ACCELERATION, throttle, 60.0)
+    return Manoeuvre(TEST_ZIGZAG, 1.0, sc.duration_s, 7.0)
 
 
 def window_mean(tr: Trace, w: tuple[float, float] | None, values: list[float]) -> float | None:
@@ -208,28 +181,15 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
     wall0 = time.perf_counter()
     sc, env = resolve(SCENARIOS[name], opt)
     psi0 = math.radians(sc.psi_d_deg)       # every trial starts on its desired heading
-    on_estimate = sc.closed_loop and opt.feedback == "estimate"
+    controller_name = (opt.controller or DEFAULT_CONTROLLER) if sc.closed_loop else None
+    offset = preroll_s(sc.under_way)
+    sim = Simulator(condition=sc.condition, env=shifted_environment(env, offset), seed=opt.seed,
+                    dt_s=opt.dt_s, psi0_rad=psi0)
+    pilot = StackPilot(sim, offset, controller=controller_name or DEFAULT_CONTROLLER, gains=opt.gains,
+                       feedback=opt.feedback, faults=opt.faults, seed=opt.seed, under_way=sc.under_way,
+                       setpoint=setpoints(sc, psi0, 0.0) if sc.closed_loop else None,
+                       manoeuvre=None if sc.closed_loop else manoeuvre(sc, opt.throttle))
     events: list[dict] = []
-    controller_name = None
-    offset = 0.0
-    if on_estimate:   # the autopilot brings the boat under way itself (see sim.stack)
-        from sim.stack import StackPilot, preroll_s, shifted_environment
-        offset = preroll_s(sc.under_way)
-        sim = Simulator(condition=sc.condition, env=shifted_environment(env, offset), seed=opt.seed,
-                        dt_s=opt.dt_s, psi0_rad=psi0)
-    else:
-        sim = Simulator(condition=sc.condition, env=env, seed=opt.seed, dt_s=opt.dt_s,
-                        u0_m_s=sc.u_d_m_s if sc.under_way else 0.0, psi0_rad=psi0)
-    if not sc.closed_loop:
-        pilot = OpenLoopPilot(sim, open_loop_schedule(sc, opt.throttle))
-    else:
-        from autopilot.control import DEFAULT_CONTROLLER, make_controller
-        controller_name = opt.controller or DEFAULT_CONTROLLER
-        if on_estimate:
-            pilot = StackPilot(sim, controller_name, opt.gains, opt.faults, opt.seed, offset,
-                               sc.under_way, *setpoints(sc, psi0, 0.0))
-        else:
-            pilot = TruthPilot(sim, make_controller(controller_name, **opt.gains), opt.control_rate_hz)
     if not sc.under_way:
         psi0 = sim.state.psi_rad            # VI.C: psi_d = psi(t = 0), after any pre-roll drift
     if sc.event_t_s is not None and sc.event != "heading-step":
@@ -239,7 +199,6 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
     n = int(round(sc.duration_s * opt.control_rate_hz))
     Ts = 1.0 / opt.control_rate_hz
     tr = Trace()
-    estimation = None
     for k in range(n + 1):
         s = sim.state
         t = s.t_s - offset
@@ -250,9 +209,8 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
         tr.saturated.append(pilot.saturated)
         if k < n:
             pilot.advance((k + 1) * Ts, u_d, psi_d)
-    if hasattr(pilot, "finish"):
-        estimation, more = pilot.finish()
-        events.extend(more)
+    estimation, more = pilot.finish()
+    events.extend(more)
     events.sort(key=lambda e: e["t"])
     doc = {
         "scenario": name, "controller": controller_name, "seed": opt.seed,
@@ -264,7 +222,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
         "environment": {"wind": [env.wind.speed_m_s, env.wind.from_deg] if env.wind else None,
                         "current": [env.current.speed_m_s, env.current.toward_deg] if env.current else None},
     }
-    if estimation is not None:
+    if sc.closed_loop and opt.feedback == "estimate":
         doc["estimation"] = estimation
     return doc, tr
 

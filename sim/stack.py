@@ -1,10 +1,13 @@
-"""Fly a scenario with the whole autopilot on the estimate (``--feedback estimate``).
+"""Fly a scenario with the whole autopilot: the one control path of the vehicle.
 
 The simulator feeds byte-level sensors (XBus, NMEA, SBUS) to the real drivers through
-``hal.sitl.SitlHal``; the autopilot loop (EKF, mode logic, controller, allocation) runs on
-the simulated clock and drives the jets through the Maestro PWM bytes, exactly as
-``usv-sitl`` and the vehicle do.  The scenario acts as the operator: it arms the boat,
-selects GUIDED and streams the speed/heading setpoints.
+``hal.sitl.SitlHal``; the autopilot loop (EKF, failsafes, mode logic, controller,
+allocation) runs on the simulated clock and drives the jets through the Maestro PWM
+bytes, exactly as ``usv-sitl`` and the vehicle do.  The scenario is the operator: it arms
+the boat, then either selects GUIDED and streams the speed/heading setpoints (closed-loop
+trials; the controller flies on the EKF estimate, or with ``feedback="truth"`` on the
+simulator's state) or starts the autopilot's open-loop TEST manoeuvre (acceleration and
+zig-zag tests, as on the water).
 
 Pre-roll: the trials start at rest or under way.  Before scenario time 0 the stack runs for
 ``PREROLL_REST_S`` (at rest: power-up, EKF convergence, arming, HOLD) or
@@ -15,7 +18,7 @@ they happen at their scenario times; reported times are scenario times.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 from hal.sitl_sensors import Fault, parse_fault
 from sim.environment import Environment, PayloadEvent
@@ -24,6 +27,16 @@ from sim.simulator import Simulator
 PREROLL_REST_S = 1.0
 PREROLL_UNDER_WAY_S = 40.0
 ARM_STEP_S = 0.1
+
+
+@dataclass(frozen=True, slots=True)
+class Manoeuvre:
+    """An open-loop TEST manoeuvre: the autopilot's TEST_* parameters."""
+
+    kind: int              # autopilot.modes.TEST_ACCELERATION | TEST_ZIGZAG
+    throttle: float
+    duration_s: float
+    half_period_s: float = 7.0
 
 
 def preroll_s(under_way: bool) -> float:
@@ -45,49 +58,60 @@ def _shift_fault(text: str, offset_s: float) -> Fault:
 class StackPilot:
     """The autopilot stack flying the simulator; ``advance`` runs its loop to scenario time t."""
 
-    def __init__(self, sim: Simulator, controller: str, gains: dict, faults: tuple[str, ...], seed: int,
-                 offset_s: float, under_way: bool, u_d: float, psi_d: float):
+    def __init__(self, sim: Simulator, offset_s: float, *, controller: str, gains: dict,
+                 feedback: str, faults: tuple[str, ...], seed: int, under_way: bool,
+                 setpoint: tuple[float, float] | None = None, manoeuvre: Manoeuvre | None = None):
         from apps.sitl_main import build_sitl_stack
         from autopilot.config import AutopilotConfig, ControlConfig, LogConfig
         from autopilot.status import Mode
-        self.sim, self.offset_s = sim, offset_s
+        self.sim, self.offset_s, self.Mode = sim, offset_s, Mode
         config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)))
         shifted = [_shift_fault(f, offset_s) for f in faults]
         self._fault_names = {str(f): text for f, text in zip(shifted, faults)}   # sim time -> scenario time
-        self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim, faults=shifted)
+        self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim, faults=shifted,
+                                                 feedback=feedback)
         self.ap = self.stack.autopilot
-        self.mode_guided = Mode.GUIDED
+        self.closed_loop = manoeuvre is None
         self._setpoint = (math.nan, math.nan)
         self._err = {"psi2": 0.0, "u2": 0.0, "pos2": 0.0, "pos_max": 0.0, "n": 0}
         self.saturated = False
-        self._preroll(under_way, u_d, psi_d)
+        self._arm()
+        if self.closed_loop and under_way:
+            self._command(*setpoint)
+        self.stack.loop.run(self.offset_s)
+        if manoeuvre is not None:
+            self._start_test(manoeuvre)
+        elif not under_way:
+            self._command(*setpoint)
 
-    def _preroll(self, under_way: bool, u_d: float, psi_d: float) -> None:
+    def _arm(self) -> None:
         t = 0.0
         while True:
             t += ARM_STEP_S
             self.stack.loop.run(t)
             accepted, reason = self.ap.arm()
             if accepted:
-                break
+                return
             if t >= self.offset_s - ARM_STEP_S:
                 raise RuntimeError(f"scenario pre-roll: could not arm by t={t:.1f} s: {reason}")
-        if under_way:
-            self._command(u_d, psi_d)
-        self.stack.loop.run(self.offset_s)
-        if not under_way:
-            self._command(u_d, psi_d)
+
+    def _start_test(self, m: Manoeuvre) -> None:
+        p = self.ap.params
+        p.set_many({"TEST_TYPE": m.kind, "TEST_THR": m.throttle, "TEST_DURATION": m.duration_s,
+                    "TEST_ZZ_HALF": m.half_period_s})
+        self.ap.set_mode(self.Mode.TEST, "scenario")
 
     def _command(self, u_d: float, psi_d: float) -> None:
         if (u_d, psi_d) != self._setpoint:
             self._setpoint = (u_d, psi_d)
             self.ap.set_speed(u_d)
             self.ap.set_heading(psi_d)
-        if self.ap.mode != self.mode_guided and not self.ap.status.failsafes:
-            self.ap.set_mode(self.mode_guided, "scenario")
+        if self.ap.mode != self.Mode.GUIDED and not self.ap.status.failsafes:
+            self.ap.set_mode(self.Mode.GUIDED, "scenario")
 
     def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
-        self._command(u_d, psi_d)
+        if self.closed_loop:
+            self._command(u_d, psi_d)
         self.stack.loop.run(t_next + self.offset_s)
         self.saturated = self.ap.saturated
         self._accumulate()
