@@ -16,6 +16,7 @@ always validated.
 from __future__ import annotations
 
 import datetime
+import functools
 import math
 
 from pynmeagps import GET, VALCKSUM, NMEAMessage, NMEAReader
@@ -47,6 +48,10 @@ def parse_nmea(sentence: bytes) -> NMEAMessage:
     return msg
 
 
+# a compass repeats its sentences (0.1 deg steps): parse each distinct one once (errors are not cached)
+_parse_nmea_cached = functools.lru_cache(maxsize=1024)(parse_nmea)
+
+
 class NmeaReader(FrameReader):
     """Non-blocking NMEA sentence reader yielding ``(raw, NMEAMessage)``."""
 
@@ -66,7 +71,7 @@ class NmeaReader(FrameReader):
 
     @staticmethod
     def parse(frame: bytes) -> NMEAMessage:
-        return parse_nmea(frame)
+        return _parse_nmea_cached(frame)
 
     def kind(self, message: NMEAMessage) -> str:
         return message.msgID
@@ -155,8 +160,9 @@ class NmeaGps(Gps):
 
 
 # --------------------------------------------------------------------------- generators
+@functools.lru_cache(maxsize=1024)
 def encode_hdt(heading_deg: float, talker: str = "HE") -> bytes:
-    """HDT sentence, heading rounded to the compass's 0.1 deg."""
+    """HDT sentence, heading rounded to the compass's 0.1 deg (cached: the values repeat)."""
     return NMEAMessage(talker, "HDT", GET, headingT=round(heading_deg % 360.0, 1) % 360.0,
                        headingTu="T").serialize()
 

@@ -75,7 +75,7 @@ def make_link(transport: str, name: str) -> Link:
     return Link(pty.port, pty.device, pty)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Kinematics:
     """True motion at one physics step, as the sensors sample it."""
 
@@ -149,6 +149,7 @@ class SitlHal:
         self._imu, self._gps = _Schedule(m.imu_rate_hz), _Schedule(m.gps_rate_hz)
         self._compass, self._rc = _Schedule(m.compass_rate_hz), _Schedule(m.rc_rate_hz)
         self._active = {f: False for f in self.faults}
+        self._active_kinds: set[str] = set()
         self._frozen_heading_deg: float | None = None
         self._last_heading_deg = math.degrees(simulator.x[2])
         n, e, psi, u, v, r = simulator.x
@@ -228,20 +229,22 @@ class SitlHal:
         self.sim.set_command(cmd[0], cmd[1])
 
     def _fault(self, kind: str) -> bool:
-        return any(on and f.kind == kind for f, on in self._active.items())
+        return kind in self._active_kinds
 
     def _update_faults(self, t_s: float) -> None:
         for f, was in self._active.items():
             now = f.active(t_s)
             if now != was:
                 self._active[f] = now
+                self._active_kinds = {g.kind for g, on in self._active.items() if on}
                 self.events.append({"t": round(t_s, 6), "kind": "fault",
                                     "detail": f"{f.kind} {'started' if now else 'ended'} ({f})"})
                 if f.kind == "compass-freeze":
                     self._frozen_heading_deg = self._last_heading_deg if now else None
 
     def _emit(self, t_s: float) -> None:
-        self._update_faults(t_s)
+        if self._active:
+            self._update_faults(t_s)
         self.xsens_device.service()
         k = self._kinematics(t_s)
         if self._gps.due(t_s):

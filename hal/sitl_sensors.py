@@ -116,6 +116,15 @@ class Normals:
         self._i += 1
         return self._block[self._i - 1]
 
+    def take(self, k: int) -> list[float]:
+        """The next ``k`` draws (the same sequence as ``k`` calls)."""
+        i = self._i
+        if i + k > len(self._block):
+            self._block = self._block[i:] + self.rng.standard_normal(self.BLOCK).tolist()
+            i = 0
+        self._i = i + k
+        return self._block[i:i + k]
+
 
 def quantise(value: float, step: float) -> float:
     return round(value / step) * step if step > 0.0 else value
@@ -163,18 +172,18 @@ class SensorErrors:
         m = self.model
         sigma, step = math.radians(m.gyro_noise_deg_s), math.radians(m.gyro_resolution_deg_s)
         bx, by, bz = self.gyro_bias_rad_s
-        n = self.normal
-        return (quantise(p + bx + sigma * n(), step), quantise(q + by + sigma * n(), step),
-                quantise(r + bz + sigma * n(), step))
+        n0, n1, n2 = self.normal.take(3)
+        return (quantise(p + bx + sigma * n0, step), quantise(q + by + sigma * n1, step),
+                quantise(r + bz + sigma * n2, step))
 
     def accel(self, fx: float, fy: float, fz: float) -> tuple[float, float, float]:
         s = self.model.accel_noise_m_s2
         bx, by, bz = self.accel_bias_m_s2
-        n = self.normal
-        return fx + bx + s * n(), fy + by + s * n(), fz + bz + s * n()
+        n0, n1, n2 = self.normal.take(3)
+        return fx + bx + s * n0, fy + by + s * n1, fz + bz + s * n2
 
     def attitude_deg(self, roll_deg: float, pitch_deg: float, heading_deg: float) -> tuple[float, float, float]:
         m = self.model
-        n = self.normal
-        return (roll_deg + m.attitude_noise_deg * n(), pitch_deg + m.attitude_noise_deg * n(),
-                heading_deg + self.mti_yaw_offset_deg + m.mti_yaw_noise_deg * n())
+        n0, n1, n2 = self.normal.take(3)
+        return (roll_deg + m.attitude_noise_deg * n0, pitch_deg + m.attitude_noise_deg * n1,
+                heading_deg + self.mti_yaw_offset_deg + m.mti_yaw_noise_deg * n2)

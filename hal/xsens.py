@@ -273,7 +273,8 @@ class _Layout:
 
     def decode(self, data: bytes) -> MtData2 | None:
         values = self.struct.unpack(data)
-        if self.get_headers(values) != self.headers or not all(map(math.isfinite, self.get_floats(values))):
+        # one non-finite value makes the sum non-finite (an overflowing sum only costs the slow path)
+        if self.get_headers(values) != self.headers or not math.isfinite(sum(self.get_floats(values))):
             return None
         fields: dict[str, object] = dict(self.coords)
         for name, i, count in self.plan:
@@ -374,7 +375,8 @@ def wrap_pi(angle_rad: float) -> float:
 
 def euler_to_ned(euler_deg: tuple[float, float, float], frame: int) -> tuple[float, float, float]:
     """MTi Euler angles (deg, in ``frame``) -> roll, pitch, heading (rad, NED / FRD)."""
-    roll, pitch, yaw = (math.radians(a) for a in euler_deg)
+    roll_deg, pitch_deg, yaw_deg = euler_deg
+    roll, pitch, yaw = math.radians(roll_deg), math.radians(pitch_deg), math.radians(yaw_deg)
     if frame == COORD_ENU:
         return roll, -pitch, wrap_pi(math.pi / 2.0 - yaw)
     if frame == COORD_NWU:
