@@ -22,20 +22,24 @@ def ecef_from_geodetic(lat_deg: float, lon_deg: float, h_m: float = 0.0) -> tupl
     return ((n + h_m) * c * math.cos(lon), (n + h_m) * c * math.sin(lon), (n * (1.0 - E2) + h_m) * s)
 
 
+_EP2_B_M, _E2_A_M = EP2 * B_M, E2 * A_M
+_NEAR_POLE_RAD = math.radians(89.0)
+
+
 def geodetic_from_ecef(x: float, y: float, z: float) -> tuple[float, float, float]:
     """Bowring's method with one refinement: sub-millimetre near the surface."""
     p = math.hypot(x, y)
     lon = math.atan2(y, x)
     theta = math.atan2(z * A_M, p * B_M)
-    lat = math.atan2(z + EP2 * B_M * math.sin(theta) ** 3, p - E2 * A_M * math.cos(theta) ** 3)
+    lat = math.atan2(z + _EP2_B_M * math.sin(theta) ** 3, p - _E2_A_M * math.cos(theta) ** 3)
     for _ in range(2):
         s = math.sin(lat)
         n = A_M / math.sqrt(1.0 - E2 * s * s)
-        h = p / math.cos(lat) - n if abs(lat) < math.radians(89.0) else z / s - n * (1.0 - E2)
+        h = p / math.cos(lat) - n if abs(lat) < _NEAR_POLE_RAD else z / s - n * (1.0 - E2)
         lat = math.atan2(z, p * (1.0 - E2 * n / (n + h)))
     s = math.sin(lat)
     n = A_M / math.sqrt(1.0 - E2 * s * s)
-    h = p / math.cos(lat) - n if abs(lat) < math.radians(89.0) else z / s - n * (1.0 - E2)
+    h = p / math.cos(lat) - n if abs(lat) < _NEAR_POLE_RAD else z / s - n * (1.0 - E2)
     return math.degrees(lat), math.degrees(lon), h
 
 

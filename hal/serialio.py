@@ -175,8 +175,13 @@ class PipeEnd:
         return len(self._rx)
 
     def read(self, size: int = 1) -> bytes:
-        data = bytes(self._rx[:size])
-        del self._rx[:size]
+        rx = self._rx
+        if size >= len(rx):        # the usual case: a driver reads everything waiting
+            data = bytes(rx)
+            rx.clear()
+            return data
+        data = bytes(rx[:size])
+        del rx[:size]
         return data
 
     def write(self, data: bytes) -> int:

@@ -314,6 +314,12 @@ _IMU_LAYOUT = ">HBH HBI HB3f HB3f HB3f HBI"
 _GNSS_LAYOUT = ">HB2d HBd HB3f"
 _IMU_STRUCT = struct.Struct(_IMU_LAYOUT)
 _IMU_GNSS_STRUCT = struct.Struct(_IMU_LAYOUT + _GNSS_LAYOUT[1:])
+# plain ints (struct packs an IntEnum member through __index__, a little slower at 100 Hz)
+(_ID_COUNTER, _ID_TIME_FINE, _ID_EULER, _ID_RATE_OF_TURN, _ID_ACCELERATION, _ID_STATUS,
+ _ID_LAT_LON_F64, _ID_ALTITUDE_F64, _ID_VELOCITY) = (
+    int(DataId.PACKET_COUNTER), int(DataId.SAMPLE_TIME_FINE), int(DataId.EULER_ANGLES),
+    int(DataId.RATE_OF_TURN), int(DataId.ACCELERATION), int(DataId.STATUS_WORD),
+    int(DataId.LAT_LON | FLOAT64), int(DataId.ALTITUDE_ELLIPSOID | FLOAT64), int(DataId.VELOCITY_XYZ))
 _IMU_HEAD = bytes((BUS_ID, Mid.MTDATA2, _IMU_STRUCT.size))
 _IMU_GNSS_HEAD = bytes((BUS_ID, Mid.MTDATA2, _IMU_GNSS_STRUCT.size))
 
@@ -326,18 +332,18 @@ def encode_mtdata2(packet_counter: int, sample_time_fine: int,
     """One MTData2 frame as the MTi-G sends it (ENU Euler angles, sensor-frame inertial
     data, status word; float64 LatLon/altitude and ENU velocity when ``lat_lon_deg`` is
     given).  Precomputed struct layouts keep this cheap at 100 Hz."""
-    values = [DataId.PACKET_COUNTER, 2, packet_counter & 0xFFFF,
-              DataId.SAMPLE_TIME_FINE, 4, sample_time_fine & 0xFFFFFFFF,
-              DataId.EULER_ANGLES, 12, *euler_deg,
-              DataId.RATE_OF_TURN, 12, *rate_of_turn_rad_s,
-              DataId.ACCELERATION, 12, *acceleration_m_s2,
-              DataId.STATUS_WORD, 4, status_word]
+    values = [_ID_COUNTER, 2, packet_counter & 0xFFFF,
+              _ID_TIME_FINE, 4, sample_time_fine & 0xFFFFFFFF,
+              _ID_EULER, 12, *euler_deg,
+              _ID_RATE_OF_TURN, 12, *rate_of_turn_rad_s,
+              _ID_ACCELERATION, 12, *acceleration_m_s2,
+              _ID_STATUS, 4, status_word]
     if lat_lon_deg is None:
         body = _IMU_HEAD + _IMU_STRUCT.pack(*values)
     else:
-        values += [DataId.LAT_LON | FLOAT64, 16, *lat_lon_deg,
-                   DataId.ALTITUDE_ELLIPSOID | FLOAT64, 8, altitude_m,
-                   DataId.VELOCITY_XYZ, 12, *velocity_enu_m_s]
+        values += [_ID_LAT_LON_F64, 16, *lat_lon_deg,
+                   _ID_ALTITUDE_F64, 8, altitude_m,
+                   _ID_VELOCITY, 12, *velocity_enu_m_s]
         body = _IMU_GNSS_HEAD + _IMU_GNSS_STRUCT.pack(*values)
     return b"\xfa" + body + bytes((checksum(body),))
 

@@ -265,19 +265,22 @@ class NavigationEkf:
     @property
     def healthy(self) -> bool:
         """Converged, IMU fresh, and position and heading sigmas inside their limits."""
+        return self._healthy(self.pos_sigma_m, self.psi_sigma_rad)
+
+    def _healthy(self, pos_sigma_m: float, psi_sigma_rad: float) -> bool:
         p = self.params
-        return (self.converged and self.imu_ok and self.pos_sigma_m <= p.max_pos_sigma_m
-                and self.psi_sigma_rad <= p.max_psi_sigma_rad)
+        return (self.converged and self.imu_ok and pos_sigma_m <= p.max_pos_sigma_m
+                and psi_sigma_rad <= p.max_psi_sigma_rad)
 
     def estimate(self, t_s: float | None = None) -> Estimate:
         """The navigation solution, stamped ``t_s`` (default: the filter's time)."""
         n, e, psi, u, v, r, bg, _, _ = self._kf.x[:, 0].tolist()
         lat_deg, lon_deg, _ = self.frame.to_geodetic(n, e, 0.0)
         stamp = self.t_s if t_s is None else t_s
-        return Estimate(t_s=0.0 if stamp is None else stamp, north_m=n, east_m=e,
-                        lat_deg=lat_deg, lon_deg=lon_deg, psi_rad=psi, u_m_s=u, v_m_s=v,
-                        r_rad_s=r, gyro_bias_rad_s=bg, pos_sigma_m=self.pos_sigma_m,
-                        psi_sigma_rad=self.psi_sigma_rad, healthy=self.healthy, gps_ok=self.gps_ok)
+        pos_sigma_m, psi_sigma_rad = self.pos_sigma_m, self.psi_sigma_rad
+        return Estimate(0.0 if stamp is None else stamp, n, e, lat_deg, lon_deg, psi, u, v, r, bg,
+                        pos_sigma_m, psi_sigma_rad, self._healthy(pos_sigma_m, psi_sigma_rad),
+                        self.gps_ok)
 
     # ------------------------------------------------------------------ prediction
     def predict(self, t_s: float, imu: ImuSample | None) -> None:
