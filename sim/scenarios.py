@@ -76,13 +76,13 @@ class RunOptions:
     calm: bool = False
     feedback: str = "estimate"
     faults: tuple[str, ...] = ()
-    control_rate_hz: float = 50.0
+    control_rate_hz: int = 50          # the autopilot loop (and the recording) rate
     dt_s: float = 0.01
 
 
 @dataclass
 class Trace:
-    """Time series recorded at the control rate (lists preallocated by length)."""
+    """Time series recorded at the control rate, from the simulator's true state."""
 
     t: list[float] = field(default_factory=list)
     u: list[float] = field(default_factory=list)
@@ -187,6 +187,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
                     dt_s=opt.dt_s, psi0_rad=psi0)
     pilot = StackPilot(sim, offset, controller=controller_name or DEFAULT_CONTROLLER, gains=opt.gains,
                        feedback=opt.feedback, faults=opt.faults, seed=opt.seed, under_way=sc.under_way,
+                       rate_hz=opt.control_rate_hz,
                        setpoint=setpoints(sc, psi0, 0.0) if sc.closed_loop else None,
                        manoeuvre=None if sc.closed_loop else manoeuvre(sc, opt.throttle))
     events: list[dict] = []

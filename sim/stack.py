@@ -59,13 +59,14 @@ class StackPilot:
     """The autopilot stack flying the simulator; ``advance`` runs its loop to scenario time t."""
 
     def __init__(self, sim: Simulator, offset_s: float, *, controller: str, gains: dict,
-                 feedback: str, faults: tuple[str, ...], seed: int, under_way: bool,
+                 feedback: str, faults: tuple[str, ...], seed: int, under_way: bool, rate_hz: int,
                  setpoint: tuple[float, float] | None = None, manoeuvre: Manoeuvre | None = None):
         from apps.sitl_main import build_sitl_stack
-        from autopilot.config import AutopilotConfig, ControlConfig, LogConfig
+        from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, LoopConfig
         from autopilot.status import Mode
         self.sim, self.offset_s, self.Mode = sim, offset_s, Mode
-        config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)))
+        config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)),
+                                 loop=LoopConfig(rate_hz))
         shifted = [_shift_fault(f, offset_s) for f in faults]
         self._fault_names = {str(f): text for f, text in zip(shifted, faults)}   # sim time -> scenario time
         self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim, faults=shifted,
