@@ -75,6 +75,9 @@ STATUS_GNSS_FIX = 1 << 2
 STATUS_FILTER_VALID = 1 << 1
 
 
+_MID_MTDATA2 = int(Mid.MTDATA2)   # a plain int compares faster than the IntEnum member
+
+
 class XbusParseError(FrameError):
     """The only exception the XBus parsers raise: the frame or its MTData2 is malformed."""
 
@@ -133,10 +136,16 @@ def parse_xbus(frame: bytes) -> XbusMessage | MtData2:
     length = frame_length(frame) if frame[:1] == b"\xfa" else -1
     if length is None or length != len(frame):
         raise bad_frame(XbusParseError, f"frame of {len(frame)} bytes: bad preamble or length")
+    return _parse_framed(frame)
+
+
+def _parse_framed(frame: bytes) -> XbusMessage | MtData2:
+    """The rest of ``parse_xbus`` for a frame whose preamble, bus id and length are known
+    good (``XbusReader`` checked them to cut the frame out): checksum, then the data."""
     if sum(frame[1:]) & 0xFF:
-        raise bad_frame(XbusParseError, "XBus checksum mismatch", extent=length)
+        raise bad_frame(XbusParseError, "XBus checksum mismatch", extent=len(frame))
     data = frame[6:-1] if frame[3] == 0xFF else frame[4:-1]
-    if frame[2] == Mid.MTDATA2:
+    if frame[2] == _MID_MTDATA2:
         return MtData2.decode(data)
     return XbusMessage(frame[2], bytes(data), frame[1])
 
@@ -151,7 +160,8 @@ class XbusReader(FrameReader):
 
     @staticmethod
     def parse(frame: bytes) -> XbusMessage | MtData2:
-        return parse_xbus(frame)
+        """A frame ``frame_length`` has sized (preamble, bus id and length checked)."""
+        return _parse_framed(frame)
 
     def kind(self, message: XbusMessage | MtData2) -> str:
         return "MTData2" if isinstance(message, MtData2) else f"MID 0x{message.mid:02X}"
@@ -240,8 +250,9 @@ class _Layout:
 
     def __init__(self, data: bytes) -> None:
         fmt, headers, header_idx, float_idx = ">", [], [], []
-        self.plan: list[tuple[str, int, int]] = []     # field, first value index, float count
-        self.coords: dict[str, int] = {}
+        self.plan: list[tuple[int, int, int]] = []     # field position, first value index, float count
+        self.args: list[object] = [None] * len(_FIELD_POS)   # MtData2 arguments, absent fields None
+        self.args[_FIELD_POS["orientation_frame"]] = self.args[_FIELD_POS["velocity_frame"]] = COORD_ENU
         i = idx = 0
         while i < len(data):
             data_id, size = _ELEMENT_HEAD.unpack_from(data, i)
@@ -257,15 +268,15 @@ class _Layout:
             name, kind, coord_field = element
             if isinstance(kind, struct.Struct):
                 fmt += kind.format.lstrip(">")
-                self.plan.append((name, idx, 0))
+                self.plan.append((_FIELD_POS[name], idx, 0))
                 idx += 1
                 continue
             fmt += ("d" if data_id & 0x3 == FLOAT64 else "f") * kind
-            self.plan.append((name, idx, kind))
+            self.plan.append((_FIELD_POS[name], idx, kind))
             float_idx += range(idx, idx + kind)
             idx += kind
             if coord_field is not None:
-                self.coords[coord_field] = data_id & 0xC
+                self.args[_FIELD_POS[coord_field]] = data_id & 0xC
         self.struct = struct.Struct(fmt)
         self.headers = tuple(headers)
         self.get_headers = _indices_getter(header_idx)
@@ -276,12 +287,13 @@ class _Layout:
         # one non-finite value makes the sum non-finite (an overflowing sum only costs the slow path)
         if self.get_headers(values) != self.headers or not math.isfinite(sum(self.get_floats(values))):
             return None
-        fields: dict[str, object] = dict(self.coords)
-        for name, i, count in self.plan:
-            fields[name] = values[i] if count <= 1 else values[i:i + count]
-        return MtData2(**fields)
+        args = self.args.copy()
+        for pos, i, count in self.plan:
+            args[pos] = values[i] if count <= 1 else values[i:i + count]
+        return MtData2(*args)
 
 
+_FIELD_POS = {name: i for i, name in enumerate(MtData2.__dataclass_fields__)}   # positional order
 _LAYOUTS: dict[int, _Layout] = {}   # by data length: the layouts seen on the wire
 _MAX_LAYOUTS = 32
 
@@ -452,8 +464,7 @@ class XsensImuGps(ImuGps):
         gx, gy, gz = m.rate_of_turn_rad_s
         ax, ay, az = m.acceleration_m_s2
         return ImuSample(t_s, roll, pitch, heading, gx, -gy, -gz, ax, -ay, -az,
-                         packet_counter=m.packet_counter or 0,
-                         sample_time_fine=m.sample_time_fine or 0)
+                         m.packet_counter or 0, m.sample_time_fine or 0)
 
     def _gps_fix(self, t_s: float, m: MtData2) -> GpsFix | None:
         if m.lat_lon_deg is None or not m.gnss_fix:

@@ -59,6 +59,8 @@ class Wind:
         self.gust_speed = 0.0     # m/s
         self.gust_dir = 0.0       # rad
         self._normals: list[float] = []
+        self._from_rad = math.radians(spec.from_deg)
+        self._gust_dt_s: float | None = None    # dt the gust coefficients were computed for
 
     def _normal_pair(self) -> tuple[float, float]:
         """Two standard normal draws (drawn from the generator in blocks: same seed, same sequence)."""
@@ -69,16 +71,21 @@ class Wind:
     def step(self, dt_s: float) -> None:
         if not self.spec.gusts:
             return
-        a = math.exp(-dt_s / self.w["gust_time_constant_s"])
-        s = math.sqrt(1.0 - a * a)
+        if dt_s != self._gust_dt_s:     # the coefficients of a fixed step, computed once
+            a = math.exp(-dt_s / self.w["gust_time_constant_s"])
+            s = math.sqrt(1.0 - a * a)
+            self._gust = (a, s * self.w["gust_sigma_fraction"] * self.spec.speed_m_s,
+                          s * math.radians(self.w["gust_direction_sigma_deg"]))
+            self._gust_dt_s = dt_s
+        a, k_speed, k_dir = self._gust
         w1, w2 = self._normal_pair()
-        self.gust_speed = a * self.gust_speed + s * self.w["gust_sigma_fraction"] * self.spec.speed_m_s * w1
-        self.gust_dir = a * self.gust_dir + s * math.radians(self.w["gust_direction_sigma_deg"]) * w2
+        self.gust_speed = a * self.gust_speed + k_speed * w1
+        self.gust_dir = a * self.gust_dir + k_dir * w2
 
     def loads(self, psi: float, u: float, v: float) -> tuple[float, float, float]:
         """Wind force X, Y [N] and moment N [N*m] in body axes (Fossen 2011, 8.1)."""
         V = max(0.0, self.spec.speed_m_s + self.gust_speed)
-        beta_from = math.radians(self.spec.from_deg) + self.gust_dir
+        beta_from = self._from_rad + self.gust_dir
         # wind velocity (toward) in NED, then relative to the boat in body axes
         wn, we = -V * math.cos(beta_from), -V * math.sin(beta_from)
         c, s = math.cos(psi), math.sin(psi)

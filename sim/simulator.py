@@ -65,6 +65,7 @@ class Simulator:
         self._events = sorted(self.env.payload_events, key=lambda e: e.t_s)
         self._tow_attached = False
         self._x_dot = None
+        self._state: TrueState | None = None    # built at most once per step, on demand
         if u0_m_s:   # start under way: jets already at the speed's trim command
             c = self.trim_command(u0_m_s)
             self.cmd = [c, c]
@@ -116,8 +117,10 @@ class Simulator:
             self._tow_attached = True
 
     # ------------------------------------------------------------------ dynamics
-    def derivatives(self, x: list[float], ext: tuple[float, float, float]) -> tuple[float, ...]:
-        """x_dot for x = [N, E, psi, u, v, r]; ext = environment loads held over the step.
+    def derivatives(self, psi: float, u: float, v: float, r: float,
+                    ext: tuple[float, float, float]) -> tuple[float, ...]:
+        """x_dot for x = [N, E, psi, u, v, r] (a function of psi and nu only); ext =
+        environment loads held over the step.
 
         The kernel of ``sim.vessel`` and ``sim.thrust`` inlined (this runs four times per
         physics step), with the coefficients of ``_set_condition`` / ``_hold_jets``:
@@ -130,7 +133,6 @@ class Simulator:
         * eq. (3) solved with the inverse mass matrix (``VesselDynamics.nu_r_dot``);
         * eq. (6), eta_dot = J(psi) nu, and nu_dot = nu_r_dot + d(nu_c)/dt in body axes.
         """
-        _, _, psi, u, v, r = x
         (m, m11, neg_m11, X_udot, cs, Y_vdot, k_a, hb, B, Yv_k, Yr_k, Y_vv, Y_vr, Y_rv, Y_rr,
          Nv_k, Nr_k, N_vv, N_vr, N_rv, N_rr, X_u, X_uu, u_max, d_max, slope_max,
          i11, i12, i21, i22) = self._k
@@ -196,17 +198,19 @@ class Simulator:
         if self.wind:
             self.wind.step(dt)
         ext = self._env_loads()
-        x, f, h = self.x, self.derivatives, 0.5 * dt
-        n, e, psi, u, v, r = x
-        k1 = f(x, ext)
-        k2 = f([n + h * k1[0], e + h * k1[1], psi + h * k1[2], u + h * k1[3], v + h * k1[4], r + h * k1[5]], ext)
-        k3 = f([n + h * k2[0], e + h * k2[1], psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5]], ext)
-        k4 = f([n + dt * k3[0], e + dt * k3[1], psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5]], ext)
+        f, h = self.derivatives, 0.5 * dt
+        n, e, psi, u, v, r = self.x
+        # the stages need psi and nu only (x_dot does not depend on N, E)
+        k1 = f(psi, u, v, r, ext)
+        k2 = f(psi + h * k1[2], u + h * k1[3], v + h * k1[4], r + h * k1[5], ext)
+        k3 = f(psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5], ext)
+        k4 = f(psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5], ext)
         # the step's mean slope: reported as the state's rates (no extra evaluation per step)
         slope = [(a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0 for a1, a2, a3, a4 in zip(k1, k2, k3, k4)]
-        self.x = [xi + dt * si for xi, si in zip(x, slope)]
-        self.x[2] %= 2.0 * math.pi
+        self.x = [n + dt * slope[0], e + dt * slope[1], (psi + dt * slope[2]) % (2.0 * math.pi),
+                  u + dt * slope[3], v + dt * slope[4], r + dt * slope[5]]
         self._x_dot = slope
+        self._state = None
         self._steps += 1
         self.t_s = self._steps * dt
         if self.tow and self._tow_attached:
@@ -219,8 +223,13 @@ class Simulator:
     # ------------------------------------------------------------------ output
     @property
     def state(self) -> TrueState:
+        if self._state is None:
+            self._state = self._true_state()
+        return self._state
+
+    def _true_state(self) -> TrueState:
         if self._x_dot is None:
-            self._x_dot = self.derivatives(self.x, self._env_loads())
+            self._x_dot = self.derivatives(*self.x[2:], self._env_loads())
         n, e, psi, u, v, r = self.x
         _, _, _, du, dv, dr = self._x_dot
         c, s = math.cos(psi), math.sin(psi)
