@@ -440,7 +440,7 @@ class Autopilot:
                self.u_d_m_s, self.psi_d_rad, port, stbd, tau_x, tau_z, float(saturated),
                cost, float(overruns))
         diag = self._diagnostics
-        self.log.write(row + tuple(diag.get(k, math.nan) for k in self._diag_names))
+        self.log.write(row + tuple([diag.get(k, math.nan) for k in self._diag_names]))
 
 
 def _finite_estimate(e: Estimate) -> bool:

@@ -77,10 +77,11 @@ class MotorCommand:
     stbd: float
 
     def __post_init__(self) -> None:
-        for name in ("port", "stbd"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-                raise ValueError(f"MotorCommand.{name}={value!r} outside [0, 1]")
+        if not (0.0 <= self.port <= 1.0 and 0.0 <= self.stbd <= 1.0):   # False for NaN too
+            for name in ("port", "stbd"):
+                value = getattr(self, name)
+                if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+                    raise ValueError(f"MotorCommand.{name}={value!r} outside [0, 1]")
 
 
 MOTORS_OFF = MotorCommand(0.0, 0.0)

@@ -142,6 +142,7 @@ class SitlHal:
         self._t = simulator.t_s
         names = ("xsens", "compass", "rc", "motors") + (("gps",) if nmea_gps else ())
         self.links = {name: make_link(transport, name) for name in names}
+        self._ptys = tuple(link.pty for link in self.links.values() if link.pty is not None)
         self.xsens_device = XbusDevice(self.links["xsens"].device)
         self._motor_decoder = MaestroDecoder(self.links["motors"].device)
         self.clock = SimClock(self)
@@ -216,8 +217,8 @@ class SitlHal:
 
     # ----------------------------------------------------------------- internals
     def _sync(self) -> None:
-        for link in self.links.values():
-            if link.pty is not None and not link.pty.sync():
+        for pty in self._ptys:
+            if not pty.sync():
                 self.pty_sync_timeouts += 1
 
     def _apply_motor_bytes(self) -> None:

@@ -144,6 +144,7 @@ class SensorErrors:
         self.mti_yaw_offset_deg = float(rng.uniform(-m.mti_yaw_offset_max_deg, m.mti_yaw_offset_max_deg))
         self.gps_markov_ne = [m.gps_markov_sigma_m * self.normal(), m.gps_markov_sigma_m * self.normal()]
         self.glitch_bearing_rad = float(rng.uniform(0.0, 2.0 * math.pi))
+        self._gyro_sigma_step = (math.radians(m.gyro_noise_deg_s), math.radians(m.gyro_resolution_deg_s))
 
     def gps_position_error(self, dt_s: float) -> tuple[float, float]:
         """Advance the Gauss-Markov error by ``dt_s`` and add white noise: (dn, de) m."""
@@ -169,8 +170,7 @@ class SensorErrors:
 
     def gyro(self, p: float, q: float, r: float) -> tuple[float, float, float]:
         """Body FRD rates in, measured FRD rates out (noise, bias, quantisation)."""
-        m = self.model
-        sigma, step = math.radians(m.gyro_noise_deg_s), math.radians(m.gyro_resolution_deg_s)
+        sigma, step = self._gyro_sigma_step
         bx, by, bz = self.gyro_bias_rad_s
         n0, n1, n2 = self.normal.take(3)
         return (quantise(p + bx + sigma * n0, step), quantise(q + by + sigma * n1, step),

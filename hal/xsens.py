@@ -154,14 +154,8 @@ class XbusReader(FrameReader):
     """Reads XBus frames (``XbusMessage`` / ``MtData2``) from a stream, skipping bad ones."""
 
     SYNC = PREAMBLE
-
-    def frame_length(self, buf: bytearray, start: int) -> int | None:
-        return frame_length(buf, start)
-
-    @staticmethod
-    def parse(frame: bytes) -> XbusMessage | MtData2:
-        """A frame ``frame_length`` has sized (preamble, bus id and length checked)."""
-        return _parse_framed(frame)
+    frame_length = staticmethod(frame_length)
+    parse = staticmethod(_parse_framed)   # frame_length sized the frame: header checked
 
     def kind(self, message: XbusMessage | MtData2) -> str:
         return "MTData2" if isinstance(message, MtData2) else f"MID 0x{message.mid:02X}"
