@@ -88,13 +88,10 @@ class MaestroDecoder(FrameReader):
     """Device-side decoder (SITL): Set Target commands out of the bytes the driver wrote."""
 
     SYNC = SET_TARGET
+    parse = staticmethod(parse_set_target)
 
     def frame_length(self, buf: bytearray, start: int) -> int | None:
         return 4
-
-    @staticmethod
-    def parse(frame: bytes) -> SetTarget:
-        return parse_set_target(frame)
 
 
 class MaestroMotorOutput(MotorOutput):

@@ -100,33 +100,35 @@ class FrameReader(abc.ABC):
 
     def _extract(self) -> list[tuple[bytes, Any]]:
         buf, stats, out = self._buf, self.stats, []
-        pos = good_end = 0   # scan position; end of the last good frame
+        sync, frame_length, parse, kind = self.SYNC, self.frame_length, self.parse, self.kind
+        size = len(buf)      # the buffer does not change inside the scan
+        pos = good_end = skipped = 0   # scan position; end of the last good frame; bytes skipped
         while True:
-            start = buf.find(self.SYNC, pos)
+            start = buf.find(sync, pos)
             if start < 0:
-                pos = len(buf)
+                pos = size
                 break
             pos = start
             try:
-                length = self.frame_length(buf, start)
-                if length is None or len(buf) - start < length:
+                length = frame_length(buf, start)
+                if length is None or size - start < length:
                     later = self._complete_frame_after(buf, start, length)
                     if later is None:
                         break
                     raise bad_frame(FrameError, "frame cut short by the next frame", later - start)
                 frame = bytes(buf[start:start + length])
-                message = self.parse(frame)
+                message = parse(frame)
             except FrameError as err:
                 if start >= self._bad_until:
                     stats.count_bad(str(err))
                     self._bad_until = start + max(1, getattr(err, "extent", 1))
                 pos = start + 1
                 continue
-            stats.bytes_skipped += start - good_end
+            skipped += start - good_end
             out.append((frame, message))
-            stats.count_ok(self.kind(message))
+            stats.count_ok(kind(message))
             pos = good_end = start + length
-        stats.bytes_skipped += pos - good_end
+        stats.bytes_skipped += skipped + pos - good_end
         del buf[:pos]
         self._bad_until = max(0, self._bad_until - pos)
         if len(buf) > self.MAX_BUFFER:
