@@ -18,3 +18,19 @@ def test_scalar_kernel_matches_matrix_form(condition, u, v, r, X, N):
     got = VesselDynamics(hy).nu_r_dot(u, v, r, X, 0.0, N)
     want = nu_dot(hy, np.array([u, v, r]), np.array([X, 0.0, N]))
     assert np.allclose(got, want, rtol=1e-9, atol=1e-9)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.sampled_from(CONDITIONS), speed, st.floats(-1.0, 1.0), st.floats(-0.6, 0.6),
+       st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(-40, 40), st.floats(-40, 40), st.floats(-60, 60))
+def test_simulator_inlined_derivative_matches_matrix_form(condition, u, v, r, c_port, c_stbd, X, Y, N):
+    from sim.simulator import Simulator
+    sim = Simulator(VEHICLE, condition=condition, motor_lag=False)
+    sim.set_command(c_port, c_stbd)
+    sim.step()                                  # applies the commands to the jets
+    hy, hb = sim.dyn.hy, 0.5 * sim.dyn.hy.B_m
+    t_port, t_stbd = sim.jet.thrust_N(c_port, u + r * hb), sim.jet.thrust_N(c_stbd, u - r * hb)
+    tau = np.array([t_port + t_stbd + X, Y, (t_port - t_stbd) * hb + N])
+    want = nu_dot(hy, np.array([u, v, r]), tau)
+    got = sim.derivatives(0.3, u, v, r, (X, Y, N))[3:]
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-9)
