@@ -13,7 +13,7 @@ import numpy as np
 from vessel import Vehicle, hydro_for, load_vehicle
 from sim.environment import Environment, TowedBody, Wind
 from sim.thrust import WaterjetTruth
-from sim.vessel import VesselDynamics, kinematics, thrust_tau
+from sim.vessel import VesselDynamics
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,13 +1,9 @@
-"""Waterjet thrust: the controllers' linear model (eq. 1) and the simulator's truth (IV.A.1)."""
+"""Waterjet thrust of the simulator (Section IV.A.1).  The controllers' bollard model, eq. (1),
+lives with them (autopilot/control/model.py)."""
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-
-
-def linear_thrust_N(command: float, T_max_jet_N: float) -> float:
-    """Eq. (1): T_wj = (n / n_max) T_wj_max, the bollard-pull model (forward speed ignored)."""
-    return command * T_max_jet_N
 
 
 @dataclass(frozen=True, slots=True)

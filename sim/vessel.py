@@ -6,7 +6,8 @@
 nu = [u, v, r] is the velocity over ground in body axes; nu_r = nu - nu_c is the velocity
 through the water (the current nu_c is irrotational and constant in NED).  The surge row
 of D is replaced by the per-hull drag of eqs. (12)-(14) (tau_hull), as in the paper.
-Scalar math throughout: this runs four times per physics step.
+One method per equation: the reference the tests check against the matrix form, and the
+coefficients the simulator's inlined derivative (sim.simulator.Simulator.derivatives) uses.
 """
 from __future__ import annotations
 
@@ -65,14 +66,3 @@ class VesselDynamics:
         fx, fy, fn = X + cx + hx, Y + cy + dy, N + cn + dn + hn
         i11, i12, i21, i22 = self.Mi
         return fx / self.m11, i11 * fy + i12 * fn, i21 * fy + i22 * fn
-
-
-def thrust_tau(T_port_N: float, T_stbd_N: float, B_m: float) -> tuple[float, float, float]:
-    """Eq. (15): tau = [T_port + T_stbd, 0, (T_port - T_stbd) B/2]."""
-    return T_port_N + T_stbd_N, 0.0, (T_port_N - T_stbd_N) * 0.5 * B_m
-
-
-def kinematics(psi: float, u: float, v: float, r: float) -> tuple[float, float, float]:
-    """Eq. (6): eta_dot = J(psi) nu (north, east, heading rates)."""
-    c, s = math.cos(psi), math.sin(psi)
-    return u * c - v * s, u * s + v * c, r

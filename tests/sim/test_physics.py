@@ -6,7 +6,7 @@ import pytest
 from sim.environment import CurrentSpec, Environment, PayloadEvent, TowSpec, WindSpec
 from sim.scenarios import RunOptions, run
 from sim.simulator import Simulator
-from sim.thrust import WaterjetTruth, linear_thrust_N
+from sim.thrust import WaterjetTruth
 from vessel import hydro_for, load_vehicle
 
 
@@ -73,7 +73,6 @@ def test_bollard_pull_and_thrust_falling_with_speed():
     assert jet.thrust_N(0.5, 0.0) == pytest.approx(0.5 * jet.thrust_N(1.0, 0.0))   # linear at rest (IV.A)
     assert jet.thrust_N(1.0, 2.0) < jet.thrust_N(1.0, 1.0) < jet.thrust_N(1.0, 0.0)
     assert jet.thrust_N(0.0, 1.0) == 0.0 and jet.thrust_N(0.2, 3.0) == 0.0           # never negative
-    assert linear_thrust_N(0.5, 102.0) == 51.0
 
 
 def test_drag_fit_guarded_beyond_its_data():
