@@ -53,3 +53,25 @@ def test_event_time_moves_the_windows():
     from sim.scenarios import SCENARIOS, RunOptions, resolve
     sc, env = resolve(SCENARIOS["tow"], RunOptions(event_t_s=50.0))
     assert sc.before == (28.0, 48.0) and sc.after == (68.0, 128.0) and env.tow.attach_t_s == 50.0
+
+
+def test_lambda_is_the_papers_metric():
+    from sim.scenarios import lambda_percent
+    assert lambda_percent(0.05, 0.14) == 64.3          # Table V: ABS 0.05 vs BS 0.14 m/s
+    assert lambda_percent(0.14, 0.05) == -64.3
+    assert lambda_percent(None, 0.1) is None and lambda_percent(0.0, 0.0) is None
+
+
+def test_compare_document_and_plot(tmp_path):
+    out = tmp_path / "cmp.png"
+    p = usv_sim("compare", "setpoint", "--controllers", "bs,abs", "--seeds", "1", "--feedback", "truth",
+                "--json", "-", "--plot", str(out))
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert doc["scenario"] == "setpoint" and doc["seeds"] == 1 and set(doc["results"]) == {"bs", "abs"}
+    lam = doc["lambda_percent"]["abs_vs_bs"]
+    bs, abs_ = doc["results"]["bs"], doc["results"]["abs"]
+    want = (bs["speed_error_after_mps"] - abs_["speed_error_after_mps"]) / max(bs["speed_error_after_mps"],
+                                                                              abs_["speed_error_after_mps"]) * 100
+    assert abs(lam["speed_error_after_mps"] - want) < 0.1
+    assert out.stat().st_size > 10_000 and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
