@@ -19,7 +19,7 @@ CONTROLLERS: dict[str, str] = {
     "bs": "backstepping, eqs. (18)-(26), scale factors 0.5/0.05 (paper VI.A)",
     "abs": "adaptive backstepping: BS heading + MRAC surge, eqs. (29)-(37) (paper VI.B)",
     "pid": "ArduPilot-Rover-style speed PI + heading P -> turn-rate PID baseline",
-    "dobs": "backstepping with reference models, surge/yaw disturbance observers, yaw-priority allocation",
+    "dobs": "backstepping with reference models, surge disturbance observer, integral heading, yaw-priority allocation",
 }
 DEFAULT_CONTROLLER = "dobs"
 
