@@ -26,7 +26,6 @@ mode command).  FS_ACTION 5 disarms.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from autopilot.params import FS_ACTION_DISARM, FS_ACTION_HOLD, FS_ACTION_NONE, ParamRegistry

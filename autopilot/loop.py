@@ -119,10 +119,6 @@ class FixedRateLoop:
     def stop(self) -> None:
         self._stop = True
 
-    @property
-    def next_deadline_s(self) -> float:
-        return (self._t0 or 0.0) + self._k * self.period_s
-
     def run(self, until_s: float = math.inf) -> LoopStats:
         """Run ticks until the clock reaches ``until_s`` (a tick due at until_s still runs)."""
         clock = self.clock
@@ -143,12 +139,6 @@ class FixedRateLoop:
             self._k += 1
             self._skip_missed(clock.now())
         return self.stats
-
-    def tick_once(self) -> None:
-        """Run one tick's tasks now (tests and benchmarks drive the loop by hand)."""
-        self._run_tasks()
-        self.stats.ticks += 1
-        self._k += 1
 
     def _run_tasks(self) -> None:
         k = self._k

@@ -151,9 +151,6 @@ class ParamRegistry:
         for name, value in checked.items():
             self.set(name, value)
 
-    def reset_defaults(self) -> None:
-        self.set_many({name: spec.default for name, spec in self._specs.items()})
-
     # ------------------------------------------------------------------ .parm files
     def format_parm(self) -> str:
         lines = ["# usv-autopilot parameters (MAVProxy .parm format)"]

@@ -106,10 +106,6 @@ class MissionServer:
         self._notify = notify
         self._upload: _Upload | None = None
 
-    @property
-    def uploading(self) -> bool:
-        return self._upload is not None
-
     def handle(self, channel, msg, now_s: float) -> None:
         """Dispatch one mission-protocol message addressed to this vehicle."""
         peer = (msg.get_srcSystem(), msg.get_srcComponent())

@@ -53,11 +53,6 @@ def save_key(path: str | os.PathLike, key: bytes) -> None:
         raise
 
 
-def key_from_passphrase(passphrase: str) -> bytes:
-    """SHA-256 of a passphrase: the same key MAVProxy's ``signing setup`` derives."""
-    return hashlib.sha256(passphrase.encode("utf-8")).digest()
-
-
 def signing_timestamp(unix_time_s: float) -> int:
     """Signing timestamp: units of 10 us since 1 Jan 2015."""
     return max(0, int((unix_time_s - _EPOCH_2015_S) * 100_000))

@@ -211,7 +211,6 @@ class NavigationEkf:
         self._imu: ImuSample | None = None      # latest good IMU sample
         self._last_imu_t_s = -math.inf
         self._last_gps_t_s = -math.inf
-        self._last_compass_t_s = -math.inf
         self.converged = False
 
     # ------------------------------------------------------------------ inspection
@@ -256,11 +255,6 @@ class NavigationEkf:
     def gps_ok(self) -> bool:
         """An accepted GPS position within ``gps_timeout_s``; False means dead reckoning."""
         return self.t_s is not None and self.t_s - self._last_gps_t_s <= self.params.gps_timeout_s
-
-    @property
-    def compass_ok(self) -> bool:
-        """An accepted compass heading within ``gps_timeout_s`` (same timeout)."""
-        return self.t_s is not None and self.t_s - self._last_compass_t_s <= self.params.gps_timeout_s
 
     @property
     def healthy(self) -> bool:
@@ -420,7 +414,6 @@ class NavigationEkf:
         kf.update(z, _given, _given, self._R_psi, args=(self._H_psi,), hx_args=(np.array([[psi]]),),
                   residual=_heading_residual)
         kf.x[PSI, 0] = wrap_pi(float(kf.x[PSI, 0]))
-        self._last_compass_t_s = max(self._last_compass_t_s, self.t_s if self.t_s is not None else heading.t_s)
         self._check_converged()
         return True
 
