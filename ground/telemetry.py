@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from autopilot.status import Mode, VehicleStatus
+from hal.geodesy import wrap_pi
 
 from . import modes
 from .dialect import mavlink2 as mav
@@ -46,10 +47,6 @@ class TelemetryContext:
 
 def wrap_2pi(angle_rad: float) -> float:
     return angle_rad % (2.0 * math.pi)
-
-
-def wrap_pi(angle_rad: float) -> float:
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def heading_cdeg(psi_rad: float) -> int:

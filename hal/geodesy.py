@@ -43,6 +43,11 @@ def geodetic_from_ecef(x: float, y: float, z: float) -> tuple[float, float, floa
     return math.degrees(lat), math.degrees(lon), h
 
 
+def wrap_pi(angle_rad: float) -> float:
+    """Angle wrapped to [-pi, pi) (heading differences, innovations, errors)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
 class LocalFrame:
     """North-east-down frame tangent to WGS-84 at (lat0, lon0, h0)."""
 

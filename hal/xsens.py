@@ -33,6 +33,7 @@ import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from hal.geodesy import wrap_pi
 from hal.interfaces import Clock, GpsFix, ImuGps, ImuSample
 from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
 
@@ -381,10 +382,6 @@ DEFAULT_OUTPUTS: tuple[tuple[int, int], ...] = (
 
 
 # --------------------------------------------------------------------------- conventions
-def wrap_pi(angle_rad: float) -> float:
-    return math.atan2(math.sin(angle_rad), math.cos(angle_rad))
-
-
 def euler_to_ned(euler_deg: tuple[float, float, float], frame: int) -> tuple[float, float, float]:
     """MTi Euler angles (deg, in ``frame``) -> roll, pitch, heading (rad, NED / FRD)."""
     roll_deg, pitch_deg, yaw_deg = euler_deg

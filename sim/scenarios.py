@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 
 from autopilot.control import DEFAULT_CONTROLLER
 from autopilot.modes import TEST_ACCELERATION, TEST_ZIGZAG
+from hal.geodesy import wrap_pi
 
 from sim.environment import (TRIALS_CURRENT, TRIALS_WIND, CurrentSpec, Environment, PayloadEvent,
                              TowSpec, WindSpec)
@@ -96,11 +97,6 @@ class Trace:
     port: list[float] = field(default_factory=list)
     stbd: list[float] = field(default_factory=list)
     saturated: list[bool] = field(default_factory=list)
-
-
-def wrap_pi(a: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 # ----------------------------------------------------------------------------- building

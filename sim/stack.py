@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from hal.geodesy import wrap_pi
 from hal.sitl_sensors import Fault, parse_fault
 from sim.environment import Environment, PayloadEvent
 from sim.simulator import Simulator
@@ -124,7 +125,7 @@ class StackPilot:
         s = self.sitl.truth
         n, east, _ = self.sitl.frame.to_ned(e.lat_deg, e.lon_deg, 0.0)
         d_pos = math.hypot(n - s.north_m, east - s.east_m)
-        d_psi = (s.psi_rad - e.psi_rad + math.pi) % (2.0 * math.pi) - math.pi
+        d_psi = wrap_pi(s.psi_rad - e.psi_rad)
         a = self._err
         a["psi2"] += d_psi * d_psi
         a["u2"] += (s.u_m_s - e.u_m_s) ** 2

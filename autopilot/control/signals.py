@@ -12,16 +12,12 @@ import math
 from dataclasses import dataclass
 
 from autopilot.control.base import ControlInput, ControlOutput
+from hal.geodesy import wrap_pi
 
 SPEED_LIMIT_M_S = 10.0        # |u|, |v| envelope
 YAW_RATE_LIMIT_RAD_S = 3.0    # |r| envelope (~170 deg/s)
 SPEED_SETPOINT_MAX_M_S = 4.0  # u_d is clamped to [0, this]: the jets cannot reverse
 DT_MAX_S = 0.5                # a longer gap is integrated as this (a stalled loop)
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Angle wrapped to [-pi, pi]."""
-    return math.remainder(angle_rad, 2.0 * math.pi)
 
 
 def heading_error_rad(psi_rad: float, psi_d_rad: float) -> float:

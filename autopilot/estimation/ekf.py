@@ -40,7 +40,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from autopilot.estimation.gate import Innovation, InnovationGate, Verdict
 from autopilot.estimation.params import EkfParams
 from autopilot.status import Estimate
-from hal.geodesy import LocalFrame
+from hal.geodesy import LocalFrame, wrap_pi
 from hal.interfaces import CompassHeading, GpsFix, ImuSample
 
 STATE_NAMES = ("north_m", "east_m", "psi_rad", "u_m_s", "v_m_s", "r_rad_s",
@@ -48,13 +48,7 @@ STATE_NAMES = ("north_m", "east_m", "psi_rad", "u_m_s", "v_m_s", "r_rad_s",
 N, E, PSI, U, V, R, BG, BAX, BAY = range(len(STATE_NAMES))
 DIM_X = len(STATE_NAMES)
 GRAVITY_M_S2 = 9.80665
-TWO_PI = 2.0 * math.pi
 Q_DT_TOLERANCE = 1e-3      # reuse the process noise of a step whose dt differs by < 0.1 %
-
-
-def wrap_pi(angle_rad: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (angle_rad + math.pi) % TWO_PI - math.pi
 
 
 def kinematic_acceleration(imu: ImuSample) -> tuple[float, float]:
