@@ -19,11 +19,12 @@ from typing import Callable
 from autopilot import control, failsafe
 from autopilot.config import AutopilotConfig
 from autopilot.control.base import ControlInput, Controller
+from autopilot.control.signals import clamp
 from autopilot.errors import ConfigError
 from autopilot.estimation import EkfParams, NavigationEkf
 from autopilot.gains import GainBinding
 from autopilot.logs import ControlLog, Event
-from autopilot.modes import OpenLoopManoeuvre, clip, dead_zone, mix_differential
+from autopilot.modes import OpenLoopManoeuvre, dead_zone, mix_differential
 from autopilot.params import ParamRegistry, default_registry
 from autopilot.status import Estimate, Mode, SensorHealth, VehicleStatus
 from hal.geodesy import LocalFrame
@@ -201,7 +202,7 @@ class Autopilot:
         """Ground-station sticks (-1..1); RC sticks, when present, take precedence."""
         if not (math.isfinite(throttle) and math.isfinite(steering)):
             return False, "stick values must be finite"
-        self._gcs_sticks = (clip(throttle, -1.0, 1.0), clip(steering, -1.0, 1.0),
+        self._gcs_sticks = (clamp(throttle, -1.0, 1.0), clamp(steering, -1.0, 1.0),
                             self.hal.clock.now())
         return True, f"sticks from {source}"
 

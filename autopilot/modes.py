@@ -11,11 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from autopilot.control.signals import clamp
+
 TEST_ACCELERATION, TEST_ZIGZAG = 0, 1
-
-
-def clip(value: float, lo: float, hi: float) -> float:
-    return lo if value < lo else hi if value > hi else value
 
 
 def dead_zone(x: float, zone: float) -> float:
@@ -31,14 +29,14 @@ def mix_differential(throttle: float, steering: float, max_cmd: float = 1.0) -> 
     When one jet would exceed ``max_cmd`` both are lowered by the excess, so the turn
     (the command difference) is kept before the forward speed.
     """
-    t = clip(throttle, 0.0, 1.0) * max_cmd
-    s = clip(steering, -1.0, 1.0) * max_cmd
+    t = clamp(throttle, 0.0, 1.0) * max_cmd
+    s = clamp(steering, -1.0, 1.0) * max_cmd
     port, stbd = t + s, t - s
     excess = max(port, stbd) - max_cmd
     if excess > 0.0:
         port -= excess
         stbd -= excess
-    return clip(port, 0.0, max_cmd), clip(stbd, 0.0, max_cmd)
+    return clamp(port, 0.0, max_cmd), clamp(stbd, 0.0, max_cmd)
 
 
 @dataclass(frozen=True, slots=True)
