@@ -13,7 +13,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sim.scenarios import COMPARED, RunOptions, run   # noqa: E402
+from trials.scenarios import COMPARED, RunOptions, run   # noqa: E402
 
 VARIANTS = {
     "BS (deg, chosen)": ("bs", {}),

@@ -31,7 +31,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from apps.sitl_main import build_sitl_stack  # noqa: E402
 from autopilot.config import AutopilotConfig, LogConfig  # noqa: E402
 from autopilot.status import Mode  # noqa: E402
-from sim.scenarios import SCENARIOS, RunOptions, resolve  # noqa: E402
+from trials.scenarios import SCENARIOS, RunOptions, resolve  # noqa: E402
 
 TARGETS = {"tick_us_median": 150.0, "tick_us_p99": 400.0, "sitl_realtime_factor": 100.0,
            "jitter_us_p99": 1000.0, "overruns": 0}

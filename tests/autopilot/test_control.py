@@ -217,7 +217,7 @@ def test_default_model_is_lightship_with_eq1_thrust():
 
 # ---------------------------------------------------------------- closed loop on the simulator
 def fly(scenario, controller, **options):
-    from sim.scenarios import RunOptions, run
+    from trials.scenarios import RunOptions, run
     return run(scenario, RunOptions(feedback="truth", controller=controller, **options))[0]["metrics"]
 
 

@@ -4,7 +4,7 @@ import math
 import pytest
 
 from sim.environment import CurrentSpec, Environment, PayloadEvent, TowSpec, WindSpec
-from sim.scenarios import RunOptions, run
+from trials.scenarios import RunOptions, run
 from sim.simulator import Simulator
 from sim.thrust import WaterjetTruth
 from vessel import hydro_for, load_vehicle

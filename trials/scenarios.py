@@ -2,7 +2,7 @@
 
 A scenario fixes the start, the command (an open-loop TEST manoeuvre, or speed/heading
 setpoints), the event (payload drop, tow) and the metric windows.  The whole autopilot flies
-it (``sim.stack.StackPilot``: byte-level sensors, drivers, EKF, the autopilot loop, Maestro
+it (``trials.stack.StackPilot``: byte-level sensors, drivers, EKF, the autopilot loop, Maestro
 bytes), the controller on the estimate or, for debugging, on the true state.  Metrics always
 come from the simulator's true state.
 """
@@ -19,7 +19,7 @@ from hal.geodesy import wrap_pi
 from sim.environment import (TRIALS_CURRENT, TRIALS_WIND, CurrentSpec, Environment, PayloadEvent,
                              TowSpec, WindSpec)
 from sim.simulator import Simulator
-from sim.stack import Manoeuvre, StackPilot, preroll_s, shifted_environment
+from trials.stack import Manoeuvre, StackPilot, preroll_s, shifted_environment
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,7 +61,7 @@ SCENARIOS: dict[str, Scenario] = {s.name: s for s in (
 
 @dataclass(frozen=True, slots=True)
 class RunOptions:
-    """Everything `usv-sim run` accepts (validated by sim.cli)."""
+    """Everything `usv-sim run` accepts (validated by trials.cli)."""
 
     controller: str | None = None
     gains: dict = field(default_factory=dict)   # controller gains other than the defaults

@@ -5,11 +5,11 @@ import sys
 
 import pytest
 
-from sim.cli import main
+from trials.cli import main
 
 
 def usv_sim(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "sim.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run([sys.executable, "-m", "trials.cli", *args], capture_output=True, text=True, timeout=120)
 
 
 @pytest.mark.parametrize("args,needle", [
@@ -50,13 +50,13 @@ def test_list_names_scenarios_controllers_conditions(capsys):
 
 
 def test_event_time_moves_the_windows():
-    from sim.scenarios import SCENARIOS, RunOptions, resolve
+    from trials.scenarios import SCENARIOS, RunOptions, resolve
     sc, env = resolve(SCENARIOS["tow"], RunOptions(event_t_s=50.0))
     assert sc.before == (28.0, 48.0) and sc.after == (68.0, 128.0) and env.tow.attach_t_s == 50.0
 
 
 def test_lambda_is_the_papers_metric():
-    from sim.scenarios import lambda_percent
+    from trials.scenarios import lambda_percent
     assert lambda_percent(0.05, 0.14) == 64.3          # Table V: ABS 0.05 vs BS 0.14 m/s
     assert lambda_percent(0.14, 0.05) == -64.3
     assert lambda_percent(None, 0.1) is None and lambda_percent(0.0, 0.0) is None

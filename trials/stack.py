@@ -20,6 +20,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+from apps.sitl_main import build_sitl_stack
+from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, LoopConfig
+from autopilot.status import Mode
 from hal.geodesy import wrap_pi
 from hal.sitl_sensors import Fault, parse_fault
 from sim.environment import Environment, PayloadEvent
@@ -62,10 +65,7 @@ class StackPilot:
     def __init__(self, sim: Simulator, offset_s: float, *, controller: str, gains: dict,
                  feedback: str, faults: tuple[str, ...], seed: int, under_way: bool, rate_hz: int,
                  setpoint: tuple[float, float] | None = None, manoeuvre: Manoeuvre | None = None):
-        from apps.sitl_main import build_sitl_stack
-        from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, LoopConfig
-        from autopilot.status import Mode
-        self.sim, self.offset_s, self.Mode = sim, offset_s, Mode
+        self.sim, self.offset_s = sim, offset_s
         config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)),
                                  loop=LoopConfig(rate_hz))
         shifted = [_shift_fault(f, offset_s) for f in faults]
@@ -101,15 +101,15 @@ class StackPilot:
         p = self.ap.params
         p.set_many({"TEST_TYPE": m.kind, "TEST_THR": m.throttle, "TEST_DURATION": m.duration_s,
                     "TEST_ZZ_HALF": m.half_period_s})
-        self.ap.set_mode(self.Mode.TEST, "scenario")
+        self.ap.set_mode(Mode.TEST, "scenario")
 
     def _command(self, u_d: float, psi_d: float) -> None:
         if (u_d, psi_d) != self._setpoint:
             self._setpoint = (u_d, psi_d)
             self.ap.set_speed(u_d)
             self.ap.set_heading(psi_d)
-        if self.ap.mode != self.Mode.GUIDED and not self.ap.status.failsafes:
-            self.ap.set_mode(self.Mode.GUIDED, "scenario")
+        if self.ap.mode != Mode.GUIDED and not self.ap.status.failsafes:
+            self.ap.set_mode(Mode.GUIDED, "scenario")
 
     def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
         if self.closed_loop:

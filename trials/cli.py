@@ -7,7 +7,7 @@ import sys
 
 from hal.sitl_sensors import parse_fault
 from sim.environment import CurrentSpec, WindSpec
-from sim.scenarios import SCENARIOS, RunOptions, compare, run
+from trials.scenarios import SCENARIOS, RunOptions, compare, run
 from vessel import CONDITIONS
 
 FEEDBACK = ("truth", "estimate")
@@ -128,7 +128,7 @@ def _emit(doc: dict, path: str | None, text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = _parser()
     a = ap.parse_args(argv)
-    from sim import report
+    from trials import report
     if a.cmd == "list":
         print(report.listing())
         return 0

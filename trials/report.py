@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from sim.scenarios import SCENARIOS, Trace
+from trials.scenarios import SCENARIOS, Trace
 from vessel import CONDITIONS
 
 
@@ -20,7 +20,7 @@ def listing() -> str:
 
 def speed_table() -> str:
     """Steady speeds of the acceleration test (40-60 s window), calm water, as in IV.A."""
-    from sim.scenarios import RunOptions, run
+    from trials.scenarios import RunOptions, run
     throttles = (0.6, 0.7, 0.8, 0.9, 1.0)
     rows = ["| condition | " + " | ".join(f"{t:.0%}" for t in throttles) + " |",
             "|---|" + "---|" * len(throttles)]

@@ -1,5 +1,5 @@
 """Scenarios flown by the whole autopilot on the EKF estimate (byte-level SITL): issue 4's figures."""
-from sim.scenarios import RunOptions, run
+from trials.scenarios import RunOptions, run
 
 
 def test_setpoint_on_the_estimate_meets_estimation_targets():
