@@ -15,8 +15,10 @@ from dataclasses import dataclass, field
 class Mode(enum.IntEnum):
     MANUAL = 0   # RC / ground-station sticks, differential mixing
     HOLD = 4     # motors idle (armed) or off (disarmed)
-    AUTO = 10    # course hold: speed + heading setpoint
-    GUIDED = 15  # setpoints streamed by the ground station
+    LOITER = 5   # keep within LOIT_RADIUS of a point with the forward-only jets
+    AUTO = 10    # fly the stored mission
+    RTL = 11     # straight line home, then loiter or hold (RTL_* parameters)
+    GUIDED = 15  # setpoints or a position target from the ground station
     TEST = 20    # open-loop manoeuvres of the paper: acceleration and zig-zag tests
 
 
@@ -49,6 +51,46 @@ class SensorHealth:
     motors: bool
 
 
+# MISSION_CURRENT.mission_state values (MAVLink MISSION_STATE)
+MISSION_STATE_UNKNOWN, MISSION_STATE_NO_MISSION, MISSION_STATE_NOT_STARTED = 0, 1, 2
+MISSION_STATE_ACTIVE, MISSION_STATE_PAUSED, MISSION_STATE_COMPLETE = 3, 4, 5
+
+
+@dataclass(frozen=True, slots=True)
+class NavStatus:
+    """Navigation of the last tick: the mission's progress and the path-following geometry.
+
+    ``xtrack_m`` is the signed cross-track error of the leg being followed (positive: the boat
+    is to starboard of the path, looking along it); the bearings are true, radians.  The leg
+    and target fields are NaN when no leg is being followed (HOLD, MANUAL, TEST, GUIDED with
+    speed/heading setpoints).  ``reached_seq`` is the last mission item reached (-1: none).
+    """
+
+    mission_seq: int            # current mission item (MISSION_CURRENT.seq)
+    mission_total: int          # items in the stored mission
+    mission_state: int          # MISSION_STATE_*
+    mission_mode: int           # 1: AUTO flying the mission, 2: suspended (other mode), 0 unknown
+    reached_seq: int
+    target_lat_deg: float
+    target_lon_deg: float
+    wp_dist_m: float            # to the target point
+    xtrack_m: float
+    nav_bearing_rad: float      # desired heading the guidance asks of the controller
+    target_bearing_rad: float   # bearing from the boat to the target point
+
+
+@dataclass(frozen=True, slots=True)
+class FenceStatus:
+    """Geofence state (FENCE_STATUS, SYS_STATUS geofence bits)."""
+
+    enabled: bool
+    present: bool               # a fence is stored
+    breached: bool
+    breach_count: int
+    breach_type: int            # FENCE_BREACH: 0 none, 3 boundary
+    breach_t_s: float           # time of the last breach (NaN: never)
+
+
 @dataclass(frozen=True, slots=True)
 class VehicleStatus:
     t_s: float
@@ -65,5 +107,7 @@ class VehicleStatus:
     failsafes: tuple[str, ...]   # active failsafe names
     controller: str
     diagnostics: dict[str, float] = field(default_factory=dict)
-    home: tuple[float, float] | None = None   # lat, lon deg
+    home: tuple[float, float] | None = None   # lat, lon deg (RTL's target; DO_SET_HOME moves it)
+    nav: NavStatus | None = None
+    fence: FenceStatus | None = None
     battery_v: float | None = None

@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
+from autopilot.navigation.items import MissionItem
+
 from .dialect import mavlink2 as mav
 
 ITEM_TIMEOUT_S = 1.5
@@ -24,24 +26,6 @@ GLOBAL_FRAMES = frozenset({
     mav.MAV_FRAME_GLOBAL, mav.MAV_FRAME_GLOBAL_INT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT,
     mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mav.MAV_FRAME_GLOBAL_TERRAIN_ALT,
     mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT})
-
-
-@dataclass(frozen=True, slots=True)
-class MissionItem:
-    """One item as MISSION_ITEM_INT carries it (x, y: degrees * 1e7 in global frames)."""
-
-    seq: int
-    frame: int
-    command: int
-    current: int
-    autocontinue: int
-    param1: float
-    param2: float
-    param3: float
-    param4: float
-    x: int
-    y: int
-    z: float
 
 
 def item_from_message(msg) -> MissionItem:

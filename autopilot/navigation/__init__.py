@@ -1,0 +1,1 @@
+"""Navigation: the mission store and executor, path-following guidance, loiter and geofence."""
