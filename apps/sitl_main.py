@@ -73,7 +73,8 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
     hal = sitl.bundle
     if speedup is not None:
         hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup, lateness_s))
-    stack = build_stack(config, hal, truth=lambda: sitl.truth, feedback=feedback,
+    stack = build_stack(config, hal, truth=lambda: sitl.truth, truth_position=sitl.true_lat_lon,
+                        feedback=feedback,
                         cost_timer=time.perf_counter)
     stack.on_close(sitl.close)
     return stack, sitl

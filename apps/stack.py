@@ -174,6 +174,7 @@ class Stack:
 
 def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistry | None = None,
                 controller: Controller | None = None, truth: Callable[[], object] | None = None,
+                truth_position: Callable[[], tuple[float, float]] | None = None,
                 feedback: str = "estimate",
                 cost_timer: Callable[[], float] | None = None,
                 stall_guard: bool = False) -> Stack:
@@ -190,7 +191,7 @@ def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistr
         except OSError as exc:
             raise ConfigError(f"{config.path}: [log].dir: {exc}") from None
     autopilot = Autopilot(config, hal, params, controller=controller, log=log, truth=truth,
-                          feedback=feedback)
+                          truth_position=truth_position, feedback=feedback)
     loop = FixedRateLoop(hal.clock, params.get_int("LOOP_RATE_HZ"),
                          on_error=autopilot.on_task_error, cost_timer=cost_timer)
     autopilot.loop_stats = loop.stats

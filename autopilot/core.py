@@ -1,20 +1,31 @@
 """The autopilot: one ``tick()`` from sensor measurements to motor commands.
 
 Per tick:  poll the HAL (IMU/GPS, compass, fallback GPS, RC)  ->  EKF predict and updates
-->  failsafe checks  ->  mode logic  ->  controller (AUTO/GUIDED; allocation inside it), RC or
-GCS stick mixing (MANUAL) or the open-loop manoeuvre (TEST)  ->  NaN/inf guard  ->
-``hal.motors.write(cmd, armed)``.  Disarmed, every output is at its off pulse.
+->  failsafe checks  ->  geofence  ->  mode logic  ->  navigation (AUTO, RTL, LOITER, GUIDED
+to a position: speed and heading setpoints from ``autopilot.navigation``)  ->  controller
+(allocation inside it), RC or GCS stick mixing (MANUAL) or the open-loop manoeuvre (TEST)  ->
+NaN/inf guard  ->  ``hal.motors.write(cmd, armed)``.  Disarmed, every output is at its off
+pulse.  Every speed setpoint, from any source, is clamped to SPEED_MAX at every tick.
 
 The ground link and the programs change the vehicle only through the command methods
 (``arm``, ``disarm``, ``set_mode``, ``set_speed``, ``set_heading``, ``manual_input``,
-``gcs_heartbeat``), each returning ``(accepted, reason)``.  Every mode change, failsafe,
-health change and arming event is an :class:`Event` in ``events`` (and in the control log).
+``gcs_heartbeat``; navigation: ``upload_mission``, ``upload_fence``, ``upload_rally``,
+``set_mission_current``, ``start_mission``, ``go_to``, ``set_home``, ``set_servo``,
+``set_relay``), each returning ``(accepted, reason)``.  Every mode change, failsafe, health
+change, arming, mission and fence event is an :class:`Event` in ``events`` (and in the
+control log).
+
+AUTO flies the stored mission and is refused, with the reason, when there is none that can be
+flown (no home yet, no items).  The RC switch keeps working without one: its AUTO position
+selects AUTO when the mission can be flown and LOITER where the boat is otherwise, with an
+event saying why (a boat whose operator flips to "auto" should not drift off, nor be left in
+MANUAL with the sticks centred).
 """
 from __future__ import annotations
 
 import collections
 import math
-from typing import Callable
+from typing import Callable, Sequence
 
 from autopilot import control, failsafe
 from autopilot.config import AutopilotConfig
@@ -25,8 +36,11 @@ from autopilot.estimation import EkfParams, NavigationEkf
 from autopilot.gains import GainBinding
 from autopilot.logs import ControlLog, Event
 from autopilot.modes import OpenLoopManoeuvre, dead_zone, mix_differential
-from autopilot.params import ParamRegistry, default_registry
-from autopilot.status import Estimate, Mode, SensorHealth, VehicleStatus
+from autopilot.navigation.items import MissionItem
+from autopilot.navigation.navigator import NAV_MODES, Navigator
+from autopilot.params import (FENCE_ACTION_HOLD, FENCE_ACTION_LOITER, FENCE_ACTION_REPORT,
+                              FENCE_ACTION_RTL, ParamRegistry, default_registry)
+from autopilot.status import Estimate, FenceStatus, Mode, SensorHealth, VehicleStatus
 from hal.geodesy import LocalFrame
 from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, RcFrame
 from hal.sbus import RcChannelMap
@@ -42,6 +56,17 @@ LOG_FIELDS = (
 )
 _NAN6 = (math.nan,) * 6
 RC_PARAMS = ("RCMAP_THROTTLE", "RCMAP_STEER", "MODE_CH", "RC_MIN", "RC_TRIM", "RC_MAX")
+FENCE_GIVE_UP_M = 100.0      # further outside than this a breach means HOLD (Rover)
+FENCE_BREACH_BOUNDARY = 3    # MAVLink FENCE_BREACH
+
+
+def boat_length_m(config: AutopilotConfig) -> float:
+    """Overall length of the configured vessel (the unit of NAV_LOOKAHEAD)."""
+    import vessel
+    try:
+        return vessel.load_vehicle(config.vehicle.vessel_file).L_oa_m
+    except (TypeError, ValueError, OSError) as exc:
+        raise ConfigError(f"{config.path}: [vehicle].vessel_file: {exc}".replace("\n", " ")) from None
 
 
 def build_controller(config: AutopilotConfig) -> Controller:
@@ -67,9 +92,12 @@ class Autopilot:
     def __init__(self, config: AutopilotConfig, hal: HalBundle, params: ParamRegistry | None = None,
                  *, controller: Controller | None = None, log: ControlLog | None = None,
                  truth: Callable[[], object] | None = None, feedback: str = "estimate",
-                 ekf_params: EkfParams | None = None) -> None:
-        if feedback not in ("estimate", "truth") or (feedback == "truth" and truth is None):
-            raise ConfigError(f"feedback {feedback!r}: 'estimate', or 'truth' with a truth source")
+                 ekf_params: EkfParams | None = None,
+                 truth_position: Callable[[], tuple[float, float]] | None = None) -> None:
+        if feedback not in ("estimate", "truth") or (feedback == "truth" and (
+                truth is None or truth_position is None)):
+            raise ConfigError(f"feedback {feedback!r}: 'estimate', or 'truth' with truth sources "
+                              f"of the state and the position")
         self.config = config
         self.hal = hal
         self.params = params if params is not None else default_registry()
@@ -79,11 +107,19 @@ class Autopilot:
         self._diag_names = tuple(name[len("diag_"):] for name in log.fields[len(LOG_FIELDS):]) \
             if log is not None else ()
         self.truth = truth
+        self.truth_position = truth_position
         self.feedback = feedback
         self.ekf_params = ekf_params or EkfParams()
         self.events: collections.deque[Event] = collections.deque(maxlen=MAX_EVENTS)
         now = hal.clock.now()
         self.monitor = failsafe.FailsafeMonitor(self.params, now)
+        self.nav = Navigator(self.params, boat_length_m(config), self._event)
+        self.nav.actions = self
+        self._nav_state = (now, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self._nav_state_ok = False
+        self._fence = FenceStatus(False, False, False, 0, 0, math.nan)
+        self._fence_clearance = math.inf
+        self._fence_detail = ""
         self.ekf: NavigationEkf | None = None
         self.frame: LocalFrame | None = None
         est = config.estimation
@@ -125,6 +161,8 @@ class Autopilot:
         self.armed = True
         self.controller.reset()
         self._event("arming", "armed (forced)" if force else "armed")
+        if not self.nav.home_locked and self._nav_state_ok:    # Rover: home is where it armed
+            self.nav.set_home_deg(*self.nav.to_deg(*self._nav_state[1:3]), locked=False)
         return True, "armed"
 
     @property
@@ -146,6 +184,8 @@ class Autopilot:
         self.rc_map()
         if not self._rc_params_ok:
             return "RC parameters invalid (RCMAP_*, MODE_CH, RC_MIN/TRIM/MAX)"
+        if self._fence.enabled and self._fence_clearance < 0.0:
+            return f"outside the fence ({self._fence_detail})"
         return ""
 
     def disarm(self) -> tuple[bool, str]:
@@ -159,15 +199,25 @@ class Autopilot:
             mode = Mode(mode)
         except ValueError:
             return False, f"unknown mode {mode!r}"
-        if mode in (Mode.AUTO, Mode.GUIDED) and self._estimate_unusable():
+        if mode in NAV_MODES and self._estimate_unusable():
             return False, f"{mode.name} needs a healthy EKF"
+        if mode in (Mode.AUTO, Mode.RTL, Mode.LOITER) and not self._nav_state_ok:
+            return False, f"{mode.name} needs a position"
+        if mode == Mode.AUTO:
+            why = self.nav.mission_flyable()
+            if why:
+                return False, f"AUTO refused: {why}"
+        if mode == Mode.RTL and self.nav.home is None:
+            return False, "RTL refused: no home position yet"
         now = self.hal.clock.now()
-        if mode in (Mode.AUTO, Mode.GUIDED):
-            cruise = self.params.get("CRUISE_SPEED") if mode == Mode.AUTO else 0.0
-            self.u_d_m_s = self._pending_speed if self._pending_speed is not None else cruise
+        if mode == Mode.GUIDED:
+            self.nav.set_guided_target(None, None, None, None)    # go_to sets its own after this
+            self.u_d_m_s = self._pending_speed if self._pending_speed is not None else 0.0
             self.psi_d_rad = (self._pending_heading if self._pending_heading is not None
-                              else self._estimate.psi_rad)
+                              else self._estimate.psi_rad if self._estimate is not None
+                              else self._nav_state[3])
             self._pending_speed = self._pending_heading = None
+        if mode in NAV_MODES:
             self.controller.reset()
         if mode == Mode.TEST:
             p = self.params
@@ -175,28 +225,149 @@ class Autopilot:
                                        p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now)
         if mode != self.mode:
             self._event("mode", f"{self.mode.name} -> {mode.name} ({reason})", now)
+            self.nav.leave(self.mode)
             self.mode = mode
+            if mode in NAV_MODES:
+                self.nav.enter(mode, self._nav_state)
         return True, mode.name
 
     def set_speed(self, u_d_m_s: float) -> tuple[bool, str]:
         limit = self.params.get("SPEED_MAX")
         if not (math.isfinite(u_d_m_s) and 0.0 <= u_d_m_s <= limit):
             return False, f"speed {u_d_m_s!r} m/s outside 0..{limit:g}"
-        if self.mode in (Mode.AUTO, Mode.GUIDED):
-            self.u_d_m_s = float(u_d_m_s)
+        u = float(u_d_m_s)
+        if self.mode == Mode.GUIDED and self.nav.guided_target is not None:
+            self.nav.guided_speed = u if u > 0.0 else None
+        elif self.mode == Mode.GUIDED:
+            self.u_d_m_s = u
+        elif self.mode == Mode.AUTO:
+            self.nav.executor.speed_m_s = u if u > 0.0 else None    # DO_CHANGE_SPEED as a command
         else:
-            self._pending_speed = float(u_d_m_s)
+            self._pending_speed = u
         return True, f"speed {u_d_m_s:.2f} m/s"
 
     def set_heading(self, psi_d_rad: float) -> tuple[bool, str]:
         if not math.isfinite(psi_d_rad):
             return False, f"heading {psi_d_rad!r} is not finite"
+        if self.mode in (Mode.AUTO, Mode.RTL, Mode.LOITER):
+            return False, f"{self.mode.name} steers by its navigation; use GUIDED for a heading"
         psi = psi_d_rad % (2.0 * math.pi)
-        if self.mode in (Mode.AUTO, Mode.GUIDED):
+        if self.mode == Mode.GUIDED:
+            if self.nav.guided_target is not None:      # a heading setpoint replaces the target
+                self.nav.set_guided_target(None, None, None, None)
+                self.u_d_m_s = 0.0
             self.psi_d_rad = psi
         else:
             self._pending_heading = psi
         return True, f"heading {math.degrees(psi):.1f} deg"
+
+    # ---------------------------------------------------------------- navigation commands
+    def upload_mission(self, items: Sequence[MissionItem]) -> tuple[bool, str]:
+        """A complete mission (item 0 home); validated as a whole, swapped in atomically."""
+        ok, reason = self.nav.upload_mission(items)
+        self._event("mission", reason if ok else f"mission refused: {reason}")
+        return ok, reason
+
+    @property
+    def mission_items(self) -> tuple[MissionItem, ...]:
+        return self.nav.executor.mission.items
+
+    def upload_fence(self, items: Sequence[MissionItem]) -> tuple[bool, str]:
+        ok, reason = self.nav.upload_fence(items)
+        self._event("fence", reason if ok else f"fence refused: {reason}")
+        return ok, reason
+
+    @property
+    def fence_items(self) -> tuple[MissionItem, ...]:
+        return self.nav.fence.items
+
+    def upload_rally(self, items: Sequence[MissionItem]) -> tuple[bool, str]:
+        ok, reason = self.nav.upload_rally(items)
+        self._event("mission", reason if ok else f"rally points refused: {reason}")
+        return ok, reason
+
+    @property
+    def rally_items(self) -> tuple[MissionItem, ...]:
+        return self.nav.rally.items
+
+    def set_mission_current(self, seq: int) -> tuple[bool, str]:
+        n = len(self.nav.executor.mission)
+        if not (isinstance(seq, int) and 0 <= seq < n) or n <= 1:
+            return False, f"mission item {seq!r} outside 0..{n - 1}" if n > 1 else "no mission"
+        self.nav.executor.set_current(seq)
+        self._event("mission", f"current item {max(1, seq)}")
+        return True, f"current item {max(1, seq)}"
+
+    def start_mission(self, first: int | None = None) -> tuple[bool, str]:
+        """MAV_CMD_MISSION_START: AUTO from ``first`` (default the first item)."""
+        n = len(self.nav.executor.mission)
+        if first is not None and not (isinstance(first, int) and 0 <= first < n):
+            return False, f"first item {first!r} outside 0..{n - 1}"
+        why = self.nav.mission_flyable()
+        if why:
+            return False, f"mission cannot be flown: {why}"
+        if self._estimate_unusable():
+            return False, "AUTO needs a healthy EKF"
+        self.nav.executor.start(first)
+        if self.mode != Mode.AUTO:
+            return self.set_mode(Mode.AUTO, "mission start")
+        self.nav.enter(Mode.AUTO, self._nav_state)
+        return True, "mission started"
+
+    def go_to(self, lat_deg: float, lon_deg: float, speed_m_s: float | None = None) -> tuple[bool, str]:
+        """GUIDED position target: go there on the path-following guidance, then keep station."""
+        if not (math.isfinite(lat_deg) and math.isfinite(lon_deg)
+                and -90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0):
+            return False, f"target ({lat_deg!r}, {lon_deg!r}) is not a latitude/longitude"
+        limit = self.params.get("SPEED_MAX")
+        if speed_m_s is not None and not (math.isfinite(speed_m_s) and 0.0 <= speed_m_s <= limit):
+            return False, f"speed {speed_m_s!r} m/s outside 0..{limit:g}"
+        if self.nav.frame is None:
+            return False, "no position yet"
+        if self._fence.enabled and self.nav.fence_present:
+            clearance, which = self.nav.fence_clearance(*self.nav.to_ne(lat_deg, lon_deg))
+            if clearance < self.params.get("FENCE_MARGIN"):
+                return False, f"target outside the fence or within FENCE_MARGIN of it ({which})"
+        if self.mode != Mode.GUIDED:
+            ok, why = self.set_mode(Mode.GUIDED, "go to")
+            if not ok:
+                return False, why
+        self.nav.set_guided_target(lat_deg, lon_deg, speed_m_s or None, self._nav_state)
+        return True, f"going to {lat_deg:.7f}, {lon_deg:.7f}"
+
+    def set_home(self, lat_deg: float | None, lon_deg: float | None) -> tuple[bool, str]:
+        """MAV_CMD_DO_SET_HOME (None, None: the present position).  Arming no longer moves it."""
+        if lat_deg is None or lon_deg is None:
+            if not self._nav_state_ok:
+                return False, "no position yet"
+            lat_deg, lon_deg = self.nav.to_deg(*self._nav_state[1:3])
+        elif not (math.isfinite(lat_deg) and math.isfinite(lon_deg)
+                  and -90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0):
+            return False, f"home ({lat_deg!r}, {lon_deg!r}) is not a latitude/longitude"
+        self.nav.set_home_deg(lat_deg, lon_deg, locked=True)
+        self._event("mission", f"home set to {lat_deg:.7f}, {lon_deg:.7f}")
+        return True, "home set"
+
+    def set_servo(self, servo: int, pulse_us: int) -> tuple[bool, str]:
+        """MAV_CMD_DO_SET_SERVO (also the mission item): an aux output of the HAL."""
+        aux = self.hal.aux
+        if aux is None:
+            return False, "no aux outputs on this vehicle"
+        try:
+            aux.set_servo(int(servo), int(pulse_us))
+        except (ValueError, TypeError, OSError) as exc:
+            return False, str(exc)
+        return True, f"servo {servo} at {pulse_us} us"
+
+    def set_relay(self, relay: int, on: bool) -> tuple[bool, str]:
+        aux = self.hal.aux
+        if aux is None:
+            return False, "no aux outputs on this vehicle"
+        try:
+            aux.set_relay(int(relay), bool(on))
+        except (ValueError, TypeError, OSError) as exc:
+            return False, str(exc)
+        return True, f"relay {relay} {'on' if on else 'off'}"
 
     def manual_input(self, throttle: float, steering: float, source: str = "gcs") -> tuple[bool, str]:
         """Ground-station sticks (-1..1); RC sticks, when present, take precedence."""
@@ -273,10 +444,75 @@ class Autopilot:
         self._estimate_ok = ekf.healthy and _finite_estimate(self._estimate)
         # the EKF failsafe watches a filter that has converged once (start-up is not a fault)
         self.monitor.ekf_healthy = self._estimate_ok or not ekf.converged
+        self._update_nav_state(now)
 
     def _start_ekf(self, frame: LocalFrame) -> None:
         self.frame = frame
         self.ekf = NavigationEkf(frame, self.ekf_params)
+        self.nav.set_frame(frame)
+        if self.nav.home is None:        # home starts at the origin; arming moves it (Rover)
+            self.nav.set_home_deg(frame.lat0_deg, frame.lon0_deg, locked=False)
+
+    def _update_nav_state(self, now: float) -> None:
+        """(t, north, east, psi, u, v, r, dt) the navigation flies on: the estimate, or with
+        ``feedback="truth"`` the simulator's state (position included)."""
+        dt = now - self._nav_state[0]
+        if self.feedback == "truth":
+            s = self.truth()
+            n, e, _ = self.frame.to_ned(*self.truth_position())
+            self._nav_state = (now, n, e, s.psi_rad, s.u_m_s, s.v_m_s, s.r_rad_s, dt)
+            self._nav_state_ok = True
+            return
+        est = self._estimate
+        if est is None or not self._estimate_ok:
+            self._nav_state_ok = False
+            return
+        self._nav_state = (now, est.north_m, est.east_m, est.psi_rad, est.u_m_s, est.v_m_s,
+                           est.r_rad_s, dt)
+        self._nav_state_ok = True
+
+    def _check_fence(self, now: float) -> None:
+        """Breach -> FENCE_ACTION in this same tick; clears FENCE_MARGIN back inside."""
+        p, f = self.params, self._fence
+        enabled = p.get_bool("FENCE_ENABLE")
+        present = self.nav.fence_present
+        if not (enabled and present and self._nav_state_ok):
+            self._fence = FenceStatus(enabled, present, f.breached and enabled, f.breach_count,
+                                      f.breach_type if enabled else 0, f.breach_t_s)
+            self._fence_clearance = math.inf
+            return
+        clearance, which = self.nav.fence_clearance(*self._nav_state[1:3])
+        self._fence_clearance, self._fence_detail = clearance, f"{-clearance:.1f} m outside {which}"
+        breached, count, t_breach = f.breached, f.breach_count, f.breach_t_s
+        if not breached and clearance < 0.0:
+            breached, count, t_breach = True, count + 1, now
+            self._fence = FenceStatus(True, True, True, count, FENCE_BREACH_BOUNDARY, t_breach)
+            self._fence_action(clearance, which, now)
+            return
+        if breached and clearance >= p.get("FENCE_MARGIN"):
+            breached = False
+            self._event("fence", "fence breach cleared", now)
+        self._fence = FenceStatus(True, True, breached, count,
+                                  FENCE_BREACH_BOUNDARY if breached else 0, t_breach)
+
+    def _fence_action(self, clearance: float, which: str, now: float) -> None:
+        action = self.params.get_int("FENCE_ACTION")
+        where = f"{-clearance:.1f} m outside {which}"
+        if not self.armed or action == FENCE_ACTION_REPORT or self.mode == Mode.HOLD:
+            self._event("fence", f"fence breach: {where}", now)
+            return
+        wanted = {FENCE_ACTION_RTL: Mode.RTL, FENCE_ACTION_HOLD: Mode.HOLD,
+                  FENCE_ACTION_LOITER: Mode.LOITER}[action]
+        if -clearance > FENCE_GIVE_UP_M:
+            wanted = Mode.HOLD
+        if self.mode == wanted:
+            self._event("fence", f"fence breach: {where} (already {wanted.name})", now)
+            return
+        ok, why = self.set_mode(wanted, "fence breach")
+        if not ok:
+            self.set_mode(Mode.HOLD, "fence breach")
+            wanted = Mode.HOLD
+        self._event("fence", f"fence breach: {where} -> {wanted.name}", now)
 
     def _apply_failsafes(self, now: float) -> None:
         for tr in self.monitor.update(now):
@@ -292,6 +528,7 @@ class Autopilot:
             elif self.mode != Mode.HOLD:
                 self.set_mode(Mode.HOLD, f"failsafe {tr.name}")
         self._follow_rc_switch()
+        self._check_fence(now)
 
     def rc_map(self) -> RcChannelMap:
         """Channel assignment and stick end points from the RCMAP_*/MODE_CH/RC_* parameters."""
@@ -320,6 +557,10 @@ class Autopilot:
             first = self._rc_switch is None
             self._rc_switch = position
             if not first or position == Mode.MANUAL:
+                why = self.nav.mission_flyable() if position == Mode.AUTO else ""
+                if why:
+                    self._event("mode", f"RC switch AUTO: {why} -> LOITER where the boat is")
+                    position = Mode.LOITER
                 accepted, reason = self.set_mode(position, "RC switch")
                 if not accepted:
                     self._event("mode", f"RC switch to {position.name} refused: {reason}")
@@ -330,6 +571,7 @@ class Autopilot:
         self._last_control_s = now
         mode = self.mode
         self._diagnostics = {}
+        self.nav.clear_output()
         if not self.armed or mode == Mode.HOLD:
             self._output = (0.0, 0.0, 0.0, 0.0, False)
             return 0.0, 0.0
@@ -344,9 +586,16 @@ class Autopilot:
             port, stbd = cmd
             self._output = (port, stbd, math.nan, math.nan, False)
         else:
-            if self._estimate_unusable():     # AUTO/GUIDED without an estimate: idle
+            if self._estimate_unusable() or not self._nav_state_ok:   # no estimate: idle
                 self._output = (0.0, 0.0, 0.0, 0.0, False)
                 return 0.0, 0.0
+            if mode != Mode.GUIDED or self.nav.guided_target is not None:
+                setpoint = self.nav.update(mode, self._nav_state)
+                if setpoint is None:          # AUTO done with MIS_DONE_BEHAVE = HOLD, RTL done
+                    self._output = (0.0, 0.0, 0.0, 0.0, False)
+                    return 0.0, 0.0
+                self.u_d_m_s, self.psi_d_rad = setpoint
+            self.u_d_m_s = min(self.u_d_m_s, self.params.get("SPEED_MAX"))   # any source
             u, v, r, psi = self._feedback_state()
             out = self.controller.update(ControlInput(now, dt_s, u, v, r, psi,
                                                       self.u_d_m_s, self.psi_d_rad))
@@ -418,8 +667,8 @@ class Autopilot:
                                 compass=not active["compass"], rc=m.rc_present(now),
                                 motors=self._motors_ok),
             failsafes=m.active_names(), controller=self.controller.name,
-            diagnostics=self._diagnostics,
-            home=(self.frame.lat0_deg, self.frame.lon0_deg) if self.frame else None)
+            diagnostics=self._diagnostics, home=self.nav.home,
+            nav=self.nav.status(self.mode), fence=self._fence)
 
     def write_log_row(self) -> None:
         """One control-log row of the last tick (a loop task at the log rate)."""

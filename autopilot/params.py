@@ -279,7 +279,54 @@ VEHICLE_PARAMS: tuple[ParamSpec, ...] = (
     _p("TEST_ZZ_HALF", 7.0, 0.5, 60.0, units="s", description="zig-zag: time per side"),
 )
 
+# Navigation (autopilot/navigation).  Rover's names where Rover has the parameter; NAV_* are
+# ours (the guidance law and its turn handling, derived in autopilot/navigation/guidance.py).
+DONE_HOLD, DONE_LOITER = 0, 1
+FENCE_ACTION_REPORT, FENCE_ACTION_RTL, FENCE_ACTION_HOLD, FENCE_ACTION_LOITER = 0, 1, 2, 6
+FENCE_TYPE_CIRCLE, FENCE_TYPE_POLYGON = 2, 4
+GUIDANCE_LAWS = ("los", "alos", "ilos")      # NAV_GUIDANCE values 0, 1, 2
+
+NAV_PARAMS: tuple[ParamSpec, ...] = (
+    _p("WP_RADIUS", 2.0, 0.3, 100.0, units="m", description="waypoint acceptance radius"),
+    _p("WP_SPEED", 0.0, 0.0, 3.0, units="m/s", description="AUTO leg speed (0: CRUISE_SPEED)"),
+    _p("RTL_SPEED", 0.0, 0.0, 3.0, units="m/s", description="RTL speed (0: WP_SPEED)"),
+    _p("RTL_DONE_BEHAVE", DONE_LOITER, 0, 1, "int", description="at home after RTL: 0 HOLD "
+       "(jets idle), 1 loiter", choices=(DONE_HOLD, DONE_LOITER)),
+    _p("MIS_DONE_BEHAVE", DONE_LOITER, 0, 1, "int", description="after the last mission item: 0 "
+       "HOLD (jets idle), 1 loiter there", choices=(DONE_HOLD, DONE_LOITER)),
+    _p("LOIT_RADIUS", 2.0, 0.5, 50.0, units="m", description="loiter: pushed out beyond this, "
+       "creep back"),
+    _p("LOIT_SPEED", 0.5, 0.1, 1.5, units="m/s", description="loiter: largest creep speed"),
+    _p("FENCE_ENABLE", 0, 0, 1, "bool", description="geofence enabled"),
+    _p("FENCE_ACTION", FENCE_ACTION_RTL, 0, 6, "int", description="on a breach: 0 report only, "
+       "1 RTL (HOLD if RTL refused), 2 HOLD, 6 loiter (HOLD if refused)",
+       choices=(FENCE_ACTION_REPORT, FENCE_ACTION_RTL, FENCE_ACTION_HOLD, FENCE_ACTION_LOITER)),
+    _p("FENCE_MARGIN", 2.0, 0.0, 100.0, units="m", description="a breach clears this far back "
+       "inside; GUIDED targets must be this far inside"),
+    _p("FENCE_TYPE", FENCE_TYPE_CIRCLE | FENCE_TYPE_POLYGON, 0, 15, "int",
+       description="fences used (bits): 2 circle FENCE_RADIUS about home, 4 uploaded polygons "
+       "and circles"),
+    _p("FENCE_RADIUS", 300.0, 10.0, 10000.0, units="m", description="circular fence about home"),
+    _p("RALLY_INCL_HOME", 1, 0, 1, "bool", description="RTL may go home (else the nearest rally "
+       "point only)"),
+    _p("NAV_GUIDANCE", 1, 0, 2, "int", description="path-following law: 0 LOS, 1 ALOS, 2 ILOS",
+       choices=(0, 1, 2)),
+    _p("NAV_LOOKAHEAD", 3.0, 0.5, 20.0, units="boat lengths", description="LOS lookahead Delta"),
+    _p("NAV_ADAPT_GAIN", 2.0e-3, 0.0, 0.1, units="1/s^2", description="ALOS drift adaptation "
+       "gain gamma_w"),
+    _p("NAV_TURN_RATE", 6.0, 1.0, 20.0, units="deg/s", description="yaw rate turns are planned "
+       "with"),
+    _p("NAV_TURN_XTE", 1.0, 0.2, 20.0, units="m", description="corner cut allowed in a turn (sets "
+       "the turn speed)"),
+    _p("NAV_TURN_LAG", 3.0, 0.0, 20.0, units="s", description="heading-loop delay the wheel-over "
+       "point allows for"),
+    _p("NAV_SPEED_MIN", 0.3, 0.1, 1.5, units="m/s", description="lowest speed of turns and "
+       "reversals"),
+    _p("NAV_DECEL", 0.15, 0.02, 1.0, units="m/s^2", description="deceleration planned into turns "
+       "and stops"),
+)
+
 
 def default_registry(extra: Iterable[ParamSpec] = ()) -> ParamRegistry:
     """The vehicle parameters plus ``extra`` (e.g. the controller gains)."""
-    return ParamRegistry((*VEHICLE_PARAMS, *extra))
+    return ParamRegistry((*VEHICLE_PARAMS, *NAV_PARAMS, *extra))

@@ -159,6 +159,23 @@ class MotorOutput(abc.ABC):
         """Drive the jets.  ``armed=False`` must put every output at its off pulse."""
 
 
+class AuxOutput(abc.ABC):
+    """Payload outputs: servos (MAV_CMD_DO_SET_SERVO) and relays (MAV_CMD_DO_SET_RELAY).
+
+    Servo numbers are ArduPilot's (1-based); relays are 0-based.  A number that does not
+    exist, a jet's channel or a pulse out of range raises ValueError naming it; nothing is
+    written then.
+    """
+
+    @abc.abstractmethod
+    def set_servo(self, servo: int, pulse_us: int) -> None:
+        """Drive servo output ``servo`` to ``pulse_us`` microseconds."""
+
+    @abc.abstractmethod
+    def set_relay(self, relay: int, on: bool) -> None:
+        """Switch relay ``relay`` on or off."""
+
+
 @dataclass(slots=True)
 class HalBundle:
     """The backends one autopilot process drives.  Absent hardware gets a null backend."""
@@ -169,3 +186,4 @@ class HalBundle:
     motors: MotorOutput
     rc: RcInput
     gps: Gps | None = None     # optional fallback NMEA GPS
+    aux: AuxOutput | None = None   # payload servos and relays (None: none fitted)

@@ -171,6 +171,11 @@ class SitlHal:
     def truth(self) -> TrueState:
         return self.sim.state
 
+    def true_lat_lon(self) -> tuple[float, float]:
+        """The simulated boat's true position, degrees (for ``--feedback truth`` navigation)."""
+        lat, lon, _ = self.frame.to_geodetic(self.sim.x[0], self.sim.x[1])
+        return lat, lon
+
     @property
     def bundle(self) -> HalBundle:
         """The drivers, on the driver ends of the links, all on the simulated clock."""

@@ -62,3 +62,16 @@ class MissionItem:
     @property
     def lon_deg(self) -> float:
         return self.y * 1e-7
+
+FRAME_GLOBAL_RELATIVE_ALT_INT = 6     # what QGroundControl and MAVProxy send for waypoints
+FRAME_MISSION = 2                     # MAV_FRAME_MISSION: items without a position
+
+
+def make_item(seq: int, command: int, lat_deg: float = 0.0, lon_deg: float = 0.0,
+              param1: float = 0.0, param2: float = 0.0, param3: float = 0.0, param4: float = 0.0,
+              z: float = 0.0, mission_type: int = MISSION_TYPE_MISSION,
+              frame: int = FRAME_GLOBAL_RELATIVE_ALT_INT) -> MissionItem:
+    """An item as a ground station would send it (latitude/longitude in degrees)."""
+    return MissionItem(seq, frame, command, 0, 1, float(param1), float(param2), float(param3),
+                       float(param4), int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7)),
+                       float(z), mission_type)

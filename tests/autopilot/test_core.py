@@ -5,6 +5,7 @@ import pytest
 
 from apps.sitl_main import build_sitl_stack
 from autopilot.status import Mode
+from trials.missions import waypoints
 
 
 @pytest.fixture
@@ -44,6 +45,7 @@ def test_gps_loss_is_a_health_event_and_keeps_auto():
     stack, sitl = build_sitl_stack(faults=["gps-loss@10:5"])
     ap = stack.autopilot
     stack.run(1.0)
+    assert ap.upload_mission(waypoints(sitl.frame, [(200.0, 0.0)]))[0]
     assert ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]
     stack.run(20.0)
     kinds = {(e.kind, e.detail.split(":")[0].split(" ")[0]) for e in ap.events}
@@ -60,31 +62,35 @@ def test_forced_arming_and_disarm(vehicle):
     assert [e.detail for e in ap.events if e.kind == "arming"] == ["armed (forced)", "disarmed"]
 
 
-def test_auto_holds_current_heading_and_cruise_speed(vehicle):
+def test_auto_without_a_mission_is_refused_and_the_rc_switch_loiters(vehicle):
     stack, sitl = vehicle
     ap = stack.autopilot
     stack.run(1.0)
     assert ap.arm()[0]
-    sitl.set_rc(throttle=0.6, steering=0.5, auto=False)       # turn in MANUAL first
+    assert ap.set_mode(Mode.AUTO) == (False, "AUTO refused: no mission items")
+    sitl.set_rc(throttle=0.6, steering=0.5, auto=False)       # MANUAL, then flip to auto
     stack.run(8.0)
-    psi_at_switch = ap.status.estimate.psi_rad
-    assert abs(math.degrees(psi_at_switch)) > 20.0
-    assert ap.set_mode(Mode.AUTO) == (True, "AUTO")
-    assert ap.psi_d_rad == pytest.approx(psi_at_switch % (2 * math.pi), abs=1e-9)
-    assert ap.u_d_m_s == stack.params.get("CRUISE_SPEED")
-    stack.run(40.0)
-    error_deg = math.degrees(math.remainder(sitl.truth.psi_rad - psi_at_switch, math.tau))
-    assert abs(error_deg) < 5.0
-    assert abs(sitl.truth.u_m_s - 1.0) < 0.25
+    assert ap.mode == Mode.MANUAL
+    sitl.set_rc(auto=True)
+    stack.run(8.5)
+    assert ap.mode == Mode.LOITER
+    assert any(e.detail == "RC switch AUTO: no mission items -> LOITER where the boat is"
+               for e in ap.events)
+    assert ap.upload_mission(waypoints(sitl.frame, [(100.0, 0.0)]))[0]
+    sitl.set_rc(auto=False)
+    stack.run(9.0)
+    sitl.set_rc(auto=True)                                    # now a mission can be flown
+    stack.run(9.5)
+    assert ap.mode == Mode.AUTO
 
 
-def test_heading_and_speed_set_before_auto_are_used(vehicle):
+def test_heading_and_speed_set_before_guided_are_used(vehicle):
     stack, sitl = vehicle
     ap = stack.autopilot
     stack.run(1.0)
     assert ap.set_heading(math.radians(-90.0))[0] and ap.set_speed(1.5)[0]
     assert ap.set_speed(9.0)[0] is False and ap.set_heading(math.nan)[0] is False
-    assert ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]
+    assert ap.arm()[0] and ap.set_mode(Mode.GUIDED)[0]
     assert ap.psi_d_rad == pytest.approx(math.radians(270.0))
     assert ap.u_d_m_s == 1.5
     stack.run(60.0)
@@ -172,13 +178,13 @@ def test_control_log_rows_and_events(tmp_path):
     ap = stack.autopilot
     stack.run(1.0)
     ap.arm()
-    ap.set_mode(Mode.AUTO)
+    ap.set_mode(Mode.GUIDED)
     stack.run(3.0)
     stack.close()
     data = read_log(log_files(str(tmp_path)))
     assert len(data.rows) == 151
     assert data.column("t_s")[-1] == pytest.approx(3.0)
-    assert data.column("mode")[-1] == float(Mode.AUTO)
+    assert data.column("mode")[-1] == float(Mode.GUIDED)
     true_u, est_u = data.column("true_u_m_s")[-1], data.column("est_u_m_s")[-1]
     assert math.isfinite(true_u) and abs(true_u - est_u) < 0.3
     assert [e.kind for e in data.events].count("arming") == 2     # armed, disarmed on close

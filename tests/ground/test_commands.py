@@ -5,6 +5,7 @@ import pytest
 from autopilot.status import Mode
 from ground.commands import CAPABILITIES, FORCE_MAGIC
 from ground.dialect import mavlink2 as mav
+from trials.missions import waypoints
 
 
 def test_heartbeat_identifies_a_rover_boat_with_mode_and_armed_flag(rig):
@@ -67,7 +68,7 @@ def test_auto_needs_a_healthy_estimate(rig):
 def test_mode_speed_and_heading_commands(sitl_rig, kind):
     rig = sitl_rig
     flag = mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-    assert rig.command(mav.MAV_CMD_DO_SET_MODE, flag, Mode.AUTO, kind=kind).result == \
+    assert rig.command(mav.MAV_CMD_DO_SET_MODE, flag, Mode.GUIDED, kind=kind).result == \
         mav.MAV_RESULT_ACCEPTED
     assert rig.command(mav.MAV_CMD_DO_CHANGE_SPEED, 1, 1.25, -1, kind=kind).result == \
         mav.MAV_RESULT_ACCEPTED
@@ -75,16 +76,16 @@ def test_mode_speed_and_heading_commands(sitl_rig, kind):
         mav.MAV_RESULT_ACCEPTED
     rig.step()
     status = rig.autopilot.status
-    assert status.mode == Mode.AUTO
+    assert status.mode == Mode.GUIDED
     assert status.u_d_m_s == pytest.approx(1.25)
     assert math.degrees(status.psi_d_rad) == pytest.approx(150.0)
     rig.step(1.0)
-    assert rig.wait_for("HEARTBEAT", advance_s=0.05).custom_mode == Mode.AUTO
+    assert rig.wait_for("HEARTBEAT", advance_s=0.05).custom_mode == Mode.GUIDED
 
 
 def test_relative_yaw_and_nan_means_unused(sitl_rig):
     rig = sitl_rig
-    rig.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Mode.AUTO)
+    rig.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, Mode.GUIDED)
     rig.command(mav.MAV_CMD_CONDITION_YAW, 100, 0, 0, 0)
     rig.step()                                   # status carries the new setpoint
     rig.command(mav.MAV_CMD_CONDITION_YAW, 30, 0, -1, 1)          # 30 deg to port
@@ -107,6 +108,7 @@ def test_bad_modes_and_unknown_commands(rig):
 
 def test_standard_modes(sitl_rig):
     rig = sitl_rig
+    assert rig.autopilot.upload_mission(waypoints(rig.sitl.frame, [(50.0, 0.0)]))[0]   # AUTO flies it
     ack = rig.command(mav.MAV_CMD_DO_SET_STANDARD_MODE, mav.MAV_STANDARD_MODE_CRUISE)
     assert ack.result == mav.MAV_RESULT_ACCEPTED and rig.autopilot.mode == Mode.AUTO
     ack = rig.command(mav.MAV_CMD_DO_SET_STANDARD_MODE, mav.MAV_STANDARD_MODE_ORBIT)

@@ -21,14 +21,14 @@ def test_usv_gcs_switches_modes_and_the_boat_turns_to_the_heading():
     port = free_udp_port()
     with running_sitl(f"udpout:127.0.0.1:{port}", speedup=8.0):
         # 3 s wall = 24 s simulated for the EKF to converge before arming
-        first = gcs(port, "wait 3; mode MANUAL; status; arm; mode AUTO; speed 1.0; heading 150",
+        first = gcs(port, "wait 3; mode MANUAL; status; arm; mode GUIDED; speed 1.0; heading 150",
                     timeout_s=60)
         assert first.returncode == 0, first.stderr
         assert re.search(r"^MANUAL", first.stdout, re.M)
         # 12 s wall ~ 96 s simulated: the slow heading loop (time constant ~9 s) settles
         second = gcs(port, "wait 12; status", timeout_s=60)
         assert second.returncode == 0, second.stderr
-    line = [ln for ln in second.stdout.splitlines() if ln.startswith("AUTO")][-1]
+    line = [ln for ln in second.stdout.splitlines() if ln.startswith("GUIDED")][-1]
     assert "ARMED" in line
     speed, heading = map(float, re.search(r"speed (\S+) m/s heading\s+(\d+) deg", line).groups())
     assert abs(heading - 150.0) <= 5.0, line

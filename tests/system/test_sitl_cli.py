@@ -24,17 +24,17 @@ def run(cmd, **kwargs):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT, **kwargs)
 
 
-def test_usv_sitl_fast_flies_auto_and_writes_a_log(tmp_path):
+def test_usv_sitl_fast_flies_guided_and_writes_a_log(tmp_path):
     result = run(program("usv-sitl", "apps.sitl_main") + [
-        "--fast", "--duration", "30", "--arm", "--mode", "auto", "--speed", "1.0",
+        "--fast", "--duration", "30", "--arm", "--mode", "guided", "--speed", "1.0",
         "--heading", "90", "--status-every", "10", "--log-dir", str(tmp_path)])
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert any(" AUTO " in line and "ARMED" in line for line in lines)
+    assert any(" GUIDED " in line and "ARMED" in line for line in lines)
     summary = next(line for line in lines if line.startswith("usv-sitl: 30.0 s simulated"))
     assert "1501 ticks" in summary and "0 overruns" in summary
     log = run(program("usv-log", "apps.log_main") + ["summary", str(tmp_path)])
-    assert log.returncode == 0 and "AUTO" in log.stdout and "1501 rows" in log.stdout
+    assert log.returncode == 0 and "GUIDED" in log.stdout and "1501 rows" in log.stdout
     png = tmp_path / "log.png"
     plot = run(program("usv-log", "apps.log_main") + ["plot", str(tmp_path), "--out", str(png)])
     assert plot.returncode == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

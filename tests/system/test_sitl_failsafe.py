@@ -66,10 +66,11 @@ def test_rc_cut_holds_after_timeouts_and_recovery_needs_the_operator():
     stack.run(ap.status.t_s + 1.0)
     assert "rc" not in ap.status.failsafes and ap.mode == Mode.HOLD
     assert any(e.detail == "rc cleared" for e in ap.events)
-    # the operator moves the switch: AUTO, then MANUAL again
+    # the operator moves the switch: AUTO (no mission: LOITER, and why), then MANUAL again
     sitl.set_rc(throttle=0.8, auto=True)
     stack.run(ap.status.t_s + 0.5)
-    assert ap.mode == Mode.AUTO
+    assert ap.mode == Mode.LOITER
+    assert any("RC switch AUTO: no mission items -> LOITER" in e.detail for e in ap.events)
     sitl.set_rc(throttle=0.8, auto=False)
     stack.run(ap.status.t_s + 0.5)
     assert ap.mode == Mode.MANUAL and sitl.sim.cmd[0] > 0.5
@@ -111,14 +112,15 @@ def test_gcs_heartbeat_loss_in_guided():
 def test_imu_stale_holds_within_timeout_plus_one_tick():
     stack, sitl = boot(faults=["imu-stale@12"])
     ap = stack.autopilot
-    assert ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]
+    assert ap.arm()[0] and ap.set_mode(Mode.GUIDED)[0]
     stack.run(15.0)
     (event,) = failsafe_events(stack, "imu")
     last_imu = ap.monitor.last_imu_s
     assert 11.98 <= last_imu <= 12.0
     assert 0.2 < event.t_s - last_imu <= 0.2 + TICK + 1e-9
     assert ap.mode == Mode.HOLD and sitl.sim.cmd[0] == 0.0 and sitl.sim.cmd[1] == 0.0
-    assert ap.set_mode(Mode.AUTO)[0] is False          # no AUTO without a healthy estimate
+    assert ap.set_mode(Mode.GUIDED)[0] is False        # no GUIDED without a healthy estimate
+    assert ap.set_mode(Mode.LOITER)[0] is False
 
 
 def test_loop_stall_turns_motors_off():
@@ -162,7 +164,7 @@ def test_nan_command_gives_safe_output():
     stack, sitl = boot()
     ap = stack.autopilot
     ap.controller = CorruptAfter(ap.controller, t_bad_s=6.0)
-    assert ap.arm()[0] and ap.set_mode(Mode.AUTO)[0] and ap.set_speed(1.0)[0]
+    assert ap.arm()[0] and ap.set_mode(Mode.GUIDED)[0] and ap.set_speed(1.0)[0]
     stack.run(5.9)
     assert sitl.sim.cmd[0] > 0.1
     stack.run(6.5)
@@ -200,7 +202,7 @@ def test_disarmed_never_drives_the_motors():
     stack.run(4.0)
     assert ap.mode == Mode.MANUAL
     ap.manual_input(1.0, -1.0, "gcs")
-    for mode in (Mode.TEST, Mode.AUTO, Mode.GUIDED, Mode.MANUAL):
+    for mode in (Mode.TEST, Mode.AUTO, Mode.GUIDED, Mode.LOITER, Mode.RTL, Mode.MANUAL):
         ap.set_mode(mode)
         ap.set_speed(2.0)
         stack.run(ap.status.t_s + 2.0)

@@ -1,0 +1,180 @@
+"""Geofence: inclusion and exclusion polygons and circles in the local north-east frame.
+
+The fence items (MAVLink mission_type FENCE, ArduPilot's encoding) are
+``NAV_FENCE_POLYGON_VERTEX_INCLUSION/EXCLUSION`` (5001/5002, param1 = the polygon's vertex
+count, consecutive items form one polygon) and ``NAV_FENCE_CIRCLE_INCLUSION/EXCLUSION``
+(5003/5004, param1 = radius m); ``NAV_FENCE_RETURN_POINT`` (5000) is stored and served but
+not used (RTL goes to the nearest rally point or home).  ``FenceSet.from_items`` validates the
+whole upload; ``FenceSet.local(frame)`` converts every vertex once, exactly (WGS-84 through
+``hal.geodesy``), into the north-east frame of the autopilot, so a fence across the
+antimeridian or near a pole is just a polygon in metres.
+
+The allowed area is inside every inclusion fence and outside every exclusion fence (ArduPilot's
+rule).  ``LocalFence.clearance(n, e)`` is the signed distance to the nearest boundary, positive
+in the allowed area: a breach is ``clearance < 0``.  Point-in-polygon by the crossing number
+(any simple polygon, concave ones included); the distance is to the nearest edge.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from autopilot.navigation.items import (MISSION_TYPE_FENCE, NAV_FENCE_CIRCLE_EXCLUSION,
+                                        NAV_FENCE_CIRCLE_INCLUSION,
+                                        NAV_FENCE_POLYGON_VERTEX_EXCLUSION,
+                                        NAV_FENCE_POLYGON_VERTEX_INCLUSION, MissionItem)
+from autopilot.navigation.mission import MissionError, check_item_fields, check_position
+from hal.geodesy import LocalFrame
+
+NAV_FENCE_RETURN_POINT = 5000
+MAX_FENCE_ITEMS = 500
+MAX_CIRCLE_RADIUS_M = 100_000.0
+
+
+FenceError = MissionError      # one error type for every refused upload (mission, fence, rally)
+
+
+@dataclass(frozen=True, slots=True)
+class Polygon:
+    vertices: tuple[tuple[float, float], ...]   # (north_m, east_m) in the local frame
+    inclusion: bool
+    seq: int = 0                                # its first fence item
+
+    @property
+    def name(self) -> str:
+        return f"{'inclusion' if self.inclusion else 'exclusion'} polygon (fence item {self.seq})"
+
+
+@dataclass(frozen=True, slots=True)
+class Circle:
+    north_m: float
+    east_m: float
+    radius_m: float
+    inclusion: bool
+    seq: int = -1                               # its fence item (-1: FENCE_RADIUS about home)
+
+    @property
+    def name(self) -> str:
+        if self.seq < 0:
+            return "FENCE_RADIUS circle about home"
+        return f"{'inclusion' if self.inclusion else 'exclusion'} circle (fence item {self.seq})"
+
+
+def polygon_contains(vertices: Sequence[tuple[float, float]], n: float, e: float) -> bool:
+    """Crossing-number test (Jordan): True inside any simple polygon, convex or not."""
+    inside = False
+    n0, e0 = vertices[-1]
+    for n1, e1 in vertices:
+        if (e1 > e) != (e0 > e):    # the edge crosses the east = e line
+            n_cross = n1 + (e - e1) * (n0 - n1) / (e0 - e1)
+            if n < n_cross:
+                inside = not inside
+        n0, e0 = n1, e1
+    return inside
+
+
+def distance_to_segment(n: float, e: float, an: float, ae: float, bn: float, be: float) -> float:
+    dn, de = bn - an, be - ae
+    length2 = dn * dn + de * de
+    t = 0.0 if length2 == 0.0 else max(0.0, min(1.0, ((n - an) * dn + (e - ae) * de) / length2))
+    return math.hypot(n - an - t * dn, e - ae - t * de)
+
+
+def polygon_boundary_distance(vertices: Sequence[tuple[float, float]], n: float, e: float) -> float:
+    best = math.inf
+    an, ae = vertices[-1]
+    for bn, be in vertices:
+        best = min(best, distance_to_segment(n, e, an, ae, bn, be))
+        an, ae = bn, be
+    return best
+
+
+@dataclass(frozen=True, slots=True)
+class LocalFence:
+    """The fence in metres of the autopilot's local frame."""
+
+    polygons: tuple[Polygon, ...]
+    circles: tuple[Circle, ...]
+
+    @property
+    def present(self) -> bool:
+        return bool(self.polygons or self.circles)
+
+    def clearance(self, n: float, e: float) -> tuple[float, str]:
+        """(signed distance to the nearest boundary, positive when allowed; which fence)."""
+        best, nearest = math.inf, None
+        for poly in self.polygons:
+            d = polygon_boundary_distance(poly.vertices, n, e)
+            signed = d if polygon_contains(poly.vertices, n, e) == poly.inclusion else -d
+            if signed < best:
+                best, nearest = signed, poly
+        for c in self.circles:
+            r = math.hypot(n - c.north_m, e - c.east_m)
+            signed = c.radius_m - r if c.inclusion else r - c.radius_m
+            if signed < best:
+                best, nearest = signed, c
+        return best, nearest.name if nearest is not None else ""
+
+
+@dataclass(frozen=True, slots=True)
+class FenceSet:
+    """A validated fence upload (the items as the link serves them back, and their geometry)."""
+
+    items: tuple[MissionItem, ...] = ()
+
+    @staticmethod
+    def from_items(items: Sequence[MissionItem]) -> FenceSet:
+        items = tuple(items)
+        if len(items) > MAX_FENCE_ITEMS:
+            raise FenceError(f"fence of {len(items)} items exceeds {MAX_FENCE_ITEMS}")
+        i = 0
+        while i < len(items):
+            item = items[i]
+            _check_item(item, i)
+            if item.command in (NAV_FENCE_POLYGON_VERTEX_INCLUSION, NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
+                count = item.param1
+                if count != int(count) or count < 3:
+                    raise FenceError(f"fence item {i}: polygon vertex count param1={count!r} "
+                                     f"(a polygon needs >= 3 vertices)")
+                count = int(count)
+                group = items[i:i + count]
+                if len(group) < count or any(g.command != item.command or g.param1 != item.param1
+                                             for g in group):
+                    raise FenceError(f"fence item {i}: polygon of {count} vertices is incomplete "
+                                     f"(items {i}..{i + count - 1} must all be vertices of it)")
+                for j, vertex in enumerate(group[1:], start=i + 1):
+                    _check_item(vertex, j)
+                i += count
+                continue
+            if item.command in (NAV_FENCE_CIRCLE_INCLUSION, NAV_FENCE_CIRCLE_EXCLUSION):
+                if not 0.0 < item.param1 <= MAX_CIRCLE_RADIUS_M:
+                    raise FenceError(f"fence item {i}: circle radius param1={item.param1!r} m "
+                                     f"outside (0, {MAX_CIRCLE_RADIUS_M:g}]")
+            elif item.command != NAV_FENCE_RETURN_POINT:
+                raise FenceError(f"fence item {i}: command {item.command} is not a fence item "
+                                 f"(5000-5004)")
+            i += 1
+        return FenceSet(items)
+
+    def local(self, frame: LocalFrame) -> LocalFence:
+        polygons, circles = [], []
+        items, i = self.items, 0
+        while i < len(items):
+            item = items[i]
+            if item.command in (NAV_FENCE_POLYGON_VERTEX_INCLUSION, NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
+                count = int(item.param1)
+                vertices = tuple(frame.to_ned(v.lat_deg, v.lon_deg)[:2] for v in items[i:i + count])
+                polygons.append(Polygon(vertices, item.command == NAV_FENCE_POLYGON_VERTEX_INCLUSION, i))
+                i += count
+                continue
+            if item.command in (NAV_FENCE_CIRCLE_INCLUSION, NAV_FENCE_CIRCLE_EXCLUSION):
+                n, e, _ = frame.to_ned(item.lat_deg, item.lon_deg)
+                circles.append(Circle(n, e, item.param1, item.command == NAV_FENCE_CIRCLE_INCLUSION, i))
+            i += 1
+        return LocalFence(tuple(polygons), tuple(circles))
+
+
+def _check_item(item: MissionItem, i: int) -> None:
+    check_item_fields(item, i, "fence", MISSION_TYPE_FENCE)
+    check_position(item, i, "fence")

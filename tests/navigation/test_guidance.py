@@ -1,0 +1,130 @@
+"""Guidance geometry on paper-made cases: errors, laws, switching, short/duplicate/behind legs."""
+import math
+
+import pytest
+
+from autopilot.navigation.guidance import (GuidanceParams, PathFollower, TurnCommit, alos_drift_rate,
+                                           alos_heading, drift_update, ilos_heading, los_heading,
+                                           make_leg, path_errors, turn_speed, wheel_over_m)
+
+P = GuidanceParams()
+
+
+def follower(law="alos", origin=(0.0, 0.0), dest=(100.0, 0.0), next_dest=None, speed=1.5):
+    f = PathFollower(GuidanceParams(law=law))
+    f.set_leg(make_leg(origin, dest, speed, 2.0, next_dest, f.p))
+    return f
+
+
+def test_cross_track_is_positive_to_starboard_of_the_path():
+    # a path north: starboard is east
+    assert path_errors(10.0, 3.0, 0.0, 0.0, 1.0, 0.0) == pytest.approx((10.0, 3.0))
+    # a path east (pi_h = 90 deg): starboard is south
+    c, s = math.cos(math.pi / 2), math.sin(math.pi / 2)
+    assert path_errors(-2.0, 5.0, 0.0, 0.0, c, s) == pytest.approx((5.0, 2.0))
+
+
+def test_los_steers_back_toward_the_path():
+    assert los_heading(0.0, 0.0, 10.0) == 0.0
+    assert los_heading(0.0, 10.0, 10.0) == pytest.approx(-math.pi / 4)   # east of a north path: turn west
+    assert los_heading(0.0, -10.0, 10.0) == pytest.approx(math.pi / 4)
+
+
+def test_alos_crab_angle_pays_the_drift_exactly_on_the_line():
+    # 0.3 m/s drift to starboard at 1.5 m/s: heading asin(0.2) to port of the path
+    assert alos_heading(0.0, 0.0, 12.0, 0.3, 1.5) == pytest.approx(-math.asin(0.2))
+    # equilibrium: cross-track rate U sin(psi - pi_h) + w is zero on the line
+    assert 1.5 * math.sin(alos_heading(0.0, 0.0, 12.0, 0.3, 1.5)) + 0.3 == pytest.approx(0.0)
+    assert alos_drift_rate(1.0, 12.0, 2e-3) == pytest.approx(2e-3 * 12.0 / math.hypot(12.0, 1.0))
+    assert ilos_heading(0.0, 0.0, 10.0, 10.0, 0.5) == pytest.approx(-math.atan(0.5))
+
+
+def test_drift_estimate_learns_the_component_across_the_bow():
+    cn, ce = 0.0, 0.0
+    for _ in range(5000):     # heading north, 0.3 m/s drift east shows as sway to starboard
+        cn, ce = drift_update(cn, ce, 0.0, 1.5, 0.3, 0.0, 0.02, 0.1)
+    assert ce == pytest.approx(0.3, abs=1e-3) and cn == pytest.approx(0.0)
+    # in a turn (|r| above 2 deg/s) nothing is learnt
+    assert drift_update(0.0, 0.0, 0.0, 1.5, 0.3, math.radians(5.0), 0.02, 0.1) == (0.0, 0.0)
+
+
+def test_switching_on_the_acceptance_circle():
+    f = follower()
+    assert not f.update(97.0, 0.0, 0.0, 1.5, 0.0, 0.02)
+    assert f.update(98.5, 1.0, 0.0, 1.5, 0.0, 0.02)            # 1.8 m from it: inside 2 m
+
+
+def test_switching_on_the_line_square_to_the_leg():
+    f = follower()
+    assert not f.update(90.0, 6.0, 0.0, 1.5, 0.0, 0.02)
+    assert not f.update(99.9, 6.0, 0.0, 1.5, 0.0, 0.02)
+    assert f.update(100.1, 6.0, 0.0, 1.5, 0.0, 0.02)           # 6 m abeam, past the finish line
+
+
+def test_waypoint_behind_the_boat_is_flown_to_not_skipped():
+    # the leg starts with the boat already past the finish line: only the circle ends it
+    f = follower(origin=(0.0, 0.0), dest=(20.0, 0.0))
+    assert not f.update(30.0, 0.0, 0.0, 1.0, 0.0, 0.02)
+    assert math.degrees(f.psi_d) % 360 != pytest.approx(0.0)    # it turns around
+    f2 = PathFollower(P)
+    f2.set_leg(make_leg((30.0, 0.0), (20.0, 0.0), 1.0, 2.0, None, P))   # from here, back south
+    assert not f2.update(30.0, 0.0, 0.0, 1.0, 0.0, 0.02)
+    # the boat heads north: the reversal is committed to one side, at most 90 deg ahead
+    assert f2.turn.direction != 0
+    assert abs(math.remainder(f2.psi_d - 0.0, math.tau)) == pytest.approx(math.pi / 2)
+    assert f2.u_d == pytest.approx(P.speed_min_m_s)
+
+
+def test_leg_shorter_than_the_lookahead():
+    f = follower(dest=(3.0, 0.0))                                 # Delta is 12.9 m
+    assert not f.update(0.0, 2.0, 0.0, 1.0, 0.0, 0.02)
+    assert -math.pi / 2 < math.remainder(f.psi_d, math.tau) < 0.0    # back toward the line
+    assert f.update(1.5, 0.5, 0.0, 1.0, 0.0, 0.02)              # in the circle
+
+
+def test_duplicate_waypoints_point_at_the_waypoint():
+    f = follower(origin=(10.0, 10.0), dest=(10.0, 10.0))
+    assert not f.update(0.0, 10.0, 0.0, 1.0, 0.0, 0.02)
+    assert f.psi_d == pytest.approx(0.0)                          # due north to it
+    assert math.isfinite(f.y_e)
+    assert f.update(9.0, 10.0, 0.0, 1.0, 0.0, 0.02)
+
+
+def test_turn_speed_and_wheel_over_from_the_turn_angle():
+    assert turn_speed(math.radians(5.0), 1.5, P) == 1.5          # gentle: no slowing
+    u90 = turn_speed(math.pi / 2, 1.5, P)
+    assert P.speed_min_m_s <= u90 < 1.5
+    assert turn_speed(math.radians(170.0), 1.5, P) == P.speed_min_m_s   # reversal
+    assert wheel_over_m(math.pi / 2, u90, P) > wheel_over_m(math.radians(30.0), u90, P) > 0.0
+    leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 20.0), P)
+    assert leg.wheel_over_m > 0.0 and leg.end_speed_m_s == pytest.approx(u90)
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert not f.update(100.0 - leg.wheel_over_m - 1.0, 0.0, 0.0, u90, 0.0, 0.02)
+    assert f.update(100.0 - leg.wheel_over_m + 0.1, 0.0, 0.0, u90, 0.0, 0.02)   # the turn begins
+
+
+def test_speed_brakes_toward_the_turn():
+    leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 20.0), P)
+    f = PathFollower(P)
+    f.set_leg(leg)
+    f.update(10.0, 0.0, 0.0, 1.5, 0.0, 0.02)
+    assert f.u_d == 1.5
+    f.update(100.0 - leg.wheel_over_m - 1.0, 0.0, 0.0, 1.5, 0.0, 0.02)
+    assert f.u_d < 1.0
+
+
+def test_turn_commit_never_dithers_through_a_reversal():
+    turn = TurnCommit()
+    psi_target = math.pi                       # dead astern of a boat heading north
+    psi = 0.0
+    first = turn.heading(psi_target, psi, r=0.0)
+    side = turn.direction
+    assert side != 0 and abs(math.remainder(first - psi, math.tau)) == pytest.approx(math.pi / 2)
+    # noise that flips the shortest way round does not flip the turn
+    for noise in (0.01, -0.01, 0.02, -0.02):
+        cmd = turn.heading(psi_target + noise, psi, r=0.0)
+        assert math.copysign(1.0, math.remainder(cmd - psi, math.tau)) == side
+    psi = side * math.radians(100.0)          # most of the way round: released
+    assert turn.heading(psi_target, psi, 0.0) == pytest.approx(psi_target)
+    assert turn.direction == 0

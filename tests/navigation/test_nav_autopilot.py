@@ -1,0 +1,158 @@
+"""Navigation through the Autopilot's command methods on the lockstep SITL (short runs)."""
+import math
+
+import pytest
+
+from apps.sitl_main import build_sitl_stack
+from autopilot.navigation import items as it
+from autopilot.status import MISSION_STATE_ACTIVE, MISSION_STATE_NO_MISSION, Mode
+from trials.missions import mission_items, polygon_fence, waypoints, Step
+
+
+@pytest.fixture
+def boat():
+    stack, sitl = build_sitl_stack()
+    stack.run(1.0)
+    yield stack, sitl, stack.autopilot
+    stack.close()
+
+
+def test_a_refused_upload_keeps_the_old_mission(boat):
+    stack, sitl, ap = boat
+    good = waypoints(sitl.frame, [(50.0, 0.0), (50.0, 50.0)])
+    assert ap.upload_mission(good) == (True, "mission of 3 items stored")
+    bad = list(good)
+    bad[2] = bad[2].__class__(**{**{f: getattr(bad[2], f) for f in bad[2].__dataclass_fields__},
+                                 "param4": math.nan})
+    ok, reason = ap.upload_mission(bad)
+    assert not ok and "mission item 2: param4 = nan is not a finite number; old mission kept" in reason
+    assert ap.mission_items == tuple(good)
+    assert any(e.kind == "mission" and e.detail.startswith("mission refused") for e in ap.events)
+    assert ap.upload_mission([]) == (True, "mission cleared") and ap.mission_items == ()
+    assert ap.status.nav.mission_state == MISSION_STATE_NO_MISSION
+
+
+def test_auto_flies_a_mission_and_publishes_its_progress(boat):
+    stack, sitl, ap = boat
+    assert ap.upload_mission(waypoints(sitl.frame, [(30.0, 0.0), (30.0, 30.0)], speed_m_s=1.5))[0]
+    assert ap.arm()[0] and ap.set_mode(Mode.AUTO) == (True, "AUTO")
+    stack.run(10.0)
+    nav = ap.status.nav
+    assert nav.mission_state == MISSION_STATE_ACTIVE and nav.mission_mode == 1
+    assert nav.mission_seq == 2 and nav.mission_total == 4          # item 1 is DO_CHANGE_SPEED
+    assert 10.0 < nav.wp_dist_m < 30.0 and abs(nav.xtrack_m) < 2.0
+    assert abs(nav.target_lat_deg - sitl.frame.to_geodetic(30.0, 0.0)[0]) < 1e-6
+    assert ap.status.u_d_m_s == pytest.approx(1.5)
+    stack.run(80.0)
+    details = [e.detail for e in ap.events if e.kind == "mission"]
+    assert "reached item 2" in details and "reached item 3" in details and "Mission Complete" in details
+    assert math.hypot(sitl.truth.north_m - 30.0, sitl.truth.east_m - 30.0) < 6.0
+    assert ap.mode == Mode.AUTO and ap.status.nav.mission_state == 5     # COMPLETE, loitering
+
+
+def test_speed_setpoints_stay_within_speed_max_from_every_source(boat):
+    stack, sitl, ap = boat
+    p = stack.params
+    assert ap.arm()[0] and ap.set_speed(2.0)[0] and ap.set_mode(Mode.GUIDED)[0]
+    stack.run(20.0)
+    assert sitl.truth.u_m_s > 1.8
+    p.set("SPEED_MAX", 1.0)                                   # lowered under way
+    stack.run(20.04)
+    assert ap.status.u_d_m_s == 1.0
+    stack.run(40.0)
+    assert sitl.truth.u_m_s < 1.1
+    # AUTO: CRUISE_SPEED and a DO_CHANGE_SPEED above SPEED_MAX
+    p.set("CRUISE_SPEED", 2.5)
+    assert ap.upload_mission(mission_items(sitl.frame, [Step(it.NAV_WAYPOINT, 150.0, 0.0),
+                                                        Step(it.DO_CHANGE_SPEED, param1=1, param2=2.8),
+                                                        Step(it.NAV_WAYPOINT, 300.0, 0.0)]))[0]
+    assert ap.set_mode(Mode.AUTO)[0]
+    seen = []
+    stack.add_task(50, lambda: seen.append(ap.status.u_d_m_s), "watch")
+    stack.run(150.0)
+    p.set("SPEED_MAX", 0.6)
+    assert ap.set_mode(Mode.RTL)[0]
+    stack.run(160.0)
+    assert ap.set_mode(Mode.LOITER)[0]
+    stack.run(165.0)
+    assert max(seen[:100]) <= 1.0 and max(seen[-200:]) <= 0.6
+    assert all(u <= 1.0 for u in seen)
+
+
+def test_fence_refuses_arming_outside_and_a_breach_starts_rtl_in_the_same_tick(boat):
+    stack, sitl, ap = boat
+    p = stack.params
+    p.set("FENCE_ENABLE", 1)
+    away = polygon_fence(sitl.frame, [(100.0, 100.0), (200.0, 100.0), (200.0, 200.0), (100.0, 200.0)])
+    assert ap.upload_fence(away)[0]
+    stack.run(1.1)
+    ok, reason = ap.arm()
+    assert not ok and reason.startswith("outside the fence (") and "inclusion polygon" in reason
+    around = polygon_fence(sitl.frame, [(-60.0, -60.0), (60.0, -60.0), (60.0, 60.0), (-60.0, 60.0)])
+    assert ap.upload_fence(around)[0] and ap.fence_items == tuple(around)
+    stack.run(1.2)
+    assert ap.arm()[0]
+    assert ap.upload_mission(waypoints(sitl.frame, [(100.0, 0.0)], speed_m_s=2.0))[0]
+    assert ap.set_mode(Mode.AUTO)[0]
+    crossed = []
+
+    def watch():
+        est = ap.status.estimate       # the fence is flown on the estimate
+        if not crossed and sitl.frame.to_ned(est.lat_deg, est.lon_deg)[0] > 60.0:
+            crossed.append((ap.status.t_s, ap.mode))
+    stack.add_task(50, watch, "watch")
+    stack.run(60.0)
+    t_cross, mode_then = crossed[0]
+    rtl = next(e for e in ap.events if e.kind == "mode" and "-> RTL (fence breach)" in e.detail)
+    assert rtl.t_s == pytest.approx(t_cross, abs=1e-9) and mode_then == Mode.RTL
+    assert any(e.kind == "fence" and e.detail.endswith("-> RTL") for e in ap.events)
+    assert ap.status.fence.breach_count == 2      # the first: outside the far fence, disarmed
+
+
+def test_go_to_then_keep_station_and_set_home(boat):
+    stack, sitl, ap = boat
+    lat, lon, _ = sitl.frame.to_geodetic(40.0, -30.0)
+    assert ap.go_to(math.nan, lon)[0] is False
+    assert ap.arm()[0]
+    assert ap.go_to(lat, lon, 1.2) == (True, f"going to {lat:.7f}, {lon:.7f}")
+    assert ap.mode == Mode.GUIDED
+    stack.run(70.0)
+    assert any(e.detail == "reached destination" for e in ap.events)
+    far = [0.0]
+    stack.add_task(50, lambda: far.append(max(far.pop(), math.hypot(sitl.truth.north_m - 40.0,
+                                                                       sitl.truth.east_m + 30.0))), "w")
+    stack.run(90.0)
+    assert far[0] < 8.0                                      # keeps station there
+    assert ap.set_heading(1.0)[0] and ap.status.nav is not None        # a heading replaces it
+    stack.run(91.0)
+    assert math.isnan(ap.status.nav.wp_dist_m)
+    assert ap.set_home(None, None) == (True, "home set")
+    stack.run(91.1)                                           # the status shows it next tick
+    hlat, hlon = ap.status.home
+    n, e, _ = sitl.frame.to_ned(hlat, hlon)
+    assert math.hypot(n - 40.0, e + 30.0) < 6.0
+    assert ap.set_home(95.0, 0.0)[0] is False
+    ap.disarm()
+    assert ap.arm()[0]
+    stack.run(91.2)
+    assert ap.status.home == (hlat, hlon)                      # set by hand: arming keeps it
+
+
+def test_servo_and_relay_without_aux_hardware_are_refused(boat):
+    _, _, ap = boat
+    ap.hal.aux = None
+    assert ap.set_servo(9, 1900) == (False, "no aux outputs on this vehicle")
+    assert ap.set_relay(0, True) == (False, "no aux outputs on this vehicle")
+
+
+def test_mission_current_and_start(boat):
+    stack, sitl, ap = boat
+    assert ap.start_mission() == (False, "mission cannot be flown: no mission items")
+    assert ap.upload_mission(waypoints(sitl.frame, [(20.0, 0.0), (20.0, 20.0), (0.0, 20.0)]))[0]
+    assert ap.set_mission_current(7)[0] is False
+    assert ap.set_mission_current(3)[0] and ap.status.nav is not None
+    stack.run(1.1)
+    assert ap.status.nav.mission_seq == 3
+    assert ap.arm()[0] and ap.start_mission() == (True, "AUTO")
+    stack.run(1.2)
+    assert ap.mode == Mode.AUTO and ap.status.nav.mission_seq == 1
