@@ -328,12 +328,16 @@ class Autopilot:
             clearance, which = self.nav.fence_clearance(*self.nav.to_ne(lat_deg, lon_deg))
             if clearance < self.params.get("FENCE_MARGIN"):
                 return False, f"target outside the fence or within FENCE_MARGIN of it ({which})"
+        reply = True, f"going to {lat_deg:.7f}, {lon_deg:.7f}"
+        if self.mode == Mode.GUIDED and self.nav.guided_target == (lat_deg, lon_deg):
+            self.nav.guided_speed = speed_m_s or self.nav.guided_speed    # streamed: no restart
+            return reply
         if self.mode != Mode.GUIDED:
             ok, why = self.set_mode(Mode.GUIDED, "go to")
             if not ok:
                 return False, why
         self.nav.set_guided_target(lat_deg, lon_deg, speed_m_s or None, self._nav_state)
-        return True, f"going to {lat_deg:.7f}, {lon_deg:.7f}"
+        return reply
 
     def set_home(self, lat_deg: float | None, lon_deg: float | None) -> tuple[bool, str]:
         """MAV_CMD_DO_SET_HOME (None, None: the present position).  Arming no longer moves it."""

@@ -33,7 +33,7 @@ from autopilot.navigation.items import (CONDITION_DELAY, DO_CHANGE_SPEED, DO_JUM
                                         NAV_LOITER_UNLIM, NAV_RETURN_TO_LAUNCH, NAV_WAYPOINT,
                                         MissionItem)
 from autopilot.navigation.mission import (DO_SUPPORTED, NAV_SUPPORTED, Mission, command_name,
-                                          is_nav)
+                                          is_nav, param)
 from autopilot.status import (MISSION_STATE_ACTIVE, MISSION_STATE_COMPLETE, MISSION_STATE_NO_MISSION,
                               MISSION_STATE_NOT_STARTED, MISSION_STATE_PAUSED)
 
@@ -198,7 +198,7 @@ class MissionExecutor:
                 return False
             item = items[index]
             if item.command == DO_JUMP:
-                repeat = int(item.param2)
+                repeat = int(param(item.param2, 0.0))
                 done = self._jumps.get(index, 0)
                 if repeat < 0 or done < repeat:
                     self._jumps[index] = done + 1
@@ -211,7 +211,7 @@ class MissionExecutor:
                     do_before.append(index)
                 index += 1
                 continue
-            if item.command not in NAV_SUPPORTED or (item.command == NAV_DELAY and item.param1 < 0):
+            if item.command not in NAV_SUPPORTED or (item.command == NAV_DELAY and param(item.param1, 0.0) < 0):
                 why = "time-of-day delay" if item.command == NAV_DELAY else "not supported"
                 ctx.event("mission", f"skipped item {index}: {command_name(item.command)} {why}")
                 index += 1
@@ -257,7 +257,7 @@ class MissionExecutor:
         """The next NAV waypoint's position if the boat flies on through this one."""
         items = self.mission.items
         here = items[self.nav_index]
-        if here.command != NAV_WAYPOINT or here.param1 > 0.0:
+        if here.command != NAV_WAYPOINT or param(here.param1, 0.0) > 0.0:
             return None
         j = self.nav_index + 1
         while j < len(items) and not is_nav(items[j].command):
@@ -275,24 +275,26 @@ class MissionExecutor:
         now = ctx.now()
         if c == NAV_DELAY:
             if self._phase == TRAVEL:
-                self._phase, self._wait_until = WAIT, now + item.param1
+                self._phase, self._wait_until = WAIT, now + param(item.param1, 0.0)
             ctx.keep_station(self._dest, ("delay", self._leg_key))
             if now < self._wait_until:
                 return False
             self._report_reached(ctx)
             return True
         if self._phase == TRAVEL:
-            radius = item.param2 if c == NAV_WAYPOINT and item.param2 > 0.0 else ctx.wp_radius()
+            radius = param(item.param2, 0.0) if c == NAV_WAYPOINT else 0.0
+            radius = radius if radius > 0.0 else ctx.wp_radius()
             speed = self.speed_m_s if self.speed_m_s is not None else ctx.default_speed()
             arrived = ctx.fly_leg(self._origin, self._dest, speed, radius, self._next_leg_dest(ctx),
                                   ("leg", self._leg_key))
             if not arrived:
                 return False
             self._report_reached(ctx)
-            if c == NAV_WAYPOINT and item.param1 <= 0.0 or c == NAV_RETURN_TO_LAUNCH:
+            hold = param(item.param1, 0.0)
+            if c == NAV_WAYPOINT and hold <= 0.0 or c == NAV_RETURN_TO_LAUNCH:
                 return True
             self._phase = WAIT
-            self._wait_until = now + (math.inf if c == NAV_LOITER_UNLIM else item.param1)
+            self._wait_until = now + (math.inf if c == NAV_LOITER_UNLIM else hold)
         ctx.keep_station(self._dest, ("wait", self._leg_key))
         return now >= self._wait_until
 
@@ -304,7 +306,7 @@ class MissionExecutor:
             if item.command == CONDITION_DELAY:
                 now = ctx.now()
                 if self._delay_until is None:
-                    self._delay_until = now + item.param1
+                    self._delay_until = now + param(item.param1, 0.0)
                 if now < self._delay_until:
                     return
                 self._delay_until = None
@@ -318,14 +320,15 @@ class MissionExecutor:
             ctx.event("mission", f"skipped item {index}: {command_name(c)} not supported")
             return
         if c == DO_CHANGE_SPEED:
-            self.speed_m_s = item.param2 if item.param2 > 0.0 else None
-            ok, why = True, f"speed {item.param2:g} m/s" if item.param2 > 0.0 else "default speed"
+            speed = param(item.param2, -1.0)
+            self.speed_m_s = speed if speed > 0.0 else None
+            ok, why = True, f"speed {speed:g} m/s" if speed > 0.0 else "default speed"
         elif c == DO_SET_HOME:
             ok, why = (ctx.do_set_home(None, None) if item.param1 == 1.0
                        else ctx.do_set_home(item.lat_deg, item.lon_deg))
         elif c == DO_SET_SERVO:
             ok, why = ctx.do_servo(int(item.param1), int(round(item.param2)))
         else:
-            ok, why = ctx.do_relay(int(item.param1), item.param2 != 0.0)
+            ok, why = ctx.do_relay(int(item.param1), param(item.param2, 0.0) != 0.0)
         ctx.event("mission", f"item {index} {command_name(c)}: {why}" if ok
                   else f"item {index} {command_name(c)} failed: {why}")

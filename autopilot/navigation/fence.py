@@ -134,7 +134,7 @@ class FenceSet:
             _check_item(item, i)
             if item.command in (NAV_FENCE_POLYGON_VERTEX_INCLUSION, NAV_FENCE_POLYGON_VERTEX_EXCLUSION):
                 count = item.param1
-                if count != int(count) or count < 3:
+                if not math.isfinite(count) or count != int(count) or count < 3:
                     raise FenceError(f"fence item {i}: polygon vertex count param1={count!r} "
                                      f"(a polygon needs >= 3 vertices)")
                 count = int(count)
@@ -148,7 +148,7 @@ class FenceSet:
                 i += count
                 continue
             if item.command in (NAV_FENCE_CIRCLE_INCLUSION, NAV_FENCE_CIRCLE_EXCLUSION):
-                if not 0.0 < item.param1 <= MAX_CIRCLE_RADIUS_M:
+                if not 0.0 < item.param1 <= MAX_CIRCLE_RADIUS_M:     # False for NaN too
                     raise FenceError(f"fence item {i}: circle radius param1={item.param1!r} m "
                                      f"outside (0, {MAX_CIRCLE_RADIUS_M:g}]")
             elif item.command != NAV_FENCE_RETURN_POINT:

@@ -6,7 +6,9 @@ first item and field that is wrong; the caller keeps the old mission.  A ``Missi
 frozen tuple, so swapping one in is a single assignment: the executor never sees half a
 mission.
 
-Checked: at most ``MAX_ITEMS`` items numbered 0..N-1, every parameter finite, x/y integers,
+Checked: at most ``MAX_ITEMS`` items numbered 0..N-1, no parameter infinite (NaN is MAVLink's
+"unused / default": QGroundControl writes null, MAVSDK sends NaN; ``param`` reads it as the
+default), x/y integers,
 latitude/longitude in range for the commands that carry a position (global frames only: the
 executor flies lat/lon), DO_JUMP targets that exist, non-negative times, radii and servo
 numbers.  Commands the vehicle does not know are *accepted*: the executor skips them with an
@@ -48,6 +50,11 @@ def command_name(command: int) -> str:
     return COMMAND_NAMES.get(command, f"command {command}")
 
 
+def param(value: float, default: float) -> float:
+    """A mission parameter, NaN read as ``default`` (MAVLink: NaN = unused / default)."""
+    return default if value != value else value
+
+
 def is_nav(command: int) -> bool:
     """ArduPilot's AP_Mission::is_nav_cmd: ids up to MAV_CMD_NAV_LAST navigate."""
     return command <= NAV_LAST
@@ -63,8 +70,8 @@ def check_item_fields(item: object, i: int, what: str, mission_type: int) -> Mis
         raise MissionError(f"{what} item {i}: mission_type {item.mission_type}, expected {mission_type}")
     for name in ("param1", "param2", "param3", "param4", "z"):
         value = getattr(item, name)
-        if not (isinstance(value, (int, float)) and math.isfinite(value)):
-            raise MissionError(f"{what} item {i}: {name} = {value!r} is not a finite number")
+        if not isinstance(value, (int, float)) or math.isinf(value):
+            raise MissionError(f"{what} item {i}: {name} = {value!r} is not a number or NaN")
     if not (isinstance(item.x, int) and isinstance(item.y, int)):
         raise MissionError(f"{what} item {i}: x, y must be integers (degrees * 1e7)")
     return item
@@ -99,15 +106,16 @@ def _check_semantics(item: MissionItem, i: int, n_items: int) -> None:
         raise MissionError(f"mission item {i} (NAV_DELAY): param1 = {item.param1!r} (seconds >= 0, "
                            f"or -1 for a time of day)")
     elif c == DO_JUMP:
-        target, repeat = item.param1, item.param2
-        if target != int(target) or not 1 <= target < n_items or target == i:
+        target, repeat = item.param1, param(item.param2, 0.0)
+        if not (math.isfinite(target) and target == int(target) and 1 <= target < n_items) or target == i:
             raise MissionError(f"mission item {i} (DO_JUMP): target item {target!r} does not exist "
                                f"(1..{n_items - 1}, not itself)")
         if repeat != int(repeat) or repeat < -1:
             raise MissionError(f"mission item {i} (DO_JUMP): repeat count {repeat!r} (an integer "
                                f">= 0, or -1 for ever)")
     elif c in (DO_SET_SERVO, DO_SET_RELAY):
-        if item.param1 != int(item.param1) or item.param1 < (1 if c == DO_SET_SERVO else 0):
+        if not math.isfinite(item.param1) or item.param1 != int(item.param1) \
+                or item.param1 < (1 if c == DO_SET_SERVO else 0):
             raise MissionError(f"mission item {i} ({command_name(c)}): number param1 = {item.param1!r}")
         if c == DO_SET_SERVO and not SERVO_PULSE_US[0] <= item.param2 <= SERVO_PULSE_US[1]:
             raise MissionError(f"mission item {i} (DO_SET_SERVO): pulse param2 = {item.param2!r} us "

@@ -95,8 +95,10 @@ def test_valid_mission_and_flyability():
 
 
 @pytest.mark.parametrize("bad, message", [
-    (lambda items: items[:1] + [dataclasses.replace(items[1], param1=math.nan)], "not a finite"),
-    (lambda items: items[:1] + [dataclasses.replace(items[1], z=math.inf)], "z = inf"),
+    (lambda items: items[:1] + [dataclasses.replace(items[1], param1=math.inf)], "param1 = inf"),
+    (lambda items: items[:1] + [dataclasses.replace(items[1], z=-math.inf)], "z = -inf"),
+    (lambda items: items + [do(len(items), it.DO_JUMP, math.nan, 1)], "target item nan"),
+    (lambda items: items + [do(len(items), it.DO_SET_SERVO, 9, math.nan)], "pulse"),
     (lambda items: items + [wp(9)], "seq 9"),
     (lambda items: items[:1] + [make_item(1, it.NAV_WAYPOINT, 95.0, LON0)], "latitude 95"),
     (lambda items: items[:1] + [make_item(1, it.NAV_WAYPOINT, LAT0, 190.0)], "longitude 190"),
@@ -110,6 +112,17 @@ def test_bad_missions_are_refused_naming_the_item(bad, message):
     good = [wp(0), wp(1, 100.0)]
     with pytest.raises(MissionError, match=message):
         Mission.from_items(bad(good))
+
+
+def test_nan_means_the_default():
+    nan = math.nan
+    ex, v = started(mission(wp(1, 100.0, hold=nan, radius=nan), do(2, it.DO_CHANGE_SPEED, nan, nan),
+                            make_item(3, it.NAV_RETURN_TO_LAUNCH, param1=nan, param2=nan, z=nan,
+                                      frame=it.FRAME_MISSION)))
+    run(ex, v)
+    assert v.legs[0][2] == 2.0                                  # WP_RADIUS
+    run(ex, v, arrive=True)                                     # no hold: on to RTL at once
+    assert ex.nav_index == 3 and v.speeds[-1] == 1.0            # speed unchanged
 
 
 def test_more_than_500_items_is_refused():

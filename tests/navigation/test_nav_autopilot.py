@@ -23,9 +23,9 @@ def test_a_refused_upload_keeps_the_old_mission(boat):
     assert ap.upload_mission(good) == (True, "mission of 3 items stored")
     bad = list(good)
     bad[2] = bad[2].__class__(**{**{f: getattr(bad[2], f) for f in bad[2].__dataclass_fields__},
-                                 "param4": math.nan})
+                                 "param4": math.inf})
     ok, reason = ap.upload_mission(bad)
-    assert not ok and "mission item 2: param4 = nan is not a finite number; old mission kept" in reason
+    assert not ok and "mission item 2: param4 = inf is not a number or NaN; old mission kept" in reason
     assert ap.mission_items == tuple(good)
     assert any(e.kind == "mission" and e.detail.startswith("mission refused") for e in ap.events)
     assert ap.upload_mission([]) == (True, "mission cleared") and ap.mission_items == ()
@@ -116,6 +116,11 @@ def test_go_to_then_keep_station_and_set_home(boat):
     assert ap.arm()[0]
     assert ap.go_to(lat, lon, 1.2) == (True, f"going to {lat:.7f}, {lon:.7f}")
     assert ap.mode == Mode.GUIDED
+    stack.run(20.0)
+    leg = ap.nav.follower.leg
+    assert ap.go_to(lat, lon)[0] and ap.go_to(lat, lon, 1.2)[0]    # streamed: nothing restarts
+    stack.run(20.1)
+    assert ap.nav.follower.leg is leg and ap.status.u_d_m_s == pytest.approx(1.2)
     stack.run(70.0)
     assert any(e.detail == "reached destination" for e in ap.events)
     far = [0.0]
