@@ -27,7 +27,7 @@ from hal.realtime import MonotonicClock
 def build_vehicle_hal(config: AutopilotConfig) -> HalBundle:
     """Serial backends of the [sensors] section; absent devices get null backends."""
     from hal import null
-    from hal.maestro import MaestroMotorOutput
+    from hal.maestro import MaestroAuxOutput, MaestroMotorOutput
     from hal.nmea import NmeaCompass, NmeaGps
     from hal.sbus import SbusRcInput
     from hal.serialio import open_serial_port
@@ -41,11 +41,16 @@ def build_vehicle_hal(config: AutopilotConfig) -> HalBundle:
 
     imu_gps = XsensImuGps(port(s.xsens), clock)
     imu_gps.configure()
+    maestro = port(s.maestro)
+    motors = MaestroMotorOutput(maestro, **s.maestro.options)
+    a = config.aux
     return HalBundle(
         clock=clock,
         imu_gps=imu_gps,
         compass=NmeaCompass(port(s.compass), clock) if s.compass else null.NullCompass(),
-        motors=MaestroMotorOutput(port(s.maestro), **s.maestro.options),
+        motors=motors,
+        aux=MaestroAuxOutput(maestro, motors.channels, a.relay_channels, a.relay_off_us,
+                             a.relay_on_us),
         rc=(SbusRcInput(port(s.sbus, parity=serial.PARITY_EVEN, stopbits=serial.STOPBITS_TWO), clock)
             if s.sbus else null.NullRcInput()),
         gps=NmeaGps(port(s.gps), clock) if s.gps else None,

@@ -69,7 +69,8 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
     """
     config = config or AutopilotConfig(log=LogConfig(enabled=False))
     sim = simulator or Simulator(condition=condition, env=env, seed=seed, u0_m_s=u0_m_s, psi0_rad=psi0_rad)
-    sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults))
+    sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults),
+                   release=(config.aux.release_servo - 1, config.aux.release_pulse_us))
     hal = sitl.bundle
     if speedup is not None:
         hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup, lateness_s))

@@ -93,6 +93,17 @@ class MavlinkConfig:
 
 
 @dataclass(frozen=True)
+class AuxConfig:
+    """Payload outputs on the Maestro's free channels (DO_SET_SERVO / DO_SET_RELAY)."""
+
+    release_servo: int = 9                # DO_SET_SERVO number of the AUV release (channel 8)
+    release_pulse_us: int = 1900          # the pulse that opens it (SITL: drops the payload)
+    relay_channels: tuple[int, ...] = ()  # Maestro channels of relays 0, 1, ...
+    relay_off_us: int = 1100
+    relay_on_us: int = 1900
+
+
+@dataclass(frozen=True)
 class ParamsConfig:
     file: str | None = None               # persisted parameters (.parm); None = not persisted
     values: dict[str, float] = field(default_factory=dict)   # boot values by name
@@ -110,6 +121,7 @@ class AutopilotConfig:
     log: LogConfig = field(default_factory=LogConfig)
     mavlink: MavlinkConfig = field(default_factory=MavlinkConfig)
     params: ParamsConfig = field(default_factory=ParamsConfig)
+    aux: AuxConfig = field(default_factory=AuxConfig)
 
     def param_values(self) -> dict[str, float]:
         """Boot values of parameters implied by the file (then [params] values on top)."""
@@ -195,6 +207,13 @@ _SCHEMA: dict[str, dict[str, _Field]] = {
                 "signing_key_file": _Field(str), "secure_endpoints": _Field(list, _endpoints),
                 "tlog_dir": _Field(str)},
     "params": {"file": _Field(str), "values": _Field(dict)},
+    "aux": {"release_servo": _Field(int, _within(1, 24)),
+            "release_pulse_us": _Field(int, _within(500, 2500)),
+            "relay_channels": _Field(list, lambda v: "" if all(
+                isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 23 for c in v)
+                else f"{v!r}: Maestro channels 0..23"),
+            "relay_off_us": _Field(int, _within(500, 2500)),
+            "relay_on_us": _Field(int, _within(500, 2500))},
 }
 _PORT_SCHEMA = {"port": _Field(str), "baud": _Field(int, _within(1200, 4_000_000))}
 _SENSOR_NAMES = ("xsens", "compass", "gps", "sbus", "maestro")
@@ -268,6 +287,7 @@ def parse_config(document: dict[str, Any], path: str = "<defaults>") -> Autopilo
     log = sections["log"]
     mav = sections["mavlink"]
     params = sections["params"]
+    aux = sections["aux"]
     estimation = sections["estimation"]
     if ("origin_lat_deg" in estimation) != ("origin_lon_deg" in estimation):
         raise check.fail("[estimation]", "origin_lat_deg and origin_lon_deg go together")
@@ -297,7 +317,21 @@ def parse_config(document: dict[str, Any], path: str = "<defaults>") -> Autopilo
             tlog_dir=check.resolve(mav.get("tlog_dir"))),
         params=ParamsConfig(file=check.resolve(params.get("file")),
                             values=check.numbers("[params].values", params.get("values", {}))),
+        aux=_aux(check, aux, document.get("sensors", "sitl")),
     )
+
+
+def _aux(check: _Checker, table: dict, sensors: Any) -> AuxConfig:
+    aux = AuxConfig(**{k: tuple(v) if k == "relay_channels" else v for k, v in table.items()})
+    maestro = sensors.get("maestro", {}) if isinstance(sensors, dict) else {}
+    jets = (maestro.get("port_channel", 0), maestro.get("stbd_channel", 1))
+    if aux.release_servo - 1 in jets:
+        raise check.fail("[aux].release_servo", f"servo {aux.release_servo} is Maestro channel "
+                         f"{aux.release_servo - 1}, a jet's")
+    for ch in aux.relay_channels:
+        if ch in jets or ch == aux.release_servo - 1:
+            raise check.fail("[aux].relay_channels", f"channel {ch} is a jet's or the release's")
+    return aux
 
 
 def _sensors(check: _Checker, value: Any) -> SensorsConfig:

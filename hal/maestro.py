@@ -15,12 +15,16 @@ ESCs calibrated to a 1100-1900 us throttle range, forward only):
 * ``max_us`` = 1900: command 1.0 (full throttle, T_max per jet).
 
 Commands map linearly: pulse = idle + cmd * (max - idle), cmd clipped to 0..1.
+
+The Maestro's other channels are the payload outputs (``MaestroAuxOutput``, on the same serial
+stream): DO_SET_SERVO servo n is Maestro channel n - 1 (ArduPilot numbers servos from 1), the
+two jet channels are refused; a relay is a channel driven to its off or on pulse.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hal.interfaces import MotorCommand, MotorOutput
+from hal.interfaces import AuxOutput, MotorCommand, MotorOutput
 from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
 
 SET_TARGET = 0x84
@@ -124,3 +128,54 @@ class MaestroMotorOutput(MotorOutput):
         except OSError:
             self.write_errors += 1   # the next tick writes again; health sees the count
         self.last_pulses_us = (int(round(pulses[0])), int(round(pulses[1])))
+
+
+AUX_PULSE_US = (500, 2500)     # the Maestro's usable range (its defaults are 992..2000)
+
+
+class MaestroAuxOutput(AuxOutput):
+    """Servos and relays on the Maestro channels the jets do not use (same serial stream)."""
+
+    def __init__(self, stream: ByteStream, jet_channels: tuple[int, int] = (0, 1),
+                 relay_channels: tuple[int, ...] = (), relay_off_us: int = 1100,
+                 relay_on_us: int = 1900) -> None:
+        for ch in relay_channels:
+            if ch in jet_channels or not 0 <= ch <= MAX_CHANNEL:
+                raise ValueError(f"relay on Maestro channel {ch}: a jet's channel or outside "
+                                 f"0..{MAX_CHANNEL}")
+        for pulse in (relay_off_us, relay_on_us):
+            if not AUX_PULSE_US[0] <= pulse <= AUX_PULSE_US[1]:
+                raise ValueError(f"relay pulse {pulse} us outside {AUX_PULSE_US[0]}..{AUX_PULSE_US[1]}")
+        self.stream = stream
+        self.jet_channels = tuple(jet_channels)
+        self.relay_channels = tuple(relay_channels)
+        self.relay_pulses_us = (relay_off_us, relay_on_us)
+        self.last_pulses_us: dict[int, int] = {}    # Maestro channel -> pulse sent
+        self.write_errors = 0
+
+    def set_servo(self, servo: int, pulse_us: int) -> None:
+        channel = servo - 1
+        if not 0 <= channel <= MAX_CHANNEL:
+            raise ValueError(f"servo {servo}: the Maestro has servos 1..{MAX_CHANNEL + 1}")
+        if channel in self.jet_channels:
+            raise ValueError(f"servo {servo} (Maestro channel {channel}) drives a jet")
+        if channel in self.relay_channels:
+            raise ValueError(f"servo {servo} (Maestro channel {channel}) is a relay")
+        if not AUX_PULSE_US[0] <= pulse_us <= AUX_PULSE_US[1]:
+            raise ValueError(f"servo {servo}: pulse {pulse_us} us outside "
+                             f"{AUX_PULSE_US[0]}..{AUX_PULSE_US[1]}")
+        self._write(channel, pulse_us)
+
+    def set_relay(self, relay: int, on: bool) -> None:
+        if not 0 <= relay < len(self.relay_channels):
+            raise ValueError(f"relay {relay}: {len(self.relay_channels)} relays configured "
+                             f"([aux] relay_channels)")
+        self._write(self.relay_channels[relay], self.relay_pulses_us[1 if on else 0])
+
+    def _write(self, channel: int, pulse_us: int) -> None:
+        try:
+            self.stream.write(encode_set_target(channel, pulse_us))
+        except OSError as exc:
+            self.write_errors += 1
+            raise OSError(f"Maestro channel {channel}: {exc}") from None
+        self.last_pulses_us[channel] = int(pulse_us)

@@ -5,8 +5,8 @@ missing sensor can never be mistaken for a working one.
 """
 from __future__ import annotations
 
-from hal.interfaces import (Compass, Gps, GpsFix, ImuGps, ImuSample, MotorCommand, MotorOutput,
-                            RcInput, StreamStats)
+from hal.interfaces import (AuxOutput, Compass, Gps, GpsFix, ImuGps, ImuSample, MotorCommand,
+                            MotorOutput, RcInput, StreamStats)
 
 
 class _Silent:
@@ -48,3 +48,17 @@ class NullMotorOutput(MotorOutput):
     def write(self, cmd: MotorCommand, armed: bool) -> None:
         self.last_command, self.last_armed = cmd, armed
         self.writes += 1
+
+
+class NullAuxOutput(AuxOutput):
+    """Accepts every servo/relay write and remembers them (bench and tests without a payload)."""
+
+    def __init__(self) -> None:
+        self.servos: dict[int, int] = {}
+        self.relays: dict[int, bool] = {}
+
+    def set_servo(self, servo: int, pulse_us: int) -> None:
+        self.servos[servo] = pulse_us
+
+    def set_relay(self, relay: int, on: bool) -> None:
+        self.relays[relay] = on

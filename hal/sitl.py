@@ -18,6 +18,11 @@ Transports: ``"pipe"`` (in-process byte pipes; fast, deterministic) or ``"pty"``
 pseudo-terminals; drivers hold pyserial ports on the slaves; every lockstep round
 waits until the kernel has delivered all bytes, so results match the pipe transport).
 
+The Maestro channels other than the jets' are the payload outputs (``MaestroAuxOutput`` on the
+same link): when the release servo's channel is driven to the release pulse or beyond, the
+simulator's payload is dropped (full -> lightship), as DO_SET_SERVO releases the AUV on the
+boat; ``events`` records it.
+
 The sensor error models are in ``hal.sitl_sensors``; ``faults`` inject gps-loss (no
 GNSS fields, status word without fix, NMEA fix invalid), gps-glitch (a 20 m jump),
 compass-freeze (heading sentences repeat the last value) and imu-stale (no inertial
@@ -37,7 +42,7 @@ import numpy as np
 
 from hal.geodesy import LocalFrame
 from hal.interfaces import Clock, HalBundle
-from hal.maestro import MaestroDecoder, MaestroMotorOutput, PulseLimits
+from hal.maestro import MaestroAuxOutput, MaestroDecoder, MaestroMotorOutput, PulseLimits
 from hal.nmea import NmeaCompass, NmeaGps, encode_gps_epoch, encode_hdt
 from hal.sbus import SERIAL_SETTINGS, RcChannelMap, SbusRcInput, encode_sbus
 from hal.serialio import PtyLink, pipe_pair
@@ -125,7 +130,8 @@ class SitlHal:
     def __init__(self, simulator: Simulator, seed: int = 0, transport: str = "pipe",
                  faults: Sequence[Fault | str] = (), origin: tuple[float, float] = ORIGIN_DANIA_BEACH,
                  sensors: SensorModel | None = None, nmea_gps: bool = False,
-                 rc_map: RcChannelMap | None = None, motor_limits: PulseLimits | None = None) -> None:
+                 rc_map: RcChannelMap | None = None, motor_limits: PulseLimits | None = None,
+                 release: tuple[int, int] | None = (8, 1900), released_condition: str = "lightship") -> None:
         if transport not in TRANSPORTS:
             raise ValueError(f"transport {transport!r} unknown; use one of {', '.join(TRANSPORTS)}")
         self.sim = simulator
@@ -136,6 +142,9 @@ class SitlHal:
         self.errors = SensorErrors(self.model, np.random.default_rng(seed))
         self.rc_map = rc_map or RcChannelMap()
         self.motor_limits = motor_limits or PulseLimits()
+        self.release = release                  # (Maestro channel, pulse that opens it)
+        self.released_condition = released_condition
+        self.payload_released_t_s: float | None = None
         self.events: list[dict] = []
         self.frames_sent = {"xsens": 0, "compass": 0, "rc": 0, "gps": 0}
         self.pty_sync_timeouts = 0
@@ -188,6 +197,7 @@ class SitlHal:
                 compass=NmeaCompass(L["compass"].driver, self.clock),
                 motors=MaestroMotorOutput(L["motors"].driver, min_us=lim.min_us, idle_us=lim.idle_us,
                                           max_us=lim.max_us, off_us=lim.off_us),
+                aux=MaestroAuxOutput(L["motors"].driver),
                 rc=SbusRcInput(L["rc"].driver, self.clock),
                 gps=NmeaGps(L["gps"].driver, self.clock) if "gps" in L else None)
         return self._bundle
@@ -232,7 +242,22 @@ class SitlHal:
         for _raw, target in self._motor_decoder.poll():
             if target.channel in channels:
                 cmd[channels.index(target.channel)] = self.motor_limits.command(target.pulse_us)
+            elif self.release is not None and target.channel == self.release[0]:
+                self._release(target.pulse_us)
         self.sim.set_command(cmd[0], cmd[1])
+
+    def _release(self, pulse_us: float) -> None:
+        if pulse_us < self.release[1] or self.payload_released_t_s is not None:
+            return
+        self.payload_released_t_s = t = self.sim.t_s
+        before = self.sim.condition
+        if before == self.released_condition:
+            detail = f"release opened ({pulse_us:g} us), no payload aboard"
+        else:
+            self.sim.change_payload(self.released_condition)
+            detail = f"payload released ({pulse_us:g} us on channel {self.release[0]}): " \
+                     f"{before} -> {self.released_condition}"
+        self.events.append({"t": round(t, 6), "kind": "payload", "detail": detail})
 
     def _fault(self, kind: str) -> bool:
         return kind in self._active_kinds

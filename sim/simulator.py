@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vessel import Vehicle, hydro_for, load_vehicle
-from sim.environment import Environment, TowedBody, Wind
+from sim.environment import Environment, PayloadEvent, TowedBody, Wind
 from sim.thrust import WaterjetTruth
 from sim.vessel import VesselDynamics
 
@@ -108,6 +108,12 @@ class Simulator:
             else:
                 hi = mid
         return hi
+
+    def change_payload(self, condition: str) -> None:
+        """The displacement condition from the next step on (an on-demand payload event, e.g.
+        the AUV released by the autopilot's DO_SET_SERVO in SITL)."""
+        hydro_for(self.vehicle, condition)          # unknown conditions raise here, not mid-step
+        self._events.insert(0, PayloadEvent(self.t_s, condition))
 
     def _apply_events(self) -> None:
         while self._events and self.t_s >= self._events[0].t_s - 1e-9:

@@ -21,6 +21,7 @@ def test_example_config_loads():
     assert cfg.loop.rate_hz == 50
     assert not cfg.sensors.sitl and cfg.sensors.xsens.baud == 115200
     assert cfg.mavlink.endpoints
+    assert cfg.aux.release_servo == 9 and cfg.aux.release_pulse_us == 1900
 
 
 def test_minimal_and_defaults(tmp_path):
@@ -41,6 +42,10 @@ def test_relative_paths_from_file_dir(tmp_path):
     ("[loop]\nrate_hz = \"fast\"\n", "[loop].rate_hz: expected an integer"),
     ("[loop]\nrate = 50\n", "[loop].rate: unknown key"),
     ("[bogus]\n", "[bogus]: unknown section"),
+    ("[aux]\nrelease_servo = 1\n", "[aux].release_servo: servo 1 is Maestro channel 0, a jet's"),
+    ("[aux]\nrelease_pulse_us = 3000\n", "[aux].release_pulse_us: 3000 outside 500..2500"),
+    ("[aux]\nrelay_channels = [8]\n", "[aux].relay_channels: channel 8 is a jet's or the release's"),
+    ("[aux]\nrelay_channels = [40]\n", "[aux].relay_channels: [40]: Maestro channels 0..23"),
     ("[failsafe]\naction = \"rtl\"\n", "[failsafe].action: 'rtl' not one of"),
     ("[failsafe]\nrc_enable = 1\n", "[failsafe].rc_enable: expected a boolean"),
     ("[mavlink]\nendpoints = [\"udp-out:x\"]\n", "[mavlink].endpoints: bad endpoint"),

@@ -70,3 +70,25 @@ def test_decoder_skips_bad_bytes_and_counts_bad_commands():
     assert decoder.stats.frames_bad == 3            # high bit in data, channel 48, truncated
     with pytest.raises(MaestroParseError):
         parse_set_target(b"\x84\x00\x80\x00")
+
+
+def test_aux_servo_numbers_are_channels_plus_one_and_jets_are_refused():
+    from hal.maestro import MaestroAuxOutput
+    from hal.serialio import pipe_pair
+    driver, device = pipe_pair()
+    aux = MaestroAuxOutput(driver, jet_channels=(0, 1), relay_channels=(10,), relay_off_us=1000,
+                           relay_on_us=2000)
+    aux.set_servo(9, 1900)
+    aux.set_relay(0, True)
+    frames = [t for _raw, t in MaestroDecoder(device).poll()]
+    assert [(f.channel, f.pulse_us) for f in frames] == [(8, 1900.0), (10, 2000.0)]
+    for servo, pulse, message in ((1, 1500, "drives a jet"), (2, 1500, "drives a jet"),
+                                  (11, 1500, "is a relay"), (25, 1500, "servos 1..24"),
+                                  (9, 3000, "outside 500..2500")):
+        with pytest.raises(ValueError, match=message):
+            aux.set_servo(servo, pulse)
+    with pytest.raises(ValueError, match="1 relays configured"):
+        aux.set_relay(1, True)
+    assert aux.last_pulses_us == {8: 1900, 10: 2000}
+    with pytest.raises(ValueError, match="a jet's channel"):
+        MaestroAuxOutput(driver, relay_channels=(1,))

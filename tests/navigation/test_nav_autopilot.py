@@ -143,6 +143,22 @@ def test_go_to_then_keep_station_and_set_home(boat):
     assert ap.status.home == (hlat, hlon)                      # set by hand: arming keeps it
 
 
+def test_do_set_servo_on_the_release_channel_drops_the_payload_in_the_simulator():
+    stack, sitl = build_sitl_stack(condition="full")
+    ap = stack.autopilot
+    stack.run(1.0)
+    assert ap.set_servo(1, 1500) == (False, "servo 1 (Maestro channel 0) drives a jet")
+    assert ap.set_servo(10, 1900) == (True, "servo 10 at 1900 us")     # another channel: nothing
+    stack.run(1.1)
+    assert sitl.sim.condition == "full"
+    assert ap.set_servo(9, 1900)[0]
+    stack.run(1.2)
+    assert sitl.sim.condition == "lightship" and sitl.payload_released_t_s == pytest.approx(1.1, abs=0.03)
+    assert [e["kind"] for e in sitl.events] == ["payload"]
+    assert ap.set_relay(0, True)[0] is False                         # no relays configured
+    stack.close()
+
+
 def test_servo_and_relay_without_aux_hardware_are_refused(boat):
     _, _, ap = boat
     ap.hal.aux = None
