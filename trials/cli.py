@@ -1,4 +1,5 @@
-"""`usv-sim`: list, run and compare the paper's trials (contract: shared/SCENARIOS.md)."""
+"""`usv-sim`: list, run and compare the paper's trials and the navigation scenarios
+(contract: shared/SCENARIOS.md)."""
 from __future__ import annotations
 
 import argparse
@@ -7,6 +8,7 @@ import sys
 
 from hal.sitl_sensors import parse_fault
 from sim.environment import CurrentSpec, WindSpec
+from trials.navigation import NAV_SCENARIOS
 from trials.scenarios import SCENARIOS, RunOptions, compare, run
 from vessel import CONDITIONS
 
@@ -75,8 +77,38 @@ def _controllers(text: str) -> list[str]:
     return [_controller(c) for c in names]
 
 
+GUIDANCES = ("los", "alos", "ilos")
+NAV_ONLY = ("guidance", "mission", "legs", "leg_length", "spacing")
+
+
+def _guidances(text: str) -> list[str]:
+    names = [g.strip() for g in text.split(",") if g.strip()]
+    bad = [g for g in names if g not in GUIDANCES]
+    if not names or bad:
+        raise argparse.ArgumentTypeError(f"--guidances {text!r}: choose from {', '.join(GUIDANCES)}")
+    return names
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--legs {text!r} is not an integer") from None
+    if not 1 <= n <= 50:
+        raise argparse.ArgumentTypeError(f"--legs {n} outside 1..50")
+    return n
+
+
+def _mission_file(text: str) -> str:
+    import os
+    if not os.path.isfile(text):
+        raise argparse.ArgumentTypeError(f"--mission {text!r}: no such file")
+    return text
+
+
 def _common(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", choices=list(SCENARIOS), metavar="SCENARIO", help=", ".join(SCENARIOS))
+    names = [*SCENARIOS, *NAV_SCENARIOS]
+    p.add_argument("scenario", choices=names, metavar="SCENARIO", help=", ".join(names))
     p.add_argument("--json", metavar="PATH|-", help="write the JSON document ('-' = stdout, nothing else there)")
     p.add_argument("--plot", metavar="FILE.png", help="write a plot in the style of the paper's figures")
     p.add_argument("--speed", type=_ranged(0.0, 3.0, "--speed"), metavar="M_S")
@@ -90,6 +122,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calm", action="store_true", help="no wind, no current")
     p.add_argument("--feedback", choices=FEEDBACK, default="estimate")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="KIND@T[:DURATION_S]")
+    n = p.add_argument_group("navigation scenarios")
+    n.add_argument("--mission", type=_mission_file, metavar="FILE",
+                   help="fly this QGC WPL 110 (.waypoints) or QGroundControl .plan file")
+    n.add_argument("--legs", type=_count, metavar="N", help="survey: number of survey lines")
+    n.add_argument("--leg-length", type=_ranged(5.0, 5000.0, "--leg-length"), metavar="M")
+    n.add_argument("--spacing", type=_ranged(1.0, 1000.0, "--spacing"), metavar="M")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -101,9 +139,13 @@ def _parser() -> argparse.ArgumentParser:
     _common(r)
     r.add_argument("--controller", type=_controller, metavar="NAME")
     r.add_argument("--seed", type=int, default=0)
-    c = sub.add_parser("compare", help="controllers side by side over seeds (Tables IV-VII)")
+    r.add_argument("--guidance", choices=GUIDANCES, help="path-following law (navigation scenarios)")
+    c = sub.add_parser("compare", help="controllers (or, for navigation, guidance laws) side by side over seeds")
     _common(c)
-    c.add_argument("--controllers", type=_controllers, default=["bs", "abs"], metavar="bs,abs,...")
+    c.add_argument("--controllers", type=_controllers, default=None, metavar="bs,abs,...")
+    c.add_argument("--guidances", type=_guidances, default=None, metavar="alos,los",
+                   help="navigation scenarios: guidance laws to compare")
+    c.add_argument("--controller", type=_controller, metavar="NAME", help="navigation: the controller")
     c.add_argument("--seeds", type=int, default=3)
     return ap
 
@@ -137,6 +179,14 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if a.cmd == "compare" and a.seeds < 1:
         ap.error("--seeds must be >= 1")
+    if a.scenario in NAV_SCENARIOS:
+        return _navigation(ap, a)
+    given = [f"--{o.replace('_', '-')}" for o in NAV_ONLY if getattr(a, o, None) is not None]
+    if given or getattr(a, "guidances", None):
+        ap.error(f"{', '.join(given) or '--guidances'}: only for the navigation scenarios "
+                 f"({', '.join(NAV_SCENARIOS)})")
+    if a.cmd == "compare" and a.controllers is None:
+        a.controllers = ["bs", "abs"]
     opt = _options(a)
     if a.cmd == "run":
         doc, tr = run(a.scenario, opt)
@@ -148,6 +198,31 @@ def main(argv: list[str] | None = None) -> int:
         _emit(doc, a.json, report.compare_text(doc))
         if a.plot:
             report.plot_compare(doc, traces, a.plot)
+    return 0
+
+
+def _navigation(ap: argparse.ArgumentParser, a) -> int:
+    from trials import nav_report, navigation
+    if a.legs is not None and a.scenario != "survey" or (
+            a.scenario != "survey" and (a.leg_length is not None or a.spacing is not None)):
+        ap.error("--legs, --leg-length and --spacing: only for survey")
+    if a.cmd == "compare" and a.controllers:
+        ap.error("compare of a navigation scenario compares --guidances (one --controller)")
+    try:
+        opt = _options(a)
+        if a.cmd == "run":
+            doc, tr, plan = navigation.run(a.scenario, opt)
+            _emit(doc, a.json, nav_report.run_text(doc))
+            if a.plot:
+                nav_report.plot_run(doc, tr, plan, a.plot)
+            return 0
+        doc, traces = navigation.compare(a.scenario, a.guidances or ["alos", "los"], a.seeds, opt)
+    except ValueError as exc:           # a mission file or plan the autopilot refuses
+        ap.exit(2, f"usv-sim: error: {exc}\n")
+    _emit(doc, a.json, nav_report.compare_text(doc))
+    if a.plot:
+        tr, plan, first = next(iter(traces.values()))
+        nav_report.plot_run(first, tr, plan, a.plot)
     return 0
 
 

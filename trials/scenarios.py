@@ -79,6 +79,12 @@ class RunOptions:
     faults: tuple[str, ...] = ()
     control_rate_hz: int = 50          # the autopilot loop (and the recording) rate
     dt_s: float = 0.01
+    # navigation scenarios (trials.navigation)
+    guidance: str | None = None        # path-following law (None: NAV_GUIDANCE, the default)
+    mission_file: str | None = None    # fly this QGC WPL 110 / .plan file instead of the plan
+    legs: int | None = None            # survey: survey lines
+    leg_length_m: float | None = None
+    spacing_m: float | None = None
 
 
 @dataclass

@@ -6,8 +6,9 @@ allocation) runs on the simulated clock and drives the jets through the Maestro 
 bytes, exactly as ``usv-sitl`` and the vehicle do.  The scenario is the operator: it arms
 the boat, then either selects GUIDED and streams the speed/heading setpoints (closed-loop
 trials; the controller flies on the EKF estimate, or with ``feedback="truth"`` on the
-simulator's state) or starts the autopilot's open-loop TEST manoeuvre (acceleration and
-zig-zag tests, as on the water).
+simulator's state), starts the autopilot's open-loop TEST manoeuvre (acceleration and
+zig-zag tests, as on the water), or -- with neither -- only arms it and leaves the modes to
+the caller (the navigation scenarios upload a mission and select AUTO, RTL or LOITER).
 
 Pre-roll: the trials start at rest or under way.  Before scenario time 0 the stack runs for
 ``PREROLL_REST_S`` (at rest: power-up, EKF convergence, arming, HOLD) or
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Callable
 
 from apps.sitl_main import build_sitl_stack
 from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, LoopConfig
@@ -64,7 +66,9 @@ class StackPilot:
 
     def __init__(self, sim: Simulator, offset_s: float, *, controller: str, gains: dict,
                  feedback: str, faults: tuple[str, ...], seed: int, under_way: bool, rate_hz: int,
-                 setpoint: tuple[float, float] | None = None, manoeuvre: Manoeuvre | None = None):
+                 setpoint: tuple[float, float] | None = None, manoeuvre: Manoeuvre | None = None,
+                 params: dict[str, float] | None = None,
+                 before_arm: Callable[[StackPilot], None] | None = None):
         self.sim, self.offset_s = sim, offset_s
         config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)),
                                  loop=LoopConfig(rate_hz))
@@ -73,21 +77,26 @@ class StackPilot:
         self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim, faults=shifted,
                                                  feedback=feedback)
         self.ap = self.stack.autopilot
-        self.closed_loop = manoeuvre is None
+        self.closed_loop = manoeuvre is None and setpoint is not None
         self._setpoint = (math.nan, math.nan)
         self._err = {"psi2": 0.0, "u2": 0.0, "pos2": 0.0, "pos_max": 0.0, "n": 0}
         self.saturated = False
+        if params:
+            self.ap.params.set_many(params)
+        if before_arm is not None:          # e.g. upload a fence and try arming outside it
+            self.stack.loop.run(ARM_STEP_S)
+            before_arm(self)
         self._arm()
         if self.closed_loop and under_way:
             self._command(*setpoint)
         self.stack.loop.run(self.offset_s)
         if manoeuvre is not None:
             self._start_test(manoeuvre)
-        elif not under_way:
+        elif self.closed_loop and not under_way:
             self._command(*setpoint)
 
     def _arm(self) -> None:
-        t = 0.0
+        t = self.ap.status.t_s
         while True:
             t += ARM_STEP_S
             self.stack.loop.run(t)
@@ -111,7 +120,9 @@ class StackPilot:
         if self.ap.mode != Mode.GUIDED and not self.ap.status.failsafes:
             self.ap.set_mode(Mode.GUIDED, "scenario")
 
-    def advance(self, t_next: float, u_d: float, psi_d: float) -> None:
+    def advance(self, t_next: float, u_d: float = math.nan, psi_d: float = math.nan) -> None:
+        """Run the loop to scenario time ``t_next`` (streaming the setpoints of a closed-loop
+        trial)."""
         if self.closed_loop:
             self._command(u_d, psi_d)
         self.stack.loop.run(t_next + self.offset_s)

@@ -1,0 +1,463 @@
+"""The navigation scenarios of shared/SCENARIOS.md: survey, transit, launch, loiter, rtl, fence.
+
+Each scenario is an operator's session with the whole autopilot (``trials.stack.StackPilot``):
+it sets the parameters the operator would, uploads its mission (and fence) through the
+autopilot's mission upload (the entry the MAVLink mission protocol hands complete missions
+to), arms, selects the mode (AUTO for missions) and lets the autopilot fly until it reports the
+mission complete -- or, where the plan ends at home, until it is home and stopped -- or the
+duration ends.  Geometry is in the local north-east frame of home (the simulator's origin).
+
+Metrics, all from the simulator's true state (``nav_`` fields from the autopilot's estimate):
+
+* legs are the ones the autopilot flies (its active leg at each sample: mission legs, the RTL
+  leg from where RTL began, a GUIDED leg), compared with the planned line through their end
+  points.  A sample belongs to its leg's *turn* while its along-track position is less than
+  ``TURN_REGION_M`` (15 m) from the leg's start, to the leg otherwise.
+* ``xtrack_rms_m`` / ``xtrack_max_m``: distance from the leg's line, legs outside their turn;
+  ``nav_xtrack_rms_m`` the same for the estimated position (the path following alone).
+* ``turn_xtrack_max_m``: the overshoot of turns -- the largest distance beyond the new leg's
+  line on the outside of the turn (the side away from the previous leg) within the turn
+  region; on a first leg (no turn before it) either side.  ``turn_cut_max_m``: the largest
+  distance on the inside (how much the turn anticipation cuts the corner).
+* ``yaw_change_deg``: total absolute heading change over the run; ``turn_angle_total_deg``:
+  what the planned legs need (the sum of the path-angle changes, from the start heading).
+* ``leg_speed_error_mps``: mean |u - u_d| on the legs outside their turns while the commanded
+  speed is the leg's cruise speed (not braking for a turn or a stop).
+* the others as SCENARIOS.md lists them; fields that do not apply are null.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+from autopilot.control import DEFAULT_CONTROLLER
+from autopilot.navigation import items as it
+from autopilot.navigation.items import MissionItem
+from autopilot.status import Mode
+from hal.geodesy import LocalFrame, wrap_pi
+from sim.environment import TRIALS_CURRENT, TRIALS_WIND, CurrentSpec, Environment
+from sim.simulator import Simulator
+from trials.missions import Step, lawnmower, mission_items, polygon_fence
+from trials.scenarios import RunOptions
+from trials.stack import StackPilot, preroll_s, shifted_environment
+
+TURN_REGION_M = 15.0
+LOITER_WINDOW_FROM_S = 30.0
+STOPPED_M_S = 0.15                # "home and stopped": speed over ground below this
+RTL_T_S = 60.0                    # the rtl scenario's mode change
+FENCE_HALF_M = 60.0               # the fence scenario's 120 m x 120 m inclusion square
+LAUNCH_SITE = (150.0, 0.0)        # north, east m: 150 m north of home
+RELEASE_SERVO, RELEASE_PULSE_US = 9, 1900
+
+
+@dataclass(frozen=True, slots=True)
+class NavScenario:
+    name: str
+    summary: str
+    duration_s: float
+    current: CurrentSpec
+    condition: str = "lightship"
+    speed_m_s: float = 1.5
+    start_heading_deg: float = 0.0
+    under_way: bool = False
+    ends_home: bool = False           # runs until home and stopped
+
+
+NAV_SCENARIOS: dict[str, NavScenario] = {s.name: s for s in (
+    NavScenario("survey", "lawnmower survey: --legs 4 legs of --leg-length 100 m north/south, "
+                "--spacing 20 m, 1.5 m/s, 0.3 m/s cross-current", 900.0, CurrentSpec(0.3, 90.0)),
+    NavScenario("transit", "300 m toward 045 at 2.0 m/s, then 150 m toward 315, 0.3 m/s current "
+                "toward 000", 600.0, CurrentSpec(0.3, 0.0), speed_m_s=2.0),
+    NavScenario("launch", "full displacement: 150 m to the site at 1.5 m/s, DO_SET_SERVO releases "
+                "the AUV, 30 s loiter, RTL", 600.0, TRIALS_CURRENT, condition="full", ends_home=True),
+    NavScenario("loiter", "LOITER at home from t = 0 for 240 s, 0.2 m/s current toward 345",
+                240.0, CurrentSpec(0.2, 345.0)),
+    NavScenario("rtl", "under way at 1.5 m/s toward 045, RTL at t = 60 s", 400.0, TRIALS_CURRENT,
+                start_heading_deg=45.0, under_way=True, ends_home=True),
+    NavScenario("fence", "120 m x 120 m inclusion fence about home (FENCE_ACTION RTL), a mission "
+                "leg that leaves it", 600.0, TRIALS_CURRENT, ends_home=True),
+)}
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """What the scenario uploads, in the frame of home; ``waypoints_ne`` for the plot."""
+
+    mission: list[MissionItem]
+    fence: list[MissionItem] = field(default_factory=list)
+    waypoints_ne: list[tuple[float, float]] = field(default_factory=list)
+    fence_ne: list[tuple[float, float]] = field(default_factory=list)
+
+
+def plan(sc: NavScenario, opt: RunOptions, frame: LocalFrame) -> Plan:
+    """The scenario's own plan (or the ``--mission`` file's)."""
+    speed = opt.speed_m_s if opt.speed_m_s is not None else sc.speed_m_s
+    if opt.mission_file is not None:
+        from ground.mission_file import load
+        loaded = load(opt.mission_file)
+        points = [frame.to_ned(i.lat_deg, i.lon_deg)[:2] for i in loaded.mission[1:]
+                  if i.command in (it.NAV_WAYPOINT, it.NAV_LOITER_TIME, it.NAV_LOITER_UNLIM)]
+        return Plan(list(loaded.mission), list(loaded.fence), [(0.0, 0.0), *points])
+    if sc.name == "survey":
+        points = lawnmower(opt.legs or 4, opt.leg_length_m or 100.0, opt.spacing_m or 20.0)
+        steps = [Step(it.DO_CHANGE_SPEED, param1=1, param2=speed)]
+        steps += [Step(it.NAV_WAYPOINT, n, e) for n, e in points]
+        return Plan(mission_items(frame, steps), waypoints_ne=[(0.0, 0.0), *points])
+    if sc.name == "transit":
+        a = (300.0 * math.cos(math.radians(45.0)), 300.0 * math.sin(math.radians(45.0)))
+        b = (a[0] + 150.0 * math.cos(math.radians(315.0)), a[1] + 150.0 * math.sin(math.radians(315.0)))
+        steps = [Step(it.DO_CHANGE_SPEED, param1=1, param2=speed), Step(it.NAV_WAYPOINT, *a),
+                 Step(it.NAV_WAYPOINT, *b)]
+        return Plan(mission_items(frame, steps), waypoints_ne=[(0.0, 0.0), a, b])
+    if sc.name == "launch":
+        # ArduPilot semantics: a DO item runs when the NAV item before it starts, so the
+        # release follows the loiter at the site and runs on arriving there.
+        steps = [Step(it.DO_CHANGE_SPEED, param1=1, param2=speed), Step(it.NAV_WAYPOINT, *LAUNCH_SITE),
+                 Step(it.NAV_LOITER_TIME, *LAUNCH_SITE, param1=30.0),
+                 Step(it.DO_SET_SERVO, param1=RELEASE_SERVO, param2=RELEASE_PULSE_US),
+                 Step(it.NAV_RETURN_TO_LAUNCH)]
+        return Plan(mission_items(frame, steps), waypoints_ne=[(0.0, 0.0), LAUNCH_SITE, (0.0, 0.0)])
+    if sc.name == "fence":
+        h = FENCE_HALF_M
+        square = [(-h, -h), (h, -h), (h, h), (-h, h)]
+        steps = [Step(it.DO_CHANGE_SPEED, param1=1, param2=speed), Step(it.NAV_WAYPOINT, 100.0, 0.0)]
+        return Plan(mission_items(frame, steps), polygon_fence(frame, square),
+                    [(0.0, 0.0), (100.0, 0.0)], square)
+    return Plan([])
+
+
+# ----------------------------------------------------------------------------- the run
+@dataclass
+class NavTrace:
+    """Samples at the control rate (true state, estimate and the autopilot's leg)."""
+
+    t: list[float] = field(default_factory=list)
+    north: list[float] = field(default_factory=list)
+    east: list[float] = field(default_factory=list)
+    est_north: list[float] = field(default_factory=list)
+    est_east: list[float] = field(default_factory=list)
+    psi: list[float] = field(default_factory=list)
+    u: list[float] = field(default_factory=list)
+    u_d: list[float] = field(default_factory=list)
+    leg: list[int] = field(default_factory=list)          # index into legs, -1: none
+    legs: list[tuple] = field(default_factory=list)       # (an, ae, bn, be, speed) sim frame
+    mode: list[int] = field(default_factory=list)
+
+
+class _Recorder:
+    """Samples the stack after every tick; converts the autopilot's legs to the sim frame."""
+
+    def __init__(self, pilot: StackPilot) -> None:
+        self.pilot, self.ap, self.sitl = pilot, pilot.ap, pilot.sitl
+        self.tr = NavTrace()
+        self._leg_obj = None
+        self._leg_index = -1
+        self.station_point: tuple[float, float] | None = None
+
+    def _to_sim(self, n: float, e: float) -> tuple[float, float]:
+        lat, lon = self.ap.nav.to_deg(n, e)
+        sn, se, _ = self.sitl.frame.to_ned(lat, lon)
+        return sn, se
+
+    def sample(self) -> None:
+        ap, s, tr = self.ap, self.sitl.truth, self.tr
+        st = ap.status
+        nav = ap.nav
+        leg = nav.follower.leg if nav._following else None
+        if leg is not None and leg is not self._leg_obj:
+            self._leg_obj = leg
+            tr.legs.append((*self._to_sim(leg.an, leg.ae), *self._to_sim(leg.bn, leg.be), leg.speed_m_s))
+            self._leg_index = len(tr.legs) - 1
+        if nav._station:
+            self.station_point = self._to_sim(*nav.keeper.point)
+        est = st.estimate
+        en, ee = (self.sitl.frame.to_ned(est.lat_deg, est.lon_deg)[:2] if est is not None
+                  else (math.nan, math.nan))
+        tr.t.append(s.t_s - self.pilot.offset_s)
+        tr.north.append(s.north_m)
+        tr.east.append(s.east_m)
+        tr.est_north.append(en)
+        tr.est_east.append(ee)
+        tr.psi.append(s.psi_rad)
+        tr.u.append(s.u_m_s)
+        tr.u_d.append(st.u_d_m_s)
+        tr.leg.append(self._leg_index if leg is not None else -1)
+        tr.mode.append(int(st.mode))
+
+
+def resolve(name: str, opt: RunOptions) -> tuple[NavScenario, Environment]:
+    sc = NAV_SCENARIOS[name]
+    sc = replace(sc, condition=opt.condition or sc.condition)
+    wind = None if opt.calm else (opt.wind or TRIALS_WIND)
+    current = None if opt.calm else (opt.current or sc.current)
+    return sc, Environment(wind=wind, current=current)
+
+
+def run(name: str, opt: RunOptions) -> tuple[dict, NavTrace, Plan]:
+    """Fly one navigation scenario; returns the JSON document, the trace and the plan."""
+    wall0 = time.perf_counter()
+    sc, env = resolve(name, opt)
+    controller = opt.controller or DEFAULT_CONTROLLER
+    offset = preroll_s(sc.under_way)
+    sim = Simulator(condition=sc.condition, env=shifted_environment(env, offset), seed=opt.seed,
+                    dt_s=opt.dt_s, psi0_rad=math.radians(sc.start_heading_deg))
+    checks: dict[str, object] = {}
+    the_plan: list[Plan] = []
+
+    def before_arm(pilot: StackPilot) -> None:
+        the_plan.append(plan(sc, opt, pilot.sitl.frame))
+        if sc.name == "fence":      # arming must be refused while outside the inclusion fence
+            far = polygon_fence(pilot.sitl.frame, [(200.0, 200.0), (300.0, 200.0), (300.0, 300.0),
+                                                   (200.0, 300.0)])
+            pilot.ap.upload_fence(far)
+            pilot.stack.loop.run(pilot.ap.status.t_s + 0.1)
+            ok, reason = pilot.ap.arm()
+            checks["arming_refused_outside_fence"] = not ok
+            checks["arming_refusal"] = reason
+        p = the_plan[0]
+        pilot.ap.upload_fence(p.fence)
+        if p.mission:
+            ok, reason = pilot.ap.upload_mission(p.mission)
+            if not ok:
+                raise ValueError(f"mission refused by the autopilot: {reason}")
+
+    params = {"FENCE_ENABLE": 1, "FENCE_ACTION": 1} if sc.name == "fence" or opt.mission_file else {}
+    pilot = StackPilot(sim, offset, controller=controller, gains=opt.gains, feedback=opt.feedback,
+                       faults=opt.faults, seed=opt.seed, under_way=sc.under_way,
+                       rate_hz=opt.control_rate_hz, params=params, before_arm=before_arm,
+                       setpoint=(sc.speed_m_s, math.radians(sc.start_heading_deg))
+                       if sc.under_way else None)
+    ap = pilot.ap
+    if opt.guidance:
+        ap.nav.set_law(opt.guidance)
+    p = the_plan[0]
+    home_true = (pilot.sitl.truth.north_m, pilot.sitl.truth.east_m) if not sc.under_way else (0.0, 0.0)
+    rec = _Recorder(pilot)
+    if sc.name == "loiter":
+        _select(ap, Mode.LOITER)
+    elif not sc.under_way:
+        _select(ap, Mode.AUTO)
+    n = int(round(sc.duration_s * opt.control_rate_hz))
+    Ts = 1.0 / opt.control_rate_hz
+    end = {"t": sc.duration_s, "home_error_m": None, "stopped": False}
+    rtl_started = False
+    for k in range(n + 1):
+        rec.sample()
+        t = k * Ts
+        if sc.name == "rtl" and not rtl_started and t >= RTL_T_S - 1e-9:
+            pilot.closed_loop = False
+            _select(ap, Mode.RTL)
+            rtl_started = True
+        if _finished(sc, ap, pilot, home_true, end, t):
+            break
+        if k < n:
+            pilot.advance((k + 1) * Ts, *((sc.speed_m_s, math.radians(sc.start_heading_deg))
+                                          if pilot.closed_loop else ()))
+    estimation, events = pilot.finish()
+    events.sort(key=lambda e: e["t"])
+    metrics = nav_metrics(sc, rec, events, p, home_true, end)
+    metrics.update({k: v for k, v in checks.items() if k == "arming_refused_outside_fence"})
+    doc = {
+        "scenario": name, "controller": controller, "guidance": ap.nav.follower.p.law, "seed": opt.seed,
+        "duration_s": round(end["t"], 2), "wall_time_s": round(time.perf_counter() - wall0, 3),
+        "metrics": {k: (round(v, 4) if isinstance(v, float) else v) for k, v in metrics.items()},
+        "events": events, "condition": sc.condition, "feedback": opt.feedback,
+        "environment": {"wind": [env.wind.speed_m_s, env.wind.from_deg] if env.wind else None,
+                        "current": [env.current.speed_m_s, env.current.toward_deg] if env.current else None},
+        "plan": {"waypoints_ne": [[round(a, 2), round(b, 2)] for a, b in p.waypoints_ne],
+                 "fence_ne": [list(v) for v in p.fence_ne] or None,
+                 "mission_items": len(p.mission)},
+    }
+    if "arming_refusal" in checks:
+        doc["arming_refusal"] = checks["arming_refusal"]
+    if opt.feedback == "estimate":
+        doc["estimation"] = estimation
+    return doc, rec.tr, p
+
+
+def _select(ap, mode: Mode) -> None:
+    ok, reason = ap.set_mode(mode, "scenario")
+    if not ok:
+        raise ValueError(f"the autopilot refused {mode.name}: {reason}")
+
+
+def _finished(sc: NavScenario, ap, pilot: StackPilot, home: tuple[float, float], end: dict,
+              t: float) -> bool:
+    ex = ap.nav.executor
+    if sc.ends_home:
+        arrived = (ap.mode == Mode.RTL and ap.nav.rtl_arrived) or (
+            ap.mode == Mode.AUTO and ex.state == "complete")
+        s = pilot.sitl.truth
+        if arrived and math.hypot(s.u_m_s, s.v_m_s) < STOPPED_M_S:
+            end.update(t=t, home_error_m=math.hypot(s.north_m - home[0], s.east_m - home[1]),
+                       stopped=True)
+            return True
+        return False
+    if sc.name in ("survey", "transit") and ex.state == "complete":
+        end["t"] = t
+        return True
+    return False
+
+
+# ----------------------------------------------------------------------------- metrics
+def _line_errors(n: float, e: float, leg: tuple) -> tuple[float, float]:
+    """(along-track from the leg's start, signed cross-track, + to starboard)."""
+    an, ae, bn, be = leg[:4]
+    length = math.hypot(bn - an, be - ae)
+    if length < 1e-6:
+        return 0.0, math.hypot(n - bn, e - be)
+    c, s = (bn - an) / length, (be - ae) / length
+    dn, de = n - an, e - ae
+    return dn * c + de * s, -dn * s + de * c
+
+
+def _inside_sign(legs: list[tuple], k: int) -> float:
+    """+1 / -1: the side of leg k's line the previous leg comes from (0: no previous leg)."""
+    if k == 0:
+        return 0.0
+    prev = legs[k - 1]
+    _, y = _line_errors(prev[0], prev[1], legs[k])
+    return math.copysign(1.0, y) if abs(y) > 1e-6 else 0.0
+
+
+def nav_metrics(sc: NavScenario, rec: _Recorder, events: list[dict], p: Plan,
+                home: tuple[float, float], end: dict) -> dict:
+    tr = rec.tr
+    legs = tr.legs
+    xt, xt_est, overshoot, cut, speed_err = [], [], [0.0], [0.0], []
+    inside = [_inside_sign(legs, k) for k in range(len(legs))]
+    for i, k in enumerate(tr.leg):
+        if k < 0:
+            continue
+        s, y = _line_errors(tr.north[i], tr.east[i], legs[k])
+        if s >= TURN_REGION_M:
+            xt.append(y)
+            _, y_est = _line_errors(tr.est_north[i], tr.est_east[i], legs[k])
+            if math.isfinite(y_est):
+                xt_est.append(y_est)
+            if abs(tr.u_d[i] - legs[k][4]) < 1e-6:
+                speed_err.append(abs(tr.u[i] - tr.u_d[i]))
+        elif s > -TURN_REGION_M:
+            side = inside[k]
+            if side == 0.0:
+                overshoot.append(abs(y))
+            else:
+                overshoot.append(max(0.0, -side * y))
+                cut.append(max(0.0, side * y))
+    reached = [e for e in events if e["kind"] == "mission" and e["detail"].startswith("reached item")]
+    complete = [e for e in events if e["kind"] == "mission" and e["detail"] == "Mission Complete"]
+    auto_t0 = next((e["t"] for e in events if e["kind"] == "mode" and "-> AUTO" in e["detail"]), None)
+    nav_items = [i for i in p.mission[1:] if i.command <= 95] if p.mission else []
+    m = {
+        "xtrack_rms_m": _rms(xt), "xtrack_max_m": max(map(abs, xt), default=None),
+        "nav_xtrack_rms_m": _rms(xt_est),
+        "turn_xtrack_max_m": max(overshoot) if legs else None,
+        "turn_cut_max_m": max(cut) if legs else None,
+        "waypoints_reached": len({e["detail"] for e in reached}) if p.mission else None,
+        "waypoints_total": len(nav_items) if p.mission else None,
+        "mission_complete": bool(complete) if p.mission else None,
+        "mission_time_s": (complete[0]["t"] - (auto_t0 or 0.0)) if complete else None,
+        "final_wp_error_m": _closest(tr, p.waypoints_ne[-1]) if sc.name in ("survey", "transit")
+        else None,
+        "yaw_change_deg": math.degrees(sum(abs(wrap_pi(b - a)) for a, b in zip(tr.psi, tr.psi[1:]))),
+        "turn_angle_total_deg": _turn_angle_total(legs, tr.psi[0] if tr.psi else 0.0),
+        "leg_speed_error_mps": sum(speed_err) / len(speed_err) if speed_err else None,
+        "loiter_p95_m": None, "loiter_mean_m": None,
+        "home_error_m": end["home_error_m"], "fence_action_delay_s": None,
+    }
+    if sc.name == "loiter":
+        dist = sorted(math.hypot(n - home[0], e - home[1])
+                      for t, n, e in zip(tr.t, tr.north, tr.east) if t >= LOITER_WINDOW_FROM_S)
+        m["loiter_p95_m"] = dist[max(0, int(math.ceil(0.95 * len(dist))) - 1)] if dist else None
+        m["loiter_mean_m"] = sum(dist) / len(dist) if dist else None
+    if sc.name == "fence":
+        m["fence_action_delay_s"] = _fence_delay(tr, events)
+    if sc.name == "launch":
+        m.update(_launch_metrics(rec, events, p))
+    if sc.ends_home:
+        m["stopped_at_home"] = end["stopped"]
+    return m
+
+
+def _rms(values: list[float]) -> float | None:
+    return math.sqrt(sum(v * v for v in values) / len(values)) if values else None
+
+
+def _closest(tr: NavTrace, point: tuple[float, float]) -> float | None:
+    return min((math.hypot(n - point[0], e - point[1]) for n, e in zip(tr.north, tr.east)),
+               default=None)
+
+
+def _turn_angle_total(legs: list[tuple], psi0: float) -> float:
+    angles = [math.atan2(l[3] - l[1], l[2] - l[0]) for l in legs
+              if math.hypot(l[2] - l[0], l[3] - l[1]) > 1e-6]
+    total, prev = 0.0, psi0
+    for a in angles:
+        total += abs(wrap_pi(a - prev))
+        prev = a
+    return math.degrees(total)
+
+
+def _fence_delay(tr: NavTrace, events: list[dict]) -> float | None:
+    h = FENCE_HALF_M
+    cross = next((t for t, n, e in zip(tr.t, tr.north, tr.east) if abs(n) > h or abs(e) > h), None)
+    action = next((e["t"] for e in events if e["kind"] == "mode" and "(fence breach)" in e["detail"]), None)
+    if cross is None or action is None:
+        return None
+    return action - cross
+
+
+def _launch_metrics(rec: _Recorder, events: list[dict], p: Plan) -> dict:
+    release = next((e["t"] for e in events if e["kind"] == "payload"), None)
+    out = {"release_error_m": None, "xtrack_max_after_release_m": None}
+    if release is None:
+        return out
+    tr = rec.tr
+    i = next(i for i, t in enumerate(tr.t) if t >= release)
+    out["release_error_m"] = math.hypot(tr.north[i] - LAUNCH_SITE[0], tr.east[i] - LAUNCH_SITE[1])
+    after = []
+    for j in range(i, len(tr.t)):
+        k = tr.leg[j]
+        if k >= 0:
+            s, y = _line_errors(tr.north[j], tr.east[j], tr.legs[k])
+            if s >= TURN_REGION_M:
+                after.append(abs(y))
+    out["xtrack_max_after_release_m"] = max(after, default=None)
+    return out
+
+
+# ----------------------------------------------------------------------------- compare
+COMPARED = ("xtrack_rms_m", "xtrack_max_m", "nav_xtrack_rms_m", "turn_xtrack_max_m", "yaw_change_deg",
+            "mission_time_s")
+
+
+def compare(name: str, guidances: list[str], seeds: int, opt: RunOptions) -> tuple[dict, dict]:
+    """Each guidance law over seeds 0..K-1; metrics averaged."""
+    wall0 = time.perf_counter()
+    results, traces = {}, {}
+    for law in guidances:
+        docs = []
+        for seed in range(seeds):
+            doc, tr, p = run(name, replace(opt, guidance=law, seed=seed))
+            docs.append(doc)
+            if seed == 0:
+                traces[law] = (tr, p, doc)
+        avg = {}
+        for key, value in docs[0]["metrics"].items():
+            vals = [d["metrics"][key] for d in docs if isinstance(d["metrics"][key], (int, float))
+                    and not isinstance(d["metrics"][key], bool)]
+            avg[key] = round(sum(vals) / len(vals), 4) if vals and not isinstance(value, bool) else value
+        results[law] = avg
+    base = guidances[-1]
+    reduction = {f"{g}_vs_{base}": _reduction(results[g]["xtrack_rms_m"], results[base]["xtrack_rms_m"])
+                 for g in guidances[:-1]}
+    return {"scenario": name, "seeds": seeds, "feedback": opt.feedback, "results": results,
+            "xtrack_rms_reduction_percent": reduction,
+            "wall_time_s": round(time.perf_counter() - wall0, 3)}, traces
+
+
+def _reduction(a: float | None, b: float | None) -> float | None:
+    if a is None or b is None or b == 0.0:
+        return None
+    return round((b - a) / b * 100.0, 1)
