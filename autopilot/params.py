@@ -311,19 +311,20 @@ NAV_PARAMS: tuple[ParamSpec, ...] = (
        "point only)"),
     _p("NAV_GUIDANCE", 1, 0, 2, "int", description="path-following law: 0 LOS, 1 ALOS, 2 ILOS",
        choices=(0, 1, 2)),
-    _p("NAV_LOOKAHEAD", 3.0, 0.5, 20.0, units="boat lengths", description="LOS lookahead Delta"),
-    _p("NAV_ADAPT_GAIN", 2.0e-3, 0.0, 0.1, units="1/s^2", description="ALOS drift adaptation "
+    _p("NAV_LOOKAHEAD", 1.2, 0.5, 20.0, units="boat lengths", description="LOS lookahead Delta at "
+       "1.5 m/s (in proportion to the speed, at least one boat length)"),
+    _p("NAV_ADAPT_GAIN", 1.0e-3, 0.0, 0.1, units="1/s^2", description="ALOS drift adaptation "
        "gain gamma_w"),
-    _p("NAV_TURN_RATE", 6.0, 1.0, 20.0, units="deg/s", description="yaw rate turns are planned "
-       "with"),
-    _p("NAV_TURN_XTE", 1.0, 0.2, 20.0, units="m", description="corner cut allowed in a turn (sets "
-       "the turn speed)"),
-    _p("NAV_TURN_LAG", 3.0, 0.0, 20.0, units="s", description="heading-loop delay the wheel-over "
-       "point allows for"),
+    _p("NAV_TURN_RATE", 8.0, 1.0, 20.0, units="deg/s", description="yaw rate of a heading step "
+       "(the wheel-over point allows for it)"),
+    _p("NAV_TURN_LAG", 6.7, 0.0, 30.0, units="s", description="lag of the heading loop to a ramp "
+       "(the wheel-over point allows for it)"),
+    _p("NAV_TURN_SPEED", 0.6, 0.1, 3.0, units="m/s", description="speed of turns sharper than "
+       "20 deg"),
     _p("NAV_SPEED_MIN", 0.3, 0.1, 1.5, units="m/s", description="lowest speed of turns and "
        "reversals"),
-    _p("NAV_DECEL", 0.15, 0.02, 1.0, units="m/s^2", description="deceleration planned into turns "
-       "and stops"),
+    _p("NAV_BRAKE_TC", 10.0, 1.0, 60.0, units="s", description="the boat slows as du/dt = -u/this "
+       "with its jets idle (braking into turns and stops)"),
 )
 
 

@@ -19,10 +19,17 @@ Metrics, all from the simulator's true state (``nav_`` fields from the autopilot
   line on the outside of the turn (the side away from the previous leg) within the turn
   region; on a first leg (no turn before it) either side.  ``turn_cut_max_m``: the largest
   distance on the inside (how much the turn anticipation cuts the corner).
-* ``yaw_change_deg``: total absolute heading change over the run; ``turn_angle_total_deg``:
-  what the planned legs need (the sum of the path-angle changes, from the start heading).
+* ``yaw_change_deg``: total absolute heading change over the run (to "Mission Complete" where
+  the mission completes); ``turn_angle_total_deg``: what the planned legs need (the sum of the
+  path-angle changes, from the start heading); ``heading_change_needed_deg``: the same for the
+  headings the boat holds on each leg (the path angle less the crab the drift asks for, the
+  median heading over the leg outside its turn): a boat that holds the lines in a cross-
+  current must turn at least this much.  ``net_rotation_deg``: the heading at the end less
+  the heading at the start, unwrapped (a boat that spins shows whole turns of 360 deg).
 * ``leg_speed_error_mps``: mean |u - u_d| on the legs outside their turns while the commanded
   speed is the leg's cruise speed (not braking for a turn or a stop).
+* ``final_wp_error_m``: the closest approach to the last waypoint, the run going on after
+  "Mission Complete" until the boat has stopped there (MIS_DONE_BEHAVE loiter), 30 s at most.
 * the others as SCENARIOS.md lists them; fields that do not apply are null.
 """
 from __future__ import annotations
@@ -45,6 +52,7 @@ from trials.stack import StackPilot, preroll_s, shifted_environment
 TURN_REGION_M = 15.0
 LOITER_WINDOW_FROM_S = 30.0
 STOPPED_M_S = 0.15                # "home and stopped": speed over ground below this
+SETTLE_S = 30.0                   # after "Mission Complete": until stopped, at most this long
 RTL_T_S = 60.0                    # the rtl scenario's mode change
 FENCE_HALF_M = 60.0               # the fence scenario's 120 m x 120 m inclusion square
 LAUNCH_SITE = (150.0, 0.0)        # north, east m: 150 m north of home
@@ -166,9 +174,15 @@ class _Recorder:
         nav = ap.nav
         leg = nav.follower.leg if nav._following else None
         if leg is not None and leg is not self._leg_obj:
+            ends = (leg.an, leg.ae, leg.bn, leg.be)
+            if self._leg_obj is None or ends != (self._leg_obj.an, self._leg_obj.ae, self._leg_obj.bn,
+                                                 self._leg_obj.be) or self._leg_index < 0:
+                tr.legs.append((*self._to_sim(leg.an, leg.ae), *self._to_sim(leg.bn, leg.be),
+                                leg.speed_m_s))
+                self._leg_index = len(tr.legs) - 1
+            else:                          # the same leg at a new speed (DO_CHANGE_SPEED)
+                tr.legs[self._leg_index] = tr.legs[self._leg_index][:4] + (leg.speed_m_s,)
             self._leg_obj = leg
-            tr.legs.append((*self._to_sim(leg.an, leg.ae), *self._to_sim(leg.bn, leg.be), leg.speed_m_s))
-            self._leg_index = len(tr.legs) - 1
         if nav._station:
             self.station_point = self._to_sim(*nav.keeper.point)
         est = st.estimate
@@ -295,8 +309,13 @@ def _finished(sc: NavScenario, ap, pilot: StackPilot, home: tuple[float, float],
             return True
         return False
     if sc.name in ("survey", "transit") and ex.state == "complete":
-        end["t"] = t
-        return True
+        # complete; the run goes on until the boat has stopped there (30 s at most), so that
+        # the closest approach to the last waypoint is measured, not the acceptance radius
+        end.setdefault("complete_t", t)
+        s = pilot.sitl.truth
+        if math.hypot(s.u_m_s, s.v_m_s) < STOPPED_M_S or t - end["complete_t"] >= SETTLE_S:
+            end["t"] = t
+            return True
     return False
 
 
@@ -360,8 +379,10 @@ def nav_metrics(sc: NavScenario, rec: _Recorder, events: list[dict], p: Plan,
         "mission_time_s": (complete[0]["t"] - (auto_t0 or 0.0)) if complete else None,
         "final_wp_error_m": _closest(tr, p.waypoints_ne[-1]) if sc.name in ("survey", "transit")
         else None,
-        "yaw_change_deg": math.degrees(sum(abs(wrap_pi(b - a)) for a, b in zip(tr.psi, tr.psi[1:]))),
+        "yaw_change_deg": _yaw_change(tr, end.get("complete_t")),
+        "net_rotation_deg": _net_rotation(tr),
         "turn_angle_total_deg": _turn_angle_total(legs, tr.psi[0] if tr.psi else 0.0),
+        "heading_change_needed_deg": _heading_change_needed(tr),
         "leg_speed_error_mps": sum(speed_err) / len(speed_err) if speed_err else None,
         "loiter_p95_m": None, "loiter_mean_m": None,
         "home_error_m": end["home_error_m"], "fence_action_delay_s": None,
@@ -380,6 +401,18 @@ def nav_metrics(sc: NavScenario, rec: _Recorder, events: list[dict], p: Plan,
     return m
 
 
+def _yaw_change(tr: NavTrace, until_t: float | None) -> float:
+    """Total absolute heading change, to "Mission Complete" where there is one."""
+    last = len(tr.t) if until_t is None else next((i for i, t in enumerate(tr.t) if t > until_t), len(tr.t))
+    psi = tr.psi[:last]
+    return math.degrees(sum(abs(wrap_pi(b - a)) for a, b in zip(psi, psi[1:])))
+
+
+def _net_rotation(tr: NavTrace) -> float:
+    """Heading at the end minus at the start, unwrapped: a boat that spins shows turns of 360."""
+    return math.degrees(sum(wrap_pi(b - a) for a, b in zip(tr.psi, tr.psi[1:])))
+
+
 def _rms(values: list[float]) -> float | None:
     return math.sqrt(sum(v * v for v in values) / len(values)) if values else None
 
@@ -396,6 +429,29 @@ def _turn_angle_total(legs: list[tuple], psi0: float) -> float:
     for a in angles:
         total += abs(wrap_pi(a - prev))
         prev = a
+    return math.degrees(total)
+
+
+def _heading_change_needed(tr: NavTrace) -> float | None:
+    """Sum of the changes between the median headings held on each leg outside its turn."""
+    held: dict[int, list[float]] = {}
+    for i, k in enumerate(tr.leg):
+        if k >= 0 and _line_errors(tr.north[i], tr.east[i], tr.legs[k])[0] >= TURN_REGION_M:
+            held.setdefault(k, []).append(tr.psi[i])
+    if not held or not tr.psi:
+        return None
+    headings = []
+    for k, leg in enumerate(tr.legs):
+        if k in held:
+            ref = held[k][0]
+            offsets = sorted(wrap_pi(p - ref) for p in held[k])
+            headings.append(ref + offsets[len(offsets) // 2])
+        elif math.hypot(leg[2] - leg[0], leg[3] - leg[1]) > 1e-6:   # all turn: its path angle
+            headings.append(math.atan2(leg[3] - leg[1], leg[2] - leg[0]))
+    total, prev = 0.0, tr.psi[0]
+    for h in headings:
+        total += abs(wrap_pi(h - prev))
+        prev = h
     return math.degrees(total)
 
 

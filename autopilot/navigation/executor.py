@@ -170,6 +170,11 @@ class MissionExecutor:
         self._run_do(ctx)
 
     # ------------------------------------------------------------------ internals
+    @property
+    def last_point(self) -> tuple[float, float] | None:
+        """Where the last NAV item flown went (the mission's end point once complete)."""
+        return self._dest
+
     def _complete(self, ctx: MissionContext) -> None:
         self.state = COMPLETE
         self.nav_index = None

@@ -79,25 +79,37 @@ COMMIT_RAD = math.radians(135.0)     # a heading change larger than this is comm
 RELEASE_RAD = math.radians(90.0)     # ... until less than this remains
 CARROT_RAD = math.radians(90.0)      # heading fed to the controller while committed: psi +- this
 REVERSAL_RAD = math.radians(120.0)   # a turn sharper than this is flown from (near) rest
+GENTLE_TURN_RAD = math.radians(20.0)  # a turn gentler than this is flown at the leg's speed
+TURN_DONE_RAD = math.radians(15.0)    # the turn onto a leg ends within this of its heading
+WO_MAX_FRACTION = 0.65
+LEAD_MAX_RAD = math.radians(20.0)
+WO_SPEED_MARGIN_M_S = 0.6             # the wheel-over point moves back for a boat this much too fast
+TURN_DECEL_M_S2 = 0.15                # braking into a turn (the drag's deceleration at 1.5 m/s)
+SPEED_LOOP_LAG_S = 1.0                # the speed loop's lag: braking starts this much earlier
+CRAB_RATE_FILTER_S = 1.0              # the crab's rate for the lead, filtered this long
 ADAPT_MAX_HEADING_ERR_RAD = math.radians(15.0)   # the adaptation runs only on the commanded heading
 ADAPT_MIN_SPEED_M_S = 0.3
 SPEED_FLOOR_M_S = 0.3                # U in asin(w/U) never below this
+DESIGN_SPEED_M_S = 1.5               # the lookahead parameter is Delta at this speed
 DRIFT_MAX_YAW_RATE_RAD_S = math.radians(2.0)   # the drift estimate learns on straight runs only
 
 
 @dataclass(frozen=True, slots=True)
 class GuidanceParams:
     law: str = DEFAULT_LAW
-    lookahead_m: float = 12.9         # Delta
+    lookahead_m: float = 12.9         # Delta at DESIGN_SPEED_M_S (in proportion to U, >= min)
+    lookahead_min_m: float = 4.29     # one boat length
     gamma_w: float = 2.0e-3           # ALOS drift adaptation gain, 1/s^2
     sigma: float = 0.5                # ILOS integral weight
     w_max_m_s: float = 1.0            # projection bound of the drift estimate
-    drift_gain_1_s: float = 0.1       # drift estimate from the sway over ground (feedforward)
-    turn_rate_rad_s: float = math.radians(6.0)
-    turn_xte_m: float = 1.0
-    turn_lag_s: float = 3.0
+    drift_gain_1_s: float = 0.05      # drift estimate from the sway over ground: the gain it settles at
+    drift_gain_start_1_s: float = 0.5 # ... and the gain it starts with (1 / (t + 1/this), floored)
+    turn_rate_rad_s: float = math.radians(8.0)   # NAV_TURN_RATE: a heading step turns this fast
+    turn_lag_s: float = 6.7                      # NAV_TURN_LAG: the heading loop's lag to a ramp
+    turn_speed_m_s: float = 0.6                  # NAV_TURN_SPEED
+    lead_s: float = 3.3                          # lead of the LOS rate: half NAV_TURN_LAG
     speed_min_m_s: float = 0.3
-    decel_m_s2: float = 0.15
+    brake_tc_s: float = 10.0          # NAV_BRAKE_TC: the boat slows as u' = -u / this, jets idle
     arrive_speed_m_s: float = 0.3     # speed at a waypoint where the boat stops
 
 
@@ -146,34 +158,51 @@ def drift_update(cn: float, ce: float, psi: float, u: float, v: float, r: float,
     c_hat' = k (v - c_hat . n) n learns each component the boat's headings expose (straight
     running only: in a turn the hull's own sway would count as drift)."""
     if abs(r) > DRIFT_MAX_YAW_RATE_RAD_S or u < ADAPT_MIN_SPEED_M_S:
-        return cn, ce
+        return cn, ce                 # (the same tuple: nothing learnt)
     nn, ne = -math.sin(psi), math.cos(psi)
     k = gain_1_s * dt * (v - (cn * nn + ce * ne))
     return cn + k * nn, ce + k * ne
 
 
 def turn_speed(turn_rad: float, leg_speed_m_s: float, p: GuidanceParams) -> float:
-    """Speed whose turn radius U/r_t cuts the corner of ``turn_rad`` by NAV_TURN_XTE metres."""
+    """Speed into a turn: the leg's for a gentle one, NAV_TURN_SPEED for a sharp one, the
+    lowest speed for a reversal (flown from near rest)."""
     if turn_rad >= REVERSAL_RAD:
         return min(leg_speed_m_s, p.speed_min_m_s)
-    cut_per_radius = 1.0 / math.cos(0.5 * turn_rad) - 1.0
-    if cut_per_radius <= 1e-9:
+    if turn_rad <= GENTLE_TURN_RAD:
         return leg_speed_m_s
-    u = p.turn_rate_rad_s * p.turn_xte_m / cut_per_radius
-    return min(leg_speed_m_s, max(p.speed_min_m_s, u))
+    return min(leg_speed_m_s, p.turn_speed_m_s)
 
 
-def wheel_over_m(turn_rad: float, u_turn_m_s: float, p: GuidanceParams) -> float:
-    """Distance before the waypoint where the turn starts: R tan(dchi/2) + u_turn * lag."""
-    if turn_rad >= REVERSAL_RAD:
+def wheel_over_m(turn_rad: float, u_turn_m_s: float, drift_out_m_s: float, p: GuidanceParams) -> float:
+    """Distance before the waypoint at which the heading is stepped to the next leg, so that the
+    boat arrives on the next leg's line as its heading settles (module docstring: turns).
+
+    The heading loop answers a step of dchi within the lag T_lag plus the time dchi / (2 r_t)
+    (a rate-limited ramp), so the boat keeps closing the new line for that long:
+    D = u_turn (T_lag + dchi / (2 r_t)) sin(dchi) across it, plus what the drift across the new
+    line, outward, adds over the whole turn (T_lag + dchi / r_t); d_wo = D / sin(dchi)."""
+    if turn_rad >= REVERSAL_RAD or turn_rad < 1e-3:
         return 0.0
-    radius = u_turn_m_s / p.turn_rate_rad_s
-    return radius * math.tan(0.5 * turn_rad) + u_turn_m_s * p.turn_lag_s
+    t_close = p.turn_lag_s + 0.5 * turn_rad / p.turn_rate_rad_s
+    t_turn = p.turn_lag_s + turn_rad / p.turn_rate_rad_s
+    across = u_turn_m_s * t_close * math.sin(turn_rad) + max(0.0, drift_out_m_s) * t_turn
+    return across / math.sin(turn_rad)
 
 
-def braking_speed(distance_m: float, final_m_s: float, decel_m_s2: float) -> float:
-    """Largest speed from which the boat slows to ``final`` over ``distance`` at ``decel``."""
-    return math.sqrt(final_m_s * final_m_s + 2.0 * decel_m_s2 * max(0.0, distance_m))
+def turn_entry_speed(distance_m: float, final_m_s: float) -> float:
+    """Largest speed from which the boat slows to ``final`` within ``distance`` before a turn:
+    at TURN_DECEL_M_S2, the drag's deceleration at cruise speed -- a turn keeps way on (a
+    brisk turn drifts less in a current), the dynamic wheel-over point takes the rest."""
+    return math.sqrt(final_m_s * final_m_s + 2.0 * TURN_DECEL_M_S2 * max(0.0, distance_m))
+
+
+def braking_speed(distance_m: float, final_m_s: float, brake_tc_s: float) -> float:
+    """Largest speed from which the boat, jets idle, slows to ``final`` within ``distance``.
+
+    Coasting is drag alone; linear in u it is u' = -u / T_b, so the distance from u to u_f is
+    T_b (u - u_f) (T_b = 10 s fits the boat: 0.09 m/s^2 at 1 m/s, 0.15 at 1.5 m/s)."""
+    return final_m_s + max(0.0, distance_m) / brake_tc_s
 
 
 class TurnCommit:
@@ -224,25 +253,38 @@ class Leg:
     wheel_over_m: float        # 0: no anticipation (stop or reversal at the waypoint)
     end_speed_m_s: float       # speed at the wheel-over point / waypoint
     next_dest: tuple[float, float] | None
+    turn_rad: float = 0.0      # the turn onto the next leg
+    drift_out_m_s: float = 0.0 # drift across the next line, outward
+    wheel_over_max_m: float = 0.0
 
 
 def make_leg(origin: tuple[float, float], dest: tuple[float, float], speed_m_s: float,
-             radius_m: float, next_dest: tuple[float, float] | None, p: GuidanceParams) -> Leg:
+             radius_m: float, next_dest: tuple[float, float] | None, p: GuidanceParams,
+             drift_ne: tuple[float, float] = (0.0, 0.0)) -> Leg:
     an, ae = origin
     bn, be = dest
     dn, de = bn - an, be - ae
     length = math.hypot(dn, de)
     pi_h = math.atan2(de, dn) if length > 1e-6 else 0.0
     wo, end_speed = 0.0, min(speed_m_s, p.arrive_speed_m_s)
+    turn = drift_out = wo_max = 0.0
     if next_dest is not None:
         nn, ne = next_dest[0] - bn, next_dest[1] - be
         next_length = math.hypot(nn, ne)
         if next_length > 1e-6:
-            turn = abs(wrap_pi(math.atan2(ne, nn) - pi_h)) if length > 1e-6 else 0.0
+            pi_next = math.atan2(ne, nn)
+            turn = abs(wrap_pi(pi_next - pi_h)) if length > 1e-6 else 0.0
             end_speed = turn_speed(turn, speed_m_s, p)
-            wo = min(wheel_over_m(turn, end_speed, p), 0.5 * length, 0.5 * next_length)
+            # outward normal of the next line: the part of this leg's direction across it
+            c2, s2 = math.cos(pi_next), math.sin(pi_next)
+            along = math.cos(pi_h) * c2 + math.sin(pi_h) * s2
+            on, oe = math.cos(pi_h) - along * c2, math.sin(pi_h) - along * s2
+            norm = math.hypot(on, oe)
+            drift_out = (drift_ne[0] * on + drift_ne[1] * oe) / norm if norm > 1e-6 else 0.0
+            wo_max = WO_MAX_FRACTION * min(length, next_length)
+            wo = min(wheel_over_m(turn, end_speed, drift_out, p), wo_max)
     return Leg(an, ae, bn, be, speed_m_s, radius_m, pi_h, math.cos(pi_h), math.sin(pi_h), length,
-               wo, end_speed, next_dest)
+               wo, end_speed, next_dest, turn, drift_out, wo_max)
 
 
 class PathFollower:
@@ -257,22 +299,41 @@ class PathFollower:
         self.leg: Leg | None = None
         self.turn = TurnCommit()
         self.drift_ne = (0.0, 0.0)
+        self.drift_learnt_s = 0.0     # time the drift estimate has learnt (its gain decays with it)
         self.w_hat = 0.0              # ALOS: drift across the path beyond the feedforward
         self.y_int = 0.0
         self.adapt_s = 0.0            # time the adaptation ran on this leg
+        self.turning = False          # flying the turn onto this leg (heading stepped to it)
+        self._wheeled_over = False    # the leg ended at its wheel-over point
+        self._turn_side = 0.0         # side of the new line the turn began on
+        self._beta: float | None = None   # ALOS crab of the last tick, and its filtered rate
+        self._beta_rate = 0.0
         self._before_line = False
         self.x_e = self.y_e = self.dist_m = 0.0
         self.psi_d = self.u_d = 0.0
+
+    def learn_drift(self, psi: float, u: float, v: float, r: float, dt: float) -> None:
+        """Update the drift estimate (gain 1/(t + 1/k0) down to k: fast at first, then an average
+        long enough not to pass the sway's noise on to the heading)."""
+        p = self.p
+        gain = max(p.drift_gain_1_s, 1.0 / (self.drift_learnt_s + 1.0 / p.drift_gain_start_1_s))
+        before = self.drift_ne
+        self.drift_ne = drift_update(*before, psi, u, v, r, dt, gain)
+        if self.drift_ne is not before:
+            self.drift_learnt_s += dt
 
     def set_speed(self, speed_m_s: float) -> None:
         """A new leg speed (DO_CHANGE_SPEED, set_speed) on the leg being flown."""
         leg = self.leg
         if speed_m_s != leg.speed_m_s:
             self.leg = make_leg((leg.an, leg.ae), (leg.bn, leg.be), speed_m_s, leg.radius_m,
-                                leg.next_dest, self.p)
+                                leg.next_dest, self.p, self.drift_ne)
 
     def set_leg(self, leg: Leg) -> None:
         self.leg = leg
+        self.turning, self._wheeled_over = self._wheeled_over, False
+        self._turn_side = 0.0
+        self._beta, self._beta_rate = None, 0.0
         self.w_hat = 0.0
         p = self.p
         if p.law == "ilos":      # start the integral at the crab the drift estimate predicts
@@ -285,26 +346,47 @@ class PathFollower:
         self.adapt_s = 0.0
         self._before_line = False
 
-    def update(self, n: float, e: float, psi: float, u: float, r: float, dt: float) -> bool:
+    def update(self, n: float, e: float, psi: float, u: float, r: float, dt: float,
+               v: float = 0.0) -> bool:
         leg, p = self.leg, self.p
         x_e, y_e = path_errors(n, e, leg.an, leg.ae, leg.cos_p, leg.sin_p)
         self.x_e, self.y_e = x_e, y_e
         self.dist_m = math.hypot(leg.bn - n, leg.be - e)
-        delta = p.lookahead_m
+        delta = max(p.lookahead_min_m, p.lookahead_m * u / DESIGN_SPEED_M_S)
+        # the turn onto this leg: its heading (crab allowed for) without the LOS term, then LOS
+        look = math.inf if self.turning else delta
         if p.law == "alos":
             dn, de = self.drift_ne
             across = -dn * leg.sin_p + de * leg.cos_p + self.w_hat
             through_water = u - (dn * math.cos(psi) + de * math.sin(psi))
-            psi_d = alos_heading(leg.pi_h, y_e, delta, across, through_water)
+            psi_d = alos_heading(leg.pi_h, y_e, look, across, through_water)
+            beta = leg.pi_h - alos_heading(leg.pi_h, 0.0, math.inf, across, through_water)
+            if self._beta is not None and dt > 0.0:   # the crab's rate (it grows as the boat slows)
+                raw = (beta - self._beta) / dt
+                self._beta_rate += min(1.0, dt / CRAB_RATE_FILTER_S) * (raw - self._beta_rate)
+            self._beta = beta
         elif p.law == "ilos":
-            psi_d = ilos_heading(leg.pi_h, y_e, delta, self.y_int, p.sigma)
+            psi_d = ilos_heading(leg.pi_h, y_e, look, self.y_int, p.sigma)
         else:
-            psi_d = los_heading(leg.pi_h, y_e, delta)
+            psi_d = los_heading(leg.pi_h, y_e, look)
         if leg.length_m < 1e-6 or (x_e >= leg.length_m and not self._before_line):
             # a duplicate waypoint, or one the leg began beyond: head for the point itself
             psi_d = math.atan2(leg.be - e, leg.bn - n) if self.dist_m > 1e-6 else psi
+        if not self.turning and p.lead_s > 0.0:
+            # lead for the heading loop's lag: the LOS law's own rate, r_d = -Delta y_e' /
+            # (Delta^2 + y_e^2), with y_e' from the velocity over ground (MSS ALOSpsi's r_d)
+            c, s_ = math.cos(psi), math.sin(psi)
+            y_dot = -(u * c - v * s_) * leg.sin_p + (u * s_ + v * c) * leg.cos_p
+            r_d = -delta * y_dot / (delta * delta + y_e * y_e)
+            lead = p.lead_s * (r_d - self._beta_rate)
+            psi_d += lead if -LEAD_MAX_RAD < lead < LEAD_MAX_RAD else math.copysign(LEAD_MAX_RAD, lead)
         psi_cmd = self.turn.heading(psi_d, psi, r)
-        if self.turn.direction == 0 and abs(wrap_pi(psi_cmd - psi)) < ADAPT_MAX_HEADING_ERR_RAD \
+        if self.turning:
+            if self._turn_side == 0.0:
+                self._turn_side = 1.0 if y_e >= 0.0 else -1.0
+            if abs(wrap_pi(psi_cmd - psi)) < TURN_DONE_RAD or y_e * self._turn_side <= 0.0:
+                self.turning = False      # on the heading, or across the line: LOS from here
+        if self.turn.direction == 0 and not self.turning and abs(wrap_pi(psi_cmd - psi)) < ADAPT_MAX_HEADING_ERR_RAD \
                 and u > ADAPT_MIN_SPEED_M_S:
             if p.law == "alos":
                 w = self.w_hat + dt * alos_drift_rate(y_e, delta, p.gamma_w)
@@ -313,23 +395,29 @@ class PathFollower:
                 self.y_int += dt * ilos_integral_rate(y_e, delta, self.y_int, p.sigma)
             self.adapt_s += dt
         # speed: the leg's, braked toward the turn or the stop, and lower while far off heading
-        to_go = leg.length_m - x_e - leg.wheel_over_m
-        speed = min(leg.speed_m_s, braking_speed(to_go - u * 1.0, leg.end_speed_m_s, p.decel_m_s2))
+        to_go = leg.length_m - x_e - (leg.wheel_over_m or leg.radius_m)   # slow by the turn / the circle
+        to_go -= u * SPEED_LOOP_LAG_S
+        speed = min(leg.speed_m_s, turn_entry_speed(to_go, leg.end_speed_m_s) if leg.wheel_over_m
+                    else braking_speed(to_go, leg.end_speed_m_s, p.brake_tc_s))
         heading_err = abs(wrap_pi(psi_cmd - psi))
         if heading_err > math.radians(30.0):
             speed = min(speed, max(p.speed_min_m_s, leg.speed_m_s * math.cos(min(heading_err, 1.5))))
         self.psi_d = psi_cmd % (2.0 * math.pi)
         self.u_d = speed
-        return self._leg_done(x_e, y_e)
+        return self._leg_done(x_e, y_e, u)
 
-    def _leg_done(self, x_e: float, y_e: float) -> bool:
+    def _leg_done(self, x_e: float, y_e: float, u: float) -> bool:
         leg = self.leg
-        if self.dist_m <= leg.radius_m:
+        if self.dist_m <= leg.radius_m and leg.wheel_over_m == 0.0:
             return True
         if x_e < leg.length_m:
             self._before_line = True
-            if leg.wheel_over_m > 0.0 and leg.length_m - x_e <= leg.wheel_over_m \
-                    and abs(y_e) <= leg.wheel_over_m + leg.radius_m:
-                return True
-            return False
+            if leg.wheel_over_m > 0.0:     # the wheel-over point for the speed the boat has now
+                u_turn = min(max(u, leg.end_speed_m_s), leg.end_speed_m_s + WO_SPEED_MARGIN_M_S)
+                wo = min(wheel_over_m(leg.turn_rad, u_turn, leg.drift_out_m_s, self.p),
+                         leg.wheel_over_max_m)
+                if leg.length_m - x_e <= wo and abs(y_e) <= wo + leg.radius_m:
+                    self._wheeled_over = True
+                    return True
+            return self.dist_m <= leg.radius_m
         return self._before_line          # crossed the line square to the leg at the waypoint

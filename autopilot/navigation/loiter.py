@@ -10,10 +10,11 @@ the throttle alone to hold the position along that line, steering a few degrees 
 to ferry-glide across it.  So the keeper treats the loiter point P as a waypoint approached
 from downstream at low speed, in three phases:
 
-* ``sense`` -- the drift direction is not known yet (no drift estimate from the legs flown
-  before, ``drift_ne`` of the navigator): jets idle until the boat has drifted
-  ``sense_distance_m`` from where it stopped, or ``sense_time_s`` passed; the displacement is
-  the drift (the jets pushed nothing), so psi_up = the bearing back along it.
+* ``sense`` -- first, jets idle: the boat slows down (arriving under way) and, once slow, its
+  velocity over ground (the EKF's) is the drift -- the jets push nothing -- so
+  ``sense_time_s`` of it, averaged, gives psi_up = the direction it comes from.  (The drift
+  the navigator learnt under way is the current and the leeway at speed; at rest the wind
+  drift is another, so it is measured here.)
 * ``keep`` -- on the line through P along psi_up (the upstream direction).  With (a, e) the
   along-line distance to P (a > 0: P ahead) and the cross-line error (e > 0: to starboard),
       psi_d = psi_up - atan(e / Delta_l),      u_d = clamp(k_a a, 0, LOIT_SPEED)
@@ -31,11 +32,14 @@ from downstream at low speed, in three phases:
       e'' + (w/Delta_l) e' + w/(Delta_l tau_up) e = 0,
   damping sqrt(w tau_up / Delta_l)/2: tau_up = 2 Delta_l / w_min gives 0.7 for the weakest
   drift w_min that matters (0.1 m/s with Delta_l = 2 m -> 40 s); the sway term adds damping.
-  Pushed out beyond LOIT_RADIUS, the bearing back to P is where the drift came from:
-  psi_up is pulled toward it and the same law creeps back (LOIT_SPEED at most), so the boat
-  turns a little, never round.
-* ``drift`` -- P is behind (a < -1 m, the boat overshot or is upstream of it): jets idle, the
-  drift brings it back (to a > -0.2 m); the jets cannot back it up.
+  Pushed out along the line, the same law creeps back (LOIT_SPEED at most); pushed across it,
+  the LOS term steers back to the line: the boat turns a little, never round.
+* ``drift`` -- P is behind (a < -1 m, the boat overshot or is upstream of it): the jets cannot
+  back it up, the drift must bring it back (to a > -0.2 m): jets idle while the bow stays
+  within 20 deg of psi_up, steered back to within 5 deg when it falls off further (idle for
+  long, the wind would turn the boat beam-on; holding u = 0 would hold it where it is).  A boat arriving faster
+  than 0.35 m/s and not pointing upstream also coasts with the jets idle until it is slower:
+  turning it round under way would take a jet and carry it on past P.
 
 A heading change of more than 60 deg (psi_up far from the heading after ``sense``) is flown
 in one direction, slowly (a heading 40 deg ahead of the bow, u_d = 0): with forward-only jets
@@ -53,11 +57,17 @@ from autopilot.navigation.guidance import TurnCommit
 from hal.geodesy import wrap_pi
 
 SENSE, KEEP, DRIFT = "sense", "keep", "drift"
-SLOW_TURN = (math.radians(60.0), math.radians(30.0), math.radians(40.0))   # commit, release, carrot
+SLOW_TURN = (math.radians(60.0), math.radians(30.0), math.radians(90.0))   # commit, release, carrot
 ADAPT_HEADING_ERR_RAD = math.radians(20.0)     # psi_up learns only while the boat holds its heading
 ADAPT_YAW_RATE_RAD_S = math.radians(3.0)
-DRIFT_KNOWN_M_S = 0.05          # a drift estimate at least this strong gives psi_up at once
+ADAPT_GLIDE_RAD = math.radians(10.0)
+DRIFT_STEER_RAD = math.radians(20.0)     # drifting back: the heading is steered beyond this ...
+DRIFT_SETTLED_RAD = math.radians(5.0)    # ... until within this
 STOPPED_M_S = 0.25              # the sense phase measures from when the boat is this slow
+COAST_M_S = 0.35                # faster than this, the keeper does not turn the boat yet
+DRIFT_STEADY_FRACTION = 0.15    # the drift is measured once the speed falls less than this
+DRIFT_STEADY_M_S = 0.01
+DRIFT_MIN_M_S = 0.08            # a drift slower than this is none (calm water; the EKF velocity is noisy)
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,9 +78,7 @@ class LoiterParams:
     along_gain_1_s: float = 0.3      # k_a: creep speed per metre short of P
     tau_up_s: float = 40.0           # psi_up follows the held heading
     sway_gain_rad_m: float = 0.3     # k_v: psi_up turns against the sway over ground
-    return_gain_1_s: float = 0.2     # psi_up pulled toward the bearing back to P when outside
-    sense_distance_m: float = 1.0
-    sense_time_s: float = 20.0
+    sense_time_s: float = 4.0        # the drift is averaged this long
     behind_m: float = 1.0            # P this far behind: drift back with the jets idle ...
     behind_exit_m: float = 0.2       # ... until it is no more than this behind
 
@@ -88,19 +96,18 @@ class StationKeeper:
         self.idle = False                 # the jets should idle this tick
         self.dist_m = 0.0
         self.along_m = self.cross_m = 0.0
-        self._sense_from: tuple[float, float, float] | None = None   # n, e, t
+        self._sense_from: list | None = None     # t0, sums of v_n, v_e over both halves, count
+        self._coasting = False
+        self._steering = False
 
-    def start(self, point: tuple[float, float], n: float, e: float, psi: float,
+    def start(self, point: tuple[float, float], n: float, e: float, psi: float, u: float,
               drift_ne: tuple[float, float]) -> None:
         self.point = point
+        self._coasting = False
         self.turn = TurnCommit(*SLOW_TURN)
         self._sense_from = None
-        if math.hypot(*drift_ne) >= DRIFT_KNOWN_M_S:
-            self.psi_up = math.atan2(-drift_ne[1], -drift_ne[0])
-            self.phase = KEEP
-        else:
-            self.psi_up = psi
-            self.phase = SENSE
+        self.psi_up = psi
+        self.phase = SENSE
 
     def update(self, t: float, n: float, e: float, psi: float, u: float, v: float, r: float,
                dt: float) -> None:
@@ -108,7 +115,7 @@ class StationKeeper:
         dn, de = self.point[0] - n, self.point[1] - e
         self.dist_m = dist = math.hypot(dn, de)
         if self.phase == SENSE:
-            self._sense(t, n, e, u, v)
+            self._sense(t, n, e, u, v, psi)
             if self.phase == SENSE:
                 self.idle, self.psi_d, self.u_d = True, psi % (2.0 * math.pi), 0.0
                 return
@@ -117,31 +124,65 @@ class StationKeeper:
         cross = dn * s - de * c                  # boat to starboard of the line through P
         self.along_m, self.cross_m = along, cross
         behind = p.behind_exit_m if self.phase == DRIFT else p.behind_m
-        if along < -behind and dist <= p.radius_m:
-            self.phase = DRIFT
-            self.idle, self.psi_d, self.u_d = True, self.psi_up % (2.0 * math.pi), 0.0
+        if along < -behind and abs(cross) <= p.radius_m:
+            if self.phase != DRIFT:
+                self.phase, self._steering = DRIFT, False
+            # jets idle while the bow stays within DRIFT_STEER of psi_up; beyond, the heading is
+            # steered back (u_d = 0) to within a few degrees, then idle again (idle for long, the
+            # wind turns the boat beam-on, and a jet at full to turn it back runs it forward)
+            err = abs(wrap_pi(self.psi_up - psi))
+            self._steering = err > (DRIFT_SETTLED_RAD if self._steering else DRIFT_STEER_RAD)
+            self.idle, self.psi_d, self.u_d = not self._steering, self.psi_up % (2.0 * math.pi), 0.0
             return
         self.phase = KEEP
         self.idle = False
-        psi_cmd = self.turn.heading(self.psi_up - math.atan(cross / p.lookahead_m), psi, r)
-        self.u_d = 0.0 if self.turn.direction else min(p.speed_max_m_s, max(0.0, p.along_gain_1_s * along))
+        glide = math.atan(cross / p.lookahead_m)
+        psi_cmd = self.turn.heading(self.psi_up - glide, psi, r)
+        if self._coasting and (u < COAST_M_S or abs(wrap_pi(psi_cmd - psi)) < math.radians(30.0)):
+            self._coasting = False
+        if self._coasting:
+            # arrived under way and not pointing upstream: jets idle until it has slowed
+            # down -- turning now would take a jet, and the boat would run on past P
+            self.turn.direction = 0
+            self.idle, self.psi_d, self.u_d = True, psi % (2.0 * math.pi), 0.0
+            return
+        speed = p.along_gain_1_s * along
+        if abs(cross) > p.radius_m:            # far off the line: motor back to it, not glide
+            speed = max(speed, p.along_gain_1_s * (abs(cross) - p.radius_m))
+        self.u_d = 0.0 if self.turn.direction else min(p.speed_max_m_s, max(0.0, speed))
         if abs(wrap_pi(psi_cmd - psi)) < ADAPT_HEADING_ERR_RAD and abs(r) < ADAPT_YAW_RATE_RAD_S:
-            rate = wrap_pi(psi - self.psi_up) / p.tau_up_s - p.sway_gain_rad_m * v
-            if dist > p.radius_m:                # pushed out: the way back is upstream
-                rate += p.return_gain_1_s * wrap_pi(math.atan2(de, dn) - self.psi_up)
+            rate = wrap_pi(psi - self.psi_up) / p.tau_up_s
+            if abs(glide) < ADAPT_GLIDE_RAD:       # (a ferry glide's own sway is not drift)
+                rate -= p.sway_gain_rad_m * v
             self.psi_up = wrap_pi(self.psi_up + dt * rate)
         self.psi_d = psi_cmd % (2.0 * math.pi)
 
-    def _sense(self, t: float, n: float, e: float, u: float, v: float) -> None:
+    def _sense(self, t: float, n: float, e: float, u: float, v: float, psi: float) -> None:
+        """Measure the drift: the velocity over ground of the idle boat, once it is steady (a
+        boat still gliding on its own way slows down, u' = -u / NAV_BRAKE_TC; a drift does not)."""
         p = self.p
+        c, s = math.cos(psi), math.sin(psi)
+        vn, ve = u * c - v * s, u * s + v * c             # velocity over ground, north/east
         if self._sense_from is None:
-            if math.hypot(u, v) < STOPPED_M_S:
-                self._sense_from = (n, e, t)
+            if math.hypot(vn, ve) < STOPPED_M_S:
+                self._sense_from = [t, 0.0, 0.0, 0.0, 0.0, 0]   # t0, sums of both halves, n
             return
-        n0, e0, t0 = self._sense_from
-        moved = math.hypot(n - n0, e - e0)
-        if moved >= p.sense_distance_m or (t - t0 >= p.sense_time_s and moved > 0.2):
-            self.psi_up = math.atan2(e0 - e, n0 - n)      # back along the drift
-            self.phase = KEEP
-        elif t - t0 >= 3.0 * p.sense_time_s:              # no drift at all: keep as it lies
-            self.phase = KEEP
+        w = self._sense_from
+        half = 1 if t - w[0] >= 0.5 * p.sense_time_s else 0
+        w[1 + 2 * half] += vn
+        w[2 + 2 * half] += ve
+        w[5] += 1
+        if t - w[0] < p.sense_time_s:
+            return
+        k = 2.0 / max(2, w[5])
+        first, second = (w[1] * k, w[2] * k), (w[3] * k, w[4] * k)
+        s1, s2 = math.hypot(*first), math.hypot(*second)
+        if s1 - s2 > DRIFT_STEADY_FRACTION * s1 + DRIFT_STEADY_M_S:
+            self._sense_from = [t, 0.0, 0.0, 0.0, 0.0, 0]     # still slowing down: measure again
+            return
+        mean = (0.5 * (first[0] + second[0]), 0.5 * (first[1] + second[1]))
+        if math.hypot(*mean) >= DRIFT_MIN_M_S:
+            self.psi_up = math.atan2(-mean[1], -mean[0])      # into the drift
+        else:
+            self.psi_up = psi                                  # no drift to speak of: as it lies
+        self.phase = KEEP

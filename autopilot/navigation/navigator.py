@@ -8,7 +8,7 @@ mode: the core does (fence action, mode entry), and calls ``enter`` when it sele
 navigator flies.  What each mode flies:
 
 * AUTO     the mission (``executor``); when it is complete, MIS_DONE_BEHAVE: HOLD (idle jets)
-           or keep station where it ended;
+           or keep station at its last point;
 * RTL      a straight leg from where RTL began to the nearest rally point or home (RTL_SPEED,
            the same guidance), then RTL_DONE_BEHAVE: keep station there or HOLD;
 * LOITER   keep station at the point where the boat can stop (its position plus the braking
@@ -22,7 +22,7 @@ from typing import Sequence
 
 from autopilot.navigation.executor import COMPLETE, MissionExecutor
 from autopilot.navigation.fence import FenceSet, LocalFence, Circle
-from autopilot.navigation.guidance import GuidanceParams, PathFollower, drift_update, make_leg
+from autopilot.navigation.guidance import GuidanceParams, PathFollower, make_leg
 from autopilot.navigation.items import MissionItem
 from autopilot.navigation.loiter import LoiterParams, StationKeeper
 from autopilot.navigation.mission import Mission, MissionError
@@ -33,6 +33,7 @@ from autopilot.status import Mode, NavStatus
 from hal.geodesy import LocalFrame
 
 NAV_MODES = frozenset({Mode.AUTO, Mode.RTL, Mode.LOITER, Mode.GUIDED})
+STOPPING_MIN_M_S = 0.3        # slower than this the stopping point is where the boat is
 _NAN = math.nan
 MISSION_MODE_UNKNOWN, MISSION_MODE_MISSION, MISSION_MODE_SUSPENDED = 0, 1, 2
 
@@ -41,12 +42,14 @@ def guidance_params(p: ParamRegistry, boat_length_m: float, law: str | None = No
     return GuidanceParams(
         law=law or GUIDANCE_LAWS[p.get_int("NAV_GUIDANCE")],
         lookahead_m=p.get("NAV_LOOKAHEAD") * boat_length_m,
+        lookahead_min_m=boat_length_m,
         gamma_w=p.get("NAV_ADAPT_GAIN"),
         turn_rate_rad_s=math.radians(p.get("NAV_TURN_RATE")),
-        turn_xte_m=p.get("NAV_TURN_XTE"),
+        turn_speed_m_s=p.get("NAV_TURN_SPEED"),
         turn_lag_s=p.get("NAV_TURN_LAG"),
+        lead_s=0.5 * p.get("NAV_TURN_LAG"),
         speed_min_m_s=p.get("NAV_SPEED_MIN"),
-        decel_m_s2=p.get("NAV_DECEL"))
+        brake_tc_s=p.get("NAV_BRAKE_TC"))
 
 
 def loiter_params(p: ParamRegistry) -> LoiterParams:
@@ -206,10 +209,11 @@ class Navigator:
         follower = self.follower
         if key != self._key:
             self._key = key
-            follower.set_leg(make_leg(origin, dest, speed_m_s, radius_m, next_dest, follower.p))
+            follower.set_leg(make_leg(origin, dest, speed_m_s, radius_m, next_dest, follower.p,
+                                      follower.drift_ne))
         elif speed_m_s != follower.leg.speed_m_s:
             follower.set_speed(speed_m_s)
-        done = follower.update(n, e, psi, u, r, dt)
+        done = follower.update(n, e, psi, u, r, dt, v)
         self._out = (follower.u_d, follower.psi_d)
         self._following = True
         self._station = False
@@ -220,7 +224,7 @@ class Navigator:
         keeper = self.keeper
         if key != self._key:
             self._key = key
-            keeper.start(point, n, e, psi, self.follower.drift_ne)
+            keeper.start(point, n, e, psi, u, self.follower.drift_ne)
         keeper.update(t, n, e, psi, u, v, r, dt)
         self._out = None if keeper.idle else (keeper.u_d, keeper.psi_d)
         self._following = False
@@ -242,11 +246,15 @@ class Navigator:
 
     # ------------------------------------------------------------------ modes
     def stopping_point(self) -> tuple[float, float]:
+        """Where the boat stops with its jets idle (its position if it is barely moving: a
+        drifting boat's velocity is the drift, not way on)."""
         _, n, e, psi, u, v, _, _ = self._state
+        if u < STOPPING_MIN_M_S:
+            return n, e
         c, s = math.cos(psi), math.sin(psi)
         vn, ve = u * c - v * s, u * s + v * c
         speed = math.hypot(vn, ve)
-        k = speed / (2.0 * self.params.get("NAV_DECEL"))
+        k = self.params.get("NAV_BRAKE_TC")       # coasting distance T_b u, along the velocity
         return n + vn * k, e + ve * k
 
     def enter(self, mode: Mode, state: tuple) -> None:
@@ -287,8 +295,7 @@ class Navigator:
         """(u_d, psi_d) for this tick, or None: idle jets.  state = (t, n, e, psi, u, v, r, dt)."""
         self._state = state
         self._out = None
-        f = self.follower
-        f.drift_ne = drift_update(*f.drift_ne, *state[3:], f.p.drift_gain_1_s)
+        self.follower.learn_drift(*state[3:])
         if mode == Mode.AUTO:
             ex = self.executor
             ex.update(self)
@@ -316,8 +323,8 @@ class Navigator:
     def _mission_done(self) -> None:
         if self.params.get_int("MIS_DONE_BEHAVE") != DONE_LOITER:
             return
-        if self._done_point is None:
-            self._done_point = self.stopping_point()
+        if self._done_point is None:     # the mission's end point (the stopping point if none)
+            self._done_point = self.executor.last_point or self.stopping_point()
         self.keep_station(self._done_point, ("done", id(self._done_point)))
 
     @property

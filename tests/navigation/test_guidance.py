@@ -93,15 +93,24 @@ def test_duplicate_waypoints_point_at_the_waypoint():
 def test_turn_speed_and_wheel_over_from_the_turn_angle():
     assert turn_speed(math.radians(5.0), 1.5, P) == 1.5          # gentle: no slowing
     u90 = turn_speed(math.pi / 2, 1.5, P)
-    assert P.speed_min_m_s <= u90 < 1.5
+    assert u90 == P.turn_speed_m_s < 1.5
     assert turn_speed(math.radians(170.0), 1.5, P) == P.speed_min_m_s   # reversal
-    assert wheel_over_m(math.pi / 2, u90, P) > wheel_over_m(math.radians(30.0), u90, P) > 0.0
+    # the heading loop keeps closing the new line for T_lag + dchi / (2 r_t)
+    assert wheel_over_m(math.pi / 2, u90, 0.0, P) == pytest.approx(
+        u90 * (P.turn_lag_s + 0.25 * math.pi / P.turn_rate_rad_s))
+    assert wheel_over_m(math.pi / 2, u90, 0.0, P) > wheel_over_m(math.radians(30.0), u90, 0.0, P) > 0.0
+    assert wheel_over_m(math.pi / 2, u90, 0.3, P) > wheel_over_m(math.pi / 2, u90, 0.0, P)  # drift outward
+    assert wheel_over_m(math.radians(170.0), u90, 0.0, P) == 0.0     # a reversal stops at the point
     leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 20.0), P)
     assert leg.wheel_over_m > 0.0 and leg.end_speed_m_s == pytest.approx(u90)
     f = PathFollower(P)
     f.set_leg(leg)
     assert not f.update(100.0 - leg.wheel_over_m - 1.0, 0.0, 0.0, u90, 0.0, 0.02)
     assert f.update(100.0 - leg.wheel_over_m + 0.1, 0.0, 0.0, u90, 0.0, 0.02)   # the turn begins
+    f.set_leg(make_leg((100.0, 0.0), (100.0, 20.0), 1.5, 2.0, None, P))
+    assert f.turning                                # the next leg opens with the heading stepped
+    f.update(100.0 - leg.wheel_over_m, 0.0, 0.0, u90, 0.0, 0.02)
+    assert f.psi_d == pytest.approx(math.pi / 2)    # its path angle, no LOS term (no drift)
 
 
 def test_speed_brakes_toward_the_turn():
