@@ -485,15 +485,24 @@ class Autopilot:
                                       f.breach_type if enabled else 0, f.breach_t_s)
             self._fence_clearance = math.inf
             return
-        clearance, which = self.nav.fence_clearance(*self._nav_state[1:3])
-        self._fence_clearance, self._fence_detail = clearance, f"{-clearance:.1f} m outside {which}"
+        n, e = self._nav_state[1:3]
         breached, count, t_breach = f.breached, f.breach_count, f.breach_t_s
-        if not breached and clearance < 0.0:
-            breached, count, t_breach = True, count + 1, now
-            self._fence = FenceStatus(True, True, True, count, FENCE_BREACH_BOUNDARY, t_breach)
-            self._fence_action(clearance, which, now)
+        if not breached:                     # every tick: containment only (cheap)
+            if not (f.enabled and f.present):
+                self._fence = FenceStatus(True, True, False, count, 0, t_breach)
+            which = self.nav.fence_outside(n, e)
+            self._fence_clearance = -1.0 if which else math.inf
+            if which:
+                clearance, which = self.nav.fence_clearance(n, e)
+                self._fence_clearance = min(clearance, -1e-9)
+                self._fence_detail = f"{-clearance:.1f} m outside {which}"
+                count, t_breach = count + 1, now
+                self._fence = FenceStatus(True, True, True, count, FENCE_BREACH_BOUNDARY, t_breach)
+                self._fence_action(clearance, which, now)
             return
-        if breached and clearance >= p.get("FENCE_MARGIN"):
+        clearance, which = self.nav.fence_clearance(n, e)      # breached: how far back inside
+        self._fence_clearance, self._fence_detail = clearance, f"{-clearance:.1f} m outside {which}"
+        if clearance >= p.get("FENCE_MARGIN"):
             breached = False
             self._event("fence", "fence breach cleared", now)
         self._fence = FenceStatus(True, True, breached, count,

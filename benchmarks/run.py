@@ -4,7 +4,11 @@
 
 tick_us_median / tick_us_p99   one full loop tick (all loop tasks: sensor drivers, EKF,
                                failsafes, mode, controller, allocation, Maestro bytes,
-                               control log, task scheduling), lockstep SITL, AUTO at 1 m/s
+                               control log, task scheduling), lockstep SITL, GUIDED at 1 m/s
+auto_tick_us_median / _p99     the same flying a mission in AUTO (navigation, guidance and
+                               the geofence check every tick)
+nav_update_us_median           the navigator's own share: Navigator.update of one AUTO tick
+                               (executor, ALOS guidance, drift estimate), timed alone
 sitl_realtime_factor           simulated / wall seconds of the full stack (byte-level
                                sensors) flying the mass-drop-tow scenario (160 s)
 jitter_us_p99 / overruns       wake-up lateness on the wall clock at 50 Hz in real time
@@ -55,9 +59,49 @@ def scenario_stack(log_dir: str, seed: int, speedup=None, lateness=None):
     stack.run(1.0)
     ap.set_speed(SPEED_M_S)
     ap.set_heading(math.radians(HEADING_DEG))
-    if not (ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]):
+    if not (ap.arm()[0] and ap.set_mode(Mode.GUIDED)[0]):
         raise RuntimeError(f"benchmark vehicle cannot arm: {ap.prearm_failure()}")
     return stack, sc
+
+
+def mission_stack(log_dir: str, seed: int):
+    """The same vehicle flying a 300 m mission leg in AUTO (fence enabled) at 1 m/s."""
+    from trials.missions import polygon_fence, waypoints
+    stack, sc = scenario_stack(log_dir, seed)
+    ap, frame = stack.autopilot, stack.hal.clock._hal.frame
+    h = math.radians(HEADING_DEG)
+    leg = [(150.0 * math.cos(h), 150.0 * math.sin(h)), (300.0 * math.cos(h), 300.0 * math.sin(h))]
+    stack.params.set("FENCE_ENABLE", 1)
+    ok = ap.upload_fence(polygon_fence(frame, [(-400.0, -400.0), (400.0, -400.0), (400.0, 400.0),
+                                               (-400.0, 400.0)]))[0]
+    ok = ok and ap.upload_mission(waypoints(frame, leg, SPEED_M_S))[0] and ap.set_mode(Mode.AUTO)[0]
+    if not ok:
+        raise RuntimeError("benchmark mission refused")
+    return stack, sc
+
+
+def navigation_figures(seed: int) -> dict:
+    with tempfile.TemporaryDirectory() as log_dir:
+        stack, sc = mission_stack(log_dir, seed)
+        stack.run(sc.duration_s)
+        costs = [c * 1e6 for c in stack.loop.stats.cost_s.values()]
+        ap = stack.autopilot
+        mode, state = ap.mode, ap._nav_state
+        nav = ap.nav
+        samples = []
+        for k in range(5000):           # the navigator alone, on the leg it was flying (100 m)
+            t, n, e = state[0] + 0.02 * k, state[1] - 0.017 * k, state[2] + 0.01 * k
+            t0 = time.perf_counter()
+            nav.update(Mode.AUTO, (t, n, e, *state[3:7], 0.02))
+            samples.append((time.perf_counter() - t0) * 1e6)
+        flying = nav._following and nav.executor.state == "active"
+        stack.close()
+    if mode != Mode.AUTO or not flying:
+        raise RuntimeError(f"benchmark mission left AUTO or its leg (mode {mode.name})")
+    return {"auto_tick_us_median": round(percentile(costs, 50), 1),
+            "auto_tick_us_p99": round(percentile(costs, 99), 1),
+            "nav_update_us_median": round(percentile(samples, 50), 1),
+            "nav_update_us_p99": round(percentile(samples, 99), 1)}
 
 
 def lockstep_figures(seed: int) -> dict:
@@ -73,8 +117,8 @@ def lockstep_figures(seed: int) -> dict:
         ticks = stats.ticks - first_tick
         mode = stack.autopilot.mode
         stack.close()
-    if mode != Mode.AUTO:
-        raise RuntimeError(f"benchmark run left AUTO (mode {mode.name})")
+    if mode != Mode.GUIDED:
+        raise RuntimeError(f"benchmark run left GUIDED (mode {mode.name})")
     return {"tick_us_median": round(percentile(costs, 50), 1),
             "tick_us_p99": round(percentile(costs, 99), 1),
             "sitl_realtime_factor": round((sc.duration_s - t0) / wall_s, 1),
@@ -128,7 +172,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.realtime_s > 0:
         parser.error("--realtime-s must be positive")
-    figures = {**lockstep_figures(args.seed), **realtime_figures(args.seed, args.realtime_s),
+    figures = {**lockstep_figures(args.seed), **navigation_figures(args.seed),
+               **realtime_figures(args.seed, args.realtime_s),
                "startup_s": startup_seconds(),
                "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)}
     figures["targets"] = TARGETS

@@ -154,7 +154,8 @@ def _options(a) -> RunOptions:
     return RunOptions(seed=getattr(a, "seed", 0), speed_m_s=a.speed, heading_deg=a.heading, event_t_s=a.event_time,
                       tow_drag_N=a.tow_drag, condition=a.condition, throttle=a.throttle, wind=a.wind,
                       current=a.current, calm=a.calm, feedback=a.feedback, faults=tuple(a.fault),
-                      controller=getattr(a, "controller", None))
+                      controller=getattr(a, "controller", None), guidance=getattr(a, "guidance", None),
+                      mission_file=a.mission, legs=a.legs, leg_length_m=a.leg_length, spacing_m=a.spacing)
 
 
 def _emit(doc: dict, path: str | None, text: str) -> None:

@@ -225,7 +225,9 @@ def run(name: str, opt: RunOptions) -> tuple[dict, NavTrace, Plan]:
             far = polygon_fence(pilot.sitl.frame, [(200.0, 200.0), (300.0, 200.0), (300.0, 300.0),
                                                    (200.0, 300.0)])
             pilot.ap.upload_fence(far)
-            pilot.stack.loop.run(pilot.ap.status.t_s + 0.1)
+            while pilot.ap.prearm_failure() == "EKF not converged" and pilot.ap.status.t_s < 0.7:
+                pilot.stack.loop.run(pilot.ap.status.t_s + 0.1)
+            pilot.stack.loop.run(pilot.ap.status.t_s + 0.02)      # one fence check
             ok, reason = pilot.ap.arm()
             checks["arming_refused_outside_fence"] = not ok
             checks["arming_refusal"] = reason

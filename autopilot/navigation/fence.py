@@ -101,6 +101,18 @@ class LocalFence:
     def present(self) -> bool:
         return bool(self.polygons or self.circles)
 
+    def outside(self, n: float, e: float) -> str:
+        """The name of a fence the point breaches ("" if none): containment tests only, cheap
+        enough for every tick."""
+        for poly in self.polygons:
+            if polygon_contains(poly.vertices, n, e) != poly.inclusion:
+                return poly.name
+        for c in self.circles:
+            dn, de = n - c.north_m, e - c.east_m
+            if (dn * dn + de * de <= c.radius_m * c.radius_m) != c.inclusion:
+                return c.name
+        return ""
+
     def clearance(self, n: float, e: float) -> tuple[float, str]:
         """(signed distance to the nearest boundary, positive when allowed; which fence)."""
         best, nearest = math.inf, None

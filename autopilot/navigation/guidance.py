@@ -1,70 +1,76 @@
 """Path following along straight legs: LOS, ALOS and ILOS, waypoint switching, turns.
 
-Symbols (Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*, 2nd ed., ch. 12,
-and Fossen 2023, "An adaptive line-of-sight (ALOS) guidance law for path following of aircraft
-and marine craft", IEEE TCST; MSS ``ALOSpsi.m`` / ``ILOSpsi.m``): the leg runs from waypoint
-p_k to p_k+1 with path angle pi_h; (x_e, y_e) are the along- and cross-track errors of the
-position in the path frame, y_e > 0 to starboard of the path; Delta is the lookahead distance;
-beta is the crab angle (course chi = psi + beta), U the speed.
+Symbols (Fossen, *Handbook of Marine Craft Hydrodynamics and Motion Control*, 2nd ed., ch. 12;
+Fossen 2023, "An adaptive line-of-sight (ALOS) guidance law for path following of aircraft and
+marine craft", IEEE TCST; MSS ``ALOSpsi.m`` / ``ILOSpsi.m``): the leg runs from waypoint p_k to
+p_k+1 with path angle pi_h; (x_e, y_e) are the along- and cross-track errors in the path frame,
+y_e > 0 to starboard of the path; Delta is the lookahead distance; beta is the crab angle
+(course chi = psi + beta); U the speed, w the drift (current, wind leeway) across the path.
 
 Laws (heading setpoints for the speed/heading controllers; each a short pure function):
 
 * ``los``   psi_d = pi_h - atan(y_e / Delta)                                       (12.79)
-  The plain law.  In a cross-drift w (current, wind leeway) it settles where the boat's
-  crab is paid for by the LOS angle: y_e = Delta * w / U (0.3 m/s across at 1.5 m/s with
-  Delta = 12.9 m: 2.6 m off the line).  Kept as the baseline.
-* ``alos``  psi_d = pi_h - beta_hat - atan(y_e / Delta)                           (Fossen 2023)
-  beta_hat adapts so that y_e -> 0.  Fossen's update is beta_hat' = gamma Delta y_e /
-  sqrt(Delta^2 + y_e^2), for a constant crab.  A boat that slows into turns and speeds up
-  out of them does not have a constant crab: beta = asin(w / U) is 48 deg at 0.4 m/s and
-  11.5 deg at 1.5 m/s in the survey's 0.3 m/s cross-current.  What is constant is the drift
-  across the path, w.  So the adaptive parameter here is w_hat (m/s) with
-      beta_hat = asin(w_hat / U),   w_hat' = gamma_w Delta y_e / sqrt(Delta^2 + y_e^2)
-  which is Fossen's law with gamma = gamma_w / (U cos beta) at constant speed (same stability
-  proof: the cross-track kinematics are y_e' = U sin(psi - pi_h) + w, and at y_e = 0 the
-  equilibrium is sin(beta) = w / U exactly).  w_hat is projected onto |w_hat| <= w_max.
+  The baseline: no compensation.  In a cross-drift w it settles where the LOS angle pays for
+  the crab, y_e = Delta w / U: 1.0 m off the line in the survey's 0.3 m/s at 1.5 m/s.
+* ``alos``  psi_d = pi_h - beta_hat - atan(y_e / Delta),  beta_hat = asin(w_hat / U)
+  Fossen's ALOS with its adaptive parameter written as the drift across the path, w_hat, not
+  the crab angle: a boat that slows into turns and speeds up out of them does not have a
+  constant crab (asin(0.3/0.6) = 30 deg at the turn speed, 11.5 deg at 1.5 m/s), the drift is
+  what is constant.  The cross-track kinematics are y_e' = U sin(psi - pi_h) + w, so at
+  y_e = 0 the equilibrium is sin(beta) = w / U exactly; at constant speed the law is Fossen's
+  with gamma = gamma_w / (U cos beta).  w_hat = c_hat . n(pi_h) + w_res:
+  - c_hat, the drift vector north/east, is measured: the body sway over ground v is the drift
+    across the bow (``drift_update``), so every heading the boat holds teaches one component,
+    and a new leg starts with the crab its direction needs (a lawnmower's alternating legs
+    would otherwise start with the previous crab reversed, 23 deg wrong);
+  - w_res, Fossen's adaptation w_res' = gamma_w Delta y_e / sqrt(Delta^2 + y_e^2), takes out
+    what the measurement leaves (leeway, a compass or EKF bias).
 * ``ilos``  psi_d = pi_h - atan((y_e + sigma y_int) / Delta),
             y_int' = Delta y_e / (Delta^2 + (y_e + sigma y_int)^2)                  (12.108)
 
-Choosing Delta and gamma_w (module ``NAV_*`` parameters, defaults in autopilot/params.py).
-Linearised on a straight leg, with the heading loop ideal, y_e'' + (U/Delta) y_e' +
-U gamma_w/U ... more precisely, with beta_hat = w_hat/U:
-      y_e' = w - w_hat - (U/Delta) y_e,    w_hat' = gamma_w y_e
-      => y_e'' + (U/Delta) y_e' + gamma_w y_e = 0        (w constant)
-  Natural frequency sqrt(gamma_w), damping (U/Delta) / (2 sqrt(gamma_w)).
-  1. Delta from the turning dynamics.  The heading loop of the controllers is not ideal: DOBS
-     shapes psi_d through a critically damped reference of omega_psi = 0.3 rad/s (rate 8 deg/s,
-     acceleration 3 deg/s^2), BS/ABS respond about as slowly.  The LOS loop then has the open
-     loop (U/Delta)/s * 1/(1 + s/omega_psi)^2, whose phase margin is
-     90 deg - 2 atan(U / (Delta omega_psi)).  45 deg of margin (no weaving, ArduPilot #7955)
-     needs U/Delta <= 0.41 omega_psi = 0.124 rad/s: Delta >= 12 m at 1.5 m/s.  Default 3 boat
-     lengths (12.9 m; 1.5 m/s: margin 48 deg; 2.0 m/s: 35 deg).
-  2. gamma_w from the current to be rejected.  Critical damping of the cross-track pair needs
-     gamma_w = (U / (2 Delta))^2 = 3.4e-3 1/s^2 at 1.5 m/s; half of it keeps the pair real and
-     slow enough not to chase gusts (time constant of the adaptation ~2 Delta/U = 17 s), while a
-     0.3 m/s cross-drift is still learnt within a 100 m leg.  Default 2.0e-3 1/s^2.
-  3. Warm start.  Each leg starts with w_hat from the drift vector learnt on the legs before
-     (the component across the new path), so a lawnmower's alternating legs do not start with
-     the crab of the previous one reversed (a 23 deg error, 5 m off the line with LOS alone).
-     Adaptation is frozen while the boat is far off the line (turning onto it, |y_e| > 2 m) or
-     slow (U < 0.3 m/s), where the linear model above does not hold.
+How Delta and the gains follow from the boat (parameters NAV_*, autopilot/params.py):
+1. The heading loop.  DOBS shapes psi_d through a critically damped reference of
+   omega_psi = 0.3 rad/s (rate 8 deg/s, acceleration 3 deg/s^2), about omega^2/(s + omega)^2
+   for small changes: a ramp lags it by 2/omega = 6.7 s (NAV_TURN_LAG).  The guidance leads
+   its own rate by T_l = NAV_TURN_LAG / 2 = 1/omega: psi_cmd = psi_d + T_l (r_d - beta_dot),
+   r_d = -Delta y_e' / (Delta^2 + y_e^2) the LOS law's rate (MSS ALOSpsi's r_d, with y_e' from
+   the velocity over ground) and beta_dot the crab's rate (it grows as the boat slows).  That
+   cancels one of the two poles: the heading follows omega/(s + omega).
+2. Delta from it.  The LOS loop is then (U/Delta)/s * omega/(s + omega), phase margin
+   90 deg - atan(U / (Delta omega)); 45 deg (no weaving, ArduPilot #7955) needs
+   U / Delta <= omega: Delta >= U / omega = 5 m at 1.5 m/s.  NAV_LOOKAHEAD = 1.2 boat lengths
+   (5.1 m, margin 46 deg) at 1.5 m/s, in proportion to U so the margin holds at every speed,
+   never under one boat length.  (Without the lead the same margin needs Delta >= 12 m: on the
+   survey, truth feedback, seeds 0-2, the best lookahead without it, 3 boat lengths, holds the
+   line at 0.27 m RMS, 1.2 boat lengths weaves at 0.51 m; with the lead, 0.16 m.)
+3. The adaptation gain from the current to be rejected.  The measured drift carries the
+   current; the adaptation must only remove a bias, slower than the LOS loop (crossover
+   U/Delta = 0.29 rad/s) and than the gusts (5 s): the cross-track pair
+   y'' + (U/Delta) y' + gamma_w y = 0 is overdamped for sqrt(gamma_w) << U/Delta;
+   gamma_w = 1e-3 1/s^2 (sqrt = 0.03 rad/s).  The drift estimate's gain starts at 0.5 1/s
+   (learnt within seconds) and decays as 1/t to 0.05 1/s, a 20 s average of the sway, whose
+   noise on the estimate (0.027 m/s RMS) would otherwise wander the crab by a degree.
+   Adaptation runs only on the commanded heading (within 15 deg) above 0.3 m/s, not in turns.
 
-Waypoint switching: the leg is done when the boat enters the acceptance circle, or crosses the
-line through the waypoint square to the leg (it has been before it during this leg), or --
-when the next leg turns -- at the wheel-over point d_wo before the waypoint, so the turn ends
-on the next leg instead of overshooting it.
+Waypoint switching: the leg is done when the boat enters the acceptance circle (a leg that
+ends at rest), or crosses the line through the waypoint square to the leg (having been before
+it during this leg), or -- when the next leg turns -- at the wheel-over point.
 
-Turns with forward-only differential thrust.  The boat turns at most at the heading loop's
-rate r_t (NAV_TURN_RATE), so its radius is U/r_t: 10.7 m at 1.5 m/s and 6 deg/s.  A turn of
-angle dchi flown on an arc tangent to both legs cuts the corner by R (1/cos(dchi/2) - 1), so
-the turn speed is the one whose radius cuts NAV_TURN_XTE metres: u_turn = r_t * NAV_TURN_XTE /
-(1/cos(dchi/2) - 1), between NAV_SPEED_MIN and the leg speed; the boat decelerates to it at
-NAV_DECEL before the wheel-over point d_wo = R tan(dchi/2) + u_turn * NAV_TURN_LAG (the heading
-loop's delay).  Beyond 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and
-``TurnCommit`` flies the turn in one direction: a heading change of more than 135 deg is
-committed to the side it started on and fed to the controller as a heading at most 90 deg
-ahead, until less than 90 deg remains, so the controller's wrap never sees an ambiguous
-+-180 deg and the boat neither dithers nor spins.
+Turns with forward-only differential thrust.  Turning takes thrust, and thrust pushes the
+boat on: at the heading loop's 8 deg/s a one-jet turn runs at about 0.6 m/s (NAV_TURN_SPEED,
+the speed turns sharper than 20 deg are flown at), a 4.5 m circle.  So a turn is planned, not
+found: the boat brakes into it (TURN_DECEL_M_S2, keeping way on: in a current a brisk turn
+drifts less than a slow one), and at the wheel-over point the heading is stepped to the next
+leg's (its crab included) -- ``wheel_over_m``: the boat keeps closing the new line for
+T_lag + dchi / (2 r_t) after the step, and the drift outward across it adds over the whole
+turn; the point moves back when the boat comes in faster than planned.  The LOS term takes
+over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
+120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
+the turn in one direction: a heading change of more than 135 deg is committed to the side it
+started on and fed to the controller as a heading at most 90 deg ahead, until less than 90 deg
+remains, so the controller's wrap never sees an ambiguous +-180 deg: it neither dithers nor
+spins.  Stops (the last waypoint, RTL and GUIDED targets) are braked by the coasting law
+(``braking_speed``) to the acceptance circle.
 """
 from __future__ import annotations
 
@@ -110,7 +116,7 @@ class GuidanceParams:
     lead_s: float = 3.3                          # lead of the LOS rate: half NAV_TURN_LAG
     speed_min_m_s: float = 0.3
     brake_tc_s: float = 10.0          # NAV_BRAKE_TC: the boat slows as u' = -u / this, jets idle
-    arrive_speed_m_s: float = 0.3     # speed at a waypoint where the boat stops
+    arrive_speed_m_s: float = 0.5     # speed at a waypoint where the boat stops
 
 
 # ---------------------------------------------------------------------------- pure functions

@@ -165,6 +165,9 @@ class Navigator:
     def fence_clearance(self, n: float, e: float) -> tuple[float, str]:
         return self._local_fence.clearance(n, e)
 
+    def fence_outside(self, n: float, e: float) -> str:
+        return self._local_fence.outside(n, e)
+
     # ------------------------------------------------------------------ geometry helpers
     def to_ne(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
         n, e, _ = self.frame.to_ned(lat_deg, lon_deg)

@@ -1,0 +1,84 @@
+"""Navigation scenarios: short runs asserting behaviour, the JSON contract and the CLI."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from trials.cli import main
+from trials.navigation import NAV_SCENARIOS, run
+from trials.scenarios import RunOptions
+
+NAV_FIELDS = {"xtrack_rms_m", "xtrack_max_m", "nav_xtrack_rms_m", "turn_xtrack_max_m", "waypoints_reached",
+              "waypoints_total", "mission_complete", "mission_time_s", "final_wp_error_m", "yaw_change_deg",
+              "leg_speed_error_mps", "loiter_p95_m", "loiter_mean_m", "home_error_m", "fence_action_delay_s"}
+
+
+def usv_sim(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "trials.cli", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_a_two_leg_survey_completes_on_the_line_in_the_cross_current():
+    doc, tr, plan = run("survey", RunOptions(feedback="truth", legs=1, leg_length_m=60.0))
+    m = doc["metrics"]
+    assert set(m) >= NAV_FIELDS
+    assert m["mission_complete"] is True and m["waypoints_reached"] == m["waypoints_total"] == 1
+    assert m["xtrack_rms_m"] < 0.4 and m["xtrack_max_m"] < 1.0        # 0.3 m/s across the line
+    assert m["final_wp_error_m"] < 2.0
+    assert m["loiter_p95_m"] is None and m["home_error_m"] is None and m["fence_action_delay_s"] is None
+    assert [e["detail"] for e in doc["events"] if e["kind"] == "mission"][-2:] == ["reached item 2",
+                                                                                  "Mission Complete"]
+    assert doc["guidance"] == "alos" and doc["environment"]["current"] == [0.3, 90.0]
+
+
+def test_plain_los_is_left_off_the_line_by_the_cross_current():
+    alos, _, _ = run("survey", RunOptions(feedback="truth", legs=1, leg_length_m=60.0))
+    los, _, _ = run("survey", RunOptions(feedback="truth", legs=1, leg_length_m=60.0, guidance="los"))
+    assert los["guidance"] == "los"
+    assert los["metrics"]["xtrack_rms_m"] > 2.0 * alos["metrics"]["xtrack_rms_m"]
+
+
+def test_fence_breach_turns_the_boat_home_within_a_tick_and_arming_outside_is_refused():
+    doc, tr, plan = run("fence", RunOptions(feedback="truth"))
+    m = doc["metrics"]
+    assert m["arming_refused_outside_fence"] is True and doc["arming_refusal"].startswith("outside the fence")
+    assert 0.0 <= m["fence_action_delay_s"] <= 0.02 + 1e-9
+    assert m["stopped_at_home"] is True and m["home_error_m"] < 3.0
+    kinds = [(e["kind"], e["detail"]) for e in doc["events"]]
+    assert any(k == "fence" and d.endswith("-> RTL") for k, d in kinds)
+    assert m["mission_complete"] is False and plan.fence_ne
+
+
+def test_cli_runs_a_navigation_scenario_and_writes_the_track_plot(tmp_path):
+    out = tmp_path / "track.png"
+    p = usv_sim("run", "survey", "--legs", "1", "--leg-length", "25", "--feedback", "truth", "--json", "-",
+                "--plot", str(out))
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert doc["scenario"] == "survey" and doc["plan"]["waypoints_ne"] == [[0.0, 0.0], [25.0, 0.0]]
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["run", "setpoint", "--legs", "2"], "only for the navigation scenarios"),
+    (["run", "transit", "--legs", "2"], "only for survey"),
+    (["run", "survey", "--guidance", "pure-pursuit"], "--guidance"),
+    (["run", "survey", "--mission", "/nonexistent.waypoints"], "no such file"),
+    (["run", "survey", "--legs", "0"], "--legs"),
+    (["compare", "survey", "--guidances", "alos,magic"], "--guidances"),
+    (["compare", "setpoint", "--guidances", "alos,los"], "only for the navigation scenarios"),
+])
+def test_bad_navigation_options_exit_2_with_one_line(args, needle, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(args)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err
+
+
+def test_list_names_the_navigation_scenarios(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in NAV_SCENARIOS:
+        assert f"  {name} " in out
