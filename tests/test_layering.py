@@ -56,3 +56,21 @@ def test_the_rule_catches_an_upward_import(tmp_path):
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from trials.scenarios import run\n    import apps.stack\n")
     assert project_imports(bad) == {"trials", "apps"}
+
+
+def all_imports(path: Path) -> set[str]:
+    tree = ast.parse(path.read_text(), str(path))
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module.split(".")[0])
+    return names
+
+
+def test_the_autopilot_speaks_no_mavlink():
+    """Missions, fences and commands reach the autopilot as its own types (ground/ translates)."""
+    offenders = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "autopilot").rglob("*.py"))
+                 if all_imports(p) & {"pymavlink", "ground"}]
+    assert not offenders, f"MAVLink inside the autopilot: {offenders}"
