@@ -12,7 +12,17 @@ Control input mapping (documented for ground-station users):
   1000..2000 us; 0 or 65535 on either leaves the override alone.
 - GUIDED: SET_POSITION_TARGET_LOCAL_NED gives speed = |(vx, vy)| and heading = yaw when
   given, else the direction of (vx, vy) (body frames: relative to the present heading);
+  SET_POSITION_TARGET_GLOBAL_INT with a position (lat_int, lon_int) is a "go to" there
+  (``Autopilot.go_to``), without one it is read as the local message's velocity and yaw;
   SET_ATTITUDE_TARGET gives heading = yaw of q and speed = thrust * guided_full_thrust_m_s.
+  A setpoint with a NaN or infinite velocity or yaw, a yaw beyond +-2 pi, a position off the
+  globe or an unsupported frame is ignored as a whole (STATUSTEXT at most once a second).
+
+Every field a handler uses is validated (``ground.commands``, ``ground.mission``,
+``ground.item_check``); should a handler still raise, the error is counted in
+``handler_errors`` and reported as STATUSTEXT, and ``update()`` goes on.  The tests keep
+``handler_errors`` at 0 under fuzzing.  Events of kind "mission" go out as STATUSTEXT with
+their detail alone ("Mission Complete", as ArduPilot sends it), the others as "kind: detail".
 """
 from __future__ import annotations
 
@@ -22,6 +32,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from autopilot.errors import ParameterError
+from autopilot.navigation.items import GLOBAL_FRAMES
 from autopilot.status import Mode
 
 from . import signing, telemetry
@@ -41,8 +53,17 @@ FTP_OPEN_OPCODES = frozenset({3, 4, 6, 11, 13})  # list dir, open RO, create, op
 PPM_RELEASE = (0, 65535)         # RC_CHANNELS_OVERRIDE "no override" values
 BODY_FRAMES = frozenset({mav.MAV_FRAME_BODY_NED, mav.MAV_FRAME_BODY_OFFSET_NED,
                          mav.MAV_FRAME_BODY_FRD})
+LOCAL_FRAMES = frozenset({mav.MAV_FRAME_LOCAL_NED, mav.MAV_FRAME_LOCAL_OFFSET_NED})
 POS_TARGET_IGNORE_VELOCITY = (mav.POSITION_TARGET_TYPEMASK_VX_IGNORE
                               | mav.POSITION_TARGET_TYPEMASK_VY_IGNORE)
+POS_TARGET_IGNORE_POSITION = (mav.POSITION_TARGET_TYPEMASK_X_IGNORE
+                              | mav.POSITION_TARGET_TYPEMASK_Y_IGNORE)
+MAX_YAW_RAD = 2.0 * math.pi + 1e-6
+WARNING_INTERVAL_S = 1.0         # a repeated warning about streamed messages, at most this often
+LAT_LIMIT_E7, LON_LIMIT_E7 = 900_000_000, 1_800_000_000
+MISSION_KINDS = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
+                 "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_ACK",
+                 "MISSION_SET_CURRENT")
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,8 +106,13 @@ class MavlinkLink:
             self.close()
             raise
         self.params = ParamServer(params, self.notify) if params is not None else None
-        self.mission = MissionServer(self.send, self.notify)
+        self.mission = MissionServer(autopilot, self.send, self.notify)
         self.commands = CommandServer(self)
+        self.handler_errors = 0                 # handlers that raised (a bug: kept at 0)
+        self._warned_at: dict[str, float] = {}
+        self._reached_seq = -1                  # last MISSION_ITEM_REACHED sent
+        self._mission_seq: int | None = None    # last MISSION_CURRENT.seq sent on a change
+        self._home: tuple[float, float] | None = None
         self._streams = {ch: telemetry.StreamScheduler(self._t0_s) for ch in self.channels}
         events = getattr(autopilot, "events", None)
         self._last_event = events[-1] if events else None
@@ -106,11 +132,11 @@ class MavlinkLink:
             "MANUAL_CONTROL": self._on_manual_control,
             "RC_CHANNELS_OVERRIDE": self._on_rc_override,
             "SET_POSITION_TARGET_LOCAL_NED": self._on_position_target,
+            "SET_POSITION_TARGET_GLOBAL_INT": self._on_position_target_global,
             "SET_ATTITUDE_TARGET": self._on_attitude_target,
             "SETUP_SIGNING": self._on_setup_signing,
         }
-        for kind in ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
-                     "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_ACK"):
+        for kind in MISSION_KINDS:
             self._handlers[kind] = self._on_mission
 
     # ------------------------------------------------------------------ public
@@ -128,6 +154,7 @@ class MavlinkLink:
         if self.params is not None:
             self.params.pump(self.send)
         self._forward_events()
+        self._send_changes(now_s)
         self._send_telemetry(now_s)
         if self.tlog is not None:
             self.tlog.flush()
@@ -148,6 +175,28 @@ class MavlinkLink:
     def notify(self, text: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:
         """Queue a STATUSTEXT to every link (sent at the end of this update)."""
         self._statustext.append((text, severity))
+
+    def warn(self, key: str, text: str) -> None:
+        """A warning about a streamed message: STATUSTEXT at most once per
+        ``WARNING_INTERVAL_S`` for each ``key`` (a 50 Hz bad setpoint must not flood the radio)."""
+        last = self._warned_at.get(key)
+        if last is None or self._now_s - last >= WARNING_INTERVAL_S or self._now_s < last:
+            self._warned_at[key] = self._now_s
+            self.notify(text, mav.MAV_SEVERITY_WARNING)
+
+    def context(self) -> telemetry.TelemetryContext:
+        return self._context(self._now_s, None)
+
+    def set_parameter(self, name: str, value: float) -> tuple[bool, str]:
+        """Set a parameter as PARAM_SET does (the new value broadcast as PARAM_VALUE)."""
+        if self.params is None or name not in self.params.registry:
+            return False, f"no parameter {name}"
+        try:
+            self.params.registry.set(name, value)
+        except ParameterError as exc:
+            return False, str(exc)
+        self.broadcast(self.params.value_message(name))
+        return True, f"{name} = {value:g}"
 
     def messages_for(self, msg_id: int, param2: float = 0.0):
         """Messages answering REQUEST_MESSAGE ``msg_id`` (None: not a message we send)."""
@@ -184,15 +233,38 @@ class MavlinkLink:
             int(10000 * bad / total) if total else 0)
 
     def _dispatch(self, channel: Channel, msg) -> None:
-        handler = self._handlers.get(msg.get_type())
-        if handler is not None and self._addressed_to_us(msg):
+        kind = msg.get_type()
+        handler = self._handlers.get(kind)
+        if handler is None or not self._addressed_to_us(msg):
+            return
+        try:
             handler(channel, msg)
+        except Exception as exc:      # a bug, not the peer's fault: reported, the loop goes on
+            self.handler_errors += 1
+            self.warn(f"error {kind}", f"{kind} not handled: {type(exc).__name__}: {exc}")
 
     def _addressed_to_us(self, msg) -> bool:
         target_system = getattr(msg, "target_system", getattr(msg, "target", 0))
         target_component = getattr(msg, "target_component", 0)
         return target_system in (0, self.options.system_id) \
             and target_component in (0, COMPONENT_ID)
+
+    def _send_changes(self, now_s: float) -> None:
+        """MISSION_ITEM_REACHED, MISSION_CURRENT and HOME_POSITION as soon as they change."""
+        status = self.autopilot.status
+        nav = status.nav
+        if nav is not None:
+            if nav.reached_seq != self._reached_seq:
+                self._reached_seq = nav.reached_seq
+                if nav.reached_seq >= 0:
+                    self.broadcast(mav.MAVLink_mission_item_reached_message(nav.reached_seq))
+            if nav.mission_seq != self._mission_seq:
+                self._mission_seq = nav.mission_seq
+                self.broadcast(telemetry.mission_current_message(status))
+        if status.home != self._home:
+            self._home = status.home
+            for msg in telemetry.home_position(status, self._context(now_s, None)):
+                self.broadcast(msg)
 
     def _send_telemetry(self, now_s: float) -> None:
         status = self.autopilot.status
@@ -233,7 +305,8 @@ class MavlinkLink:
         self._last_event = events[-1]
         if self.options.forward_events:
             for event in reversed(fresh):
-                self.notify(f"{event.kind}: {event.detail}", mav.MAV_SEVERITY_INFO)
+                text = event.detail if event.kind == "mission" else f"{event.kind}: {event.detail}"
+                self.notify(text, mav.MAV_SEVERITY_INFO)
 
     # ------------------------------------------------------------------ handlers
     def _on_heartbeat(self, channel, msg) -> None:
@@ -300,15 +373,52 @@ class MavlinkLink:
     def _on_position_target(self, channel, msg) -> None:
         if self.autopilot.status.mode != Mode.GUIDED:
             return
+        frame = msg.coordinate_frame
+        if frame not in LOCAL_FRAMES and frame not in BODY_FRAMES:
+            self.warn("position target frame", f"SET_POSITION_TARGET_LOCAL_NED ignored: frame "
+                      f"{frame} (local NED or body frames only)")
+            return
+        self._velocity_yaw_target(msg, body=frame in BODY_FRAMES)
+
+    def _on_position_target_global(self, channel, msg) -> None:
+        if self.autopilot.status.mode != Mode.GUIDED:
+            return
+        if msg.coordinate_frame not in GLOBAL_FRAMES:
+            self.warn("position target frame", f"SET_POSITION_TARGET_GLOBAL_INT ignored: frame "
+                      f"{msg.coordinate_frame} (global frames only)")
+            return
+        if msg.type_mask & POS_TARGET_IGNORE_POSITION:
+            self._velocity_yaw_target(msg, body=False)
+            return
+        if not (-LAT_LIMIT_E7 <= msg.lat_int <= LAT_LIMIT_E7
+                and -LON_LIMIT_E7 <= msg.lon_int <= LON_LIMIT_E7):
+            self.warn("position target", f"SET_POSITION_TARGET_GLOBAL_INT ignored: "
+                      f"position {msg.lat_int * 1e-7:g}, {msg.lon_int * 1e-7:g} off the globe")
+            return
+        accepted, reason = self.autopilot.go_to(msg.lat_int * 1e-7, msg.lon_int * 1e-7)
+        if not accepted:
+            self.warn("position target refused", f"go to refused: {reason}")
+
+    def _velocity_yaw_target(self, msg, body: bool) -> None:
+        """Speed |(vx, vy)| and heading yaw, else the course of (vx, vy); all or nothing."""
         mask = msg.type_mask
         velocity_given = not mask & POS_TARGET_IGNORE_VELOCITY
-        if velocity_given and math.isfinite(msg.vx) and math.isfinite(msg.vy):
-            self.autopilot.set_speed(math.hypot(msg.vx, msg.vy))
-        if not mask & mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE and math.isfinite(msg.yaw):
+        yaw_given = not mask & mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+        if (velocity_given and not (math.isfinite(msg.vx) and math.isfinite(msg.vy))) or (
+                yaw_given and not (math.isfinite(msg.yaw) and abs(msg.yaw) <= MAX_YAW_RAD)):
+            self.warn("position target values", f"{msg.get_type()} ignored: velocity "
+                      f"({msg.vx!r}, {msg.vy!r}) or yaw {msg.yaw!r} invalid")
+            return
+        if velocity_given:
+            speed = math.hypot(msg.vx, msg.vy)
+            accepted, reason = self.autopilot.set_speed(speed)
+            if not accepted:
+                self.warn("position target refused", f"speed refused: {reason}")
+        if yaw_given:
             self.autopilot.set_heading(msg.yaw % (2.0 * math.pi))
-        elif velocity_given and math.hypot(msg.vx, msg.vy) > 0.0:
+        elif velocity_given and (msg.vx or msg.vy):
             course = math.atan2(msg.vy, msg.vx)
-            if msg.coordinate_frame in BODY_FRAMES:
+            if body:
                 estimate = self.autopilot.status.estimate
                 course += estimate.psi_rad if estimate is not None else 0.0
             self.autopilot.set_heading(course % (2.0 * math.pi))

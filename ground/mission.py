@@ -1,188 +1,329 @@
-"""Mission protocol (upload and download) serving a stored mission.
+"""Mission protocol (MAVLink): upload, download and clearing of the autopilot's mission, fence
+and rally points, the current mission item, and MAVProxy's guided waypoint.
 
-The link stores the mission and serves it back; following it is not implemented yet.
-Upload: MISSION_COUNT -> the vehicle asks for each item with MISSION_REQUEST_INT (repeated
-after ``ITEM_TIMEOUT_S`` up to ``MAX_RETRIES`` times) -> MISSION_ITEM_INT (or the float
-MISSION_ITEM) -> MISSION_ACK.  The new mission replaces the stored one only when every
-item has arrived and is valid; a failed or abandoned upload leaves the old one intact.
-Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> the client's MISSION_REQUEST(_INT)
--> MISSION_ITEM_INT (MISSION_ITEM for the float request) -> the client's MISSION_ACK.
-Only plan missions (MAV_MISSION_TYPE_MISSION) are stored; fence and rally are refused.
+The protocol only.  A complete upload whose every field passed ``ground.item_check`` goes to
+the autopilot (``upload_mission`` / ``upload_fence`` / ``upload_rally``), which checks the list
+as a whole and swaps it in atomically (also while AUTO flies the old one) or refuses it and
+keeps the old one.  The MISSION_ACK carries its verdict: MAV_MISSION_ACCEPTED, or
+MAV_MISSION_INVALID with the autopilot's reason as STATUSTEXT.  Downloads serve the
+autopilot's stored lists (``mission_items`` / ``fence_items`` / ``rally_items``) unchanged.
+
+- Upload, per mission_type, one uploader at a time (another peer is DENIED): MISSION_COUNT ->
+  MISSION_REQUEST_INT for each item, repeated after ``ITEM_TIMEOUT_S`` up to ``MAX_RETRIES``
+  times -> MISSION_ITEM_INT (or the float MISSION_ITEM) -> MISSION_ACK.  A count above
+  ``MAX_ITEMS`` is NO_SPACE; an invalid field ends the upload with its MAV_MISSION_RESULT
+  (INVALID_PARAM5_X for a NaN latitude ...); a timeout ends it with OPERATION_CANCELLED.  In
+  every failed case the autopilot is not called and the old list stays.  A repeat of the last
+  item after the ACK (the ACK was lost) is answered with the same ACK.  COUNT 0 clears.
+- Download: MISSION_REQUEST_LIST -> MISSION_COUNT -> MISSION_REQUEST_INT (MISSION_REQUEST for
+  the float items) -> MISSION_ITEM_INT (MISSION_ITEM) -> the client's MISSION_ACK.  DENIED for
+  a type being uploaded, INVALID_SEQUENCE for a seq beyond the list.
+- MISSION_CLEAR_ALL: one type, or all three (MAV_MISSION_TYPE_ALL); DENIED with the reason
+  when the autopilot refuses, or while another peer uploads.
+- MISSION_SET_CURRENT: ``set_mission_current(seq)``; answered at once with MISSION_CURRENT
+  (the new seq, or the unchanged one and the reason as STATUSTEXT).
+- Guided waypoint: a NAV_WAYPOINT MISSION_ITEM(_INT) with current = 2 outside an upload
+  (ArduPilot's convention, MAVProxy's ``guided LAT LON ALT``) is ``go_to(lat, lon)``,
+  answered with MISSION_ACK ACCEPTED or ERROR.
 """
 from __future__ import annotations
 
-import math
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
+from autopilot.navigation import items as nav
 from autopilot.navigation.items import MissionItem
 
+from . import item_check, telemetry
 from .dialect import mavlink2 as mav
 
 ITEM_TIMEOUT_S = 1.5
 MAX_RETRIES = 5
 MAX_ITEMS = 500
-GLOBAL_FRAMES = frozenset({
-    mav.MAV_FRAME_GLOBAL, mav.MAV_FRAME_GLOBAL_INT, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT,
-    mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, mav.MAV_FRAME_GLOBAL_TERRAIN_ALT,
-    mav.MAV_FRAME_GLOBAL_TERRAIN_ALT_INT})
+GUIDED_WAYPOINT = 2                      # MISSION_ITEM.current of ArduPilot's guided target
+MISSION_TYPES = (nav.MISSION_TYPE_MISSION, nav.MISSION_TYPE_FENCE, nav.MISSION_TYPE_RALLY)
+MISSION_TYPE_ALL = mav.MAV_MISSION_TYPE_ALL
+TYPE_NAMES = item_check.TYPE_NAMES
+ITEM_KINDS = frozenset({"MISSION_ITEM_INT", "MISSION_ITEM"})
+REQUEST_KINDS = frozenset({"MISSION_REQUEST_INT", "MISSION_REQUEST"})
+WARNING, INFO = mav.MAV_SEVERITY_WARNING, mav.MAV_SEVERITY_INFO
 
 
-def item_from_message(msg) -> MissionItem:
-    """MissionItem from MISSION_ITEM_INT, or from the float MISSION_ITEM (x, y scaled)."""
+def result_name(result: int) -> str:
+    return mav.enums["MAV_MISSION_RESULT"][result].name.removeprefix("MAV_MISSION_")
+
+
+def item_from_message(msg, guided: bool = False
+                      ) -> tuple[MissionItem | None, item_check.FieldError | None]:
+    """MissionItem of MISSION_ITEM_INT, or of the float MISSION_ITEM (x, y scaled by frame),
+    and the first invalid field (``ground.item_check``; ``guided``: current = 2 allowed)."""
     x, y = msg.x, msg.y
-    if msg.get_type() == "MISSION_ITEM" and msg.frame in GLOBAL_FRAMES:
-        x, y = int(round(x * 1e7)), int(round(y * 1e7))
-    elif msg.get_type() == "MISSION_ITEM":
-        x, y = int(round(x * 1e4)), int(round(y * 1e4))   # local frames: metres * 1e4
-    return MissionItem(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
-                       msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z)
-
-
-def check_item(item: MissionItem) -> int:
-    """MAV_MISSION_RESULT for one item: ACCEPTED or the first invalid field."""
-    if item.command not in mav.enums["MAV_CMD"]:
-        return mav.MAV_MISSION_UNSUPPORTED
-    if item.frame not in mav.enums["MAV_FRAME"]:
-        return mav.MAV_MISSION_UNSUPPORTED_FRAME
-    if item.frame in GLOBAL_FRAMES and item.command != mav.MAV_CMD_DO_CHANGE_SPEED:
-        if not -900_000_000 <= item.x <= 900_000_000:
-            return mav.MAV_MISSION_INVALID_PARAM5_X
-        if not -1_800_000_000 <= item.y <= 1_800_000_000:
-            return mav.MAV_MISSION_INVALID_PARAM6_Y
-    if not math.isfinite(item.z):
-        return mav.MAV_MISSION_INVALID_PARAM7
-    return mav.MAV_MISSION_ACCEPTED
+    if msg.get_type() == "MISSION_ITEM":
+        error = item_check.check_frame(msg.frame)
+        if error is not None:
+            return None, error
+        x = item_check.coordinate_int(msg.frame, msg.x)
+        y = item_check.coordinate_int(msg.frame, msg.y)
+        if x is None:
+            return None, item_check.FieldError(mav.MAV_MISSION_INVALID_PARAM5_X, "x",
+                                               f"x {msg.x!r} is not a finite coordinate")
+        if y is None:
+            return None, item_check.FieldError(mav.MAV_MISSION_INVALID_PARAM6_Y, "y",
+                                               f"y {msg.y!r} is not a finite coordinate")
+    item = MissionItem(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
+                       msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z,
+                       msg.mission_type)
+    return item, item_check.check_item(dataclasses.replace(item, current=0) if guided else item)
 
 
 def item_int_message(item: MissionItem, target: tuple[int, int]):
     return mav.MAVLink_mission_item_int_message(
         target[0], target[1], item.seq, item.frame, item.command, item.current,
         item.autocontinue, item.param1, item.param2, item.param3, item.param4,
-        item.x, item.y, item.z, mav.MAV_MISSION_TYPE_MISSION)
+        item.x, item.y, item.z, item.mission_type)
 
 
 def item_float_message(item: MissionItem, target: tuple[int, int]):
-    scale = 1e-7 if item.frame in GLOBAL_FRAMES else 1e-4
     return mav.MAVLink_mission_item_message(
         target[0], target[1], item.seq, item.frame, item.command, item.current,
         item.autocontinue, item.param1, item.param2, item.param3, item.param4,
-        item.x * scale, item.y * scale, item.z, mav.MAV_MISSION_TYPE_MISSION)
+        item_check.coordinate_float(item.frame, item.x),
+        item_check.coordinate_float(item.frame, item.y), item.z, item.mission_type)
 
 
 @dataclass(slots=True)
 class _Upload:
     channel: object
     peer: tuple[int, int]       # (system, component) of the uploader
+    mission_type: int
     count: int
     items: list
     requested_at_s: float
     retries: int = 0
 
 
-class MissionServer:
-    """Stores one mission; ``send(channel, msg)`` and ``notify(text, severity)`` reply."""
+@dataclass(frozen=True, slots=True)
+class _Finished:
+    """The end of the last upload of a type, to answer a repeated last item."""
 
-    def __init__(self, send: Callable[[object, object], None],
+    peer: tuple[int, int]
+    count: int
+    result: int
+
+
+class MissionServer:
+    """The mission protocol over ``autopilot``; ``send(channel, msg)`` and
+    ``notify(text, severity)`` (STATUSTEXT) reply."""
+
+    def __init__(self, autopilot, send: Callable[[object, object], None],
                  notify: Callable[[str, int], None]):
-        self.items: tuple[MissionItem, ...] = ()
+        self.autopilot = autopilot
         self._send = send
         self._notify = notify
-        self._upload: _Upload | None = None
+        self._uploads: dict[int, _Upload] = {}
+        self._finished: dict[int, _Finished] = {}
 
+    # ------------------------------------------------------------------ the autopilot's lists
+    def _store(self, mission_type: int, items: tuple[MissionItem, ...]) -> tuple[bool, str]:
+        ap = self.autopilot
+        if mission_type == nav.MISSION_TYPE_FENCE:
+            return ap.upload_fence(items)
+        if mission_type == nav.MISSION_TYPE_RALLY:
+            return ap.upload_rally(items)
+        return ap.upload_mission(items)
+
+    def stored(self, mission_type: int) -> tuple[MissionItem, ...]:
+        ap = self.autopilot
+        if mission_type == nav.MISSION_TYPE_FENCE:
+            return tuple(ap.fence_items)
+        if mission_type == nav.MISSION_TYPE_RALLY:
+            return tuple(ap.rally_items)
+        return tuple(ap.mission_items)
+
+    @property
+    def uploading(self) -> bool:
+        return bool(self._uploads)
+
+    # ------------------------------------------------------------------ dispatch
     def handle(self, channel, msg, now_s: float) -> None:
-        """Dispatch one mission-protocol message addressed to this vehicle."""
+        """One mission-protocol message addressed to this vehicle."""
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
         kind = msg.get_type()
-        if getattr(msg, "mission_type", 0) != mav.MAV_MISSION_TYPE_MISSION:
-            self._ack(channel, peer, mav.MAV_MISSION_UNSUPPORTED, msg.mission_type)
+        if kind == "MISSION_SET_CURRENT":
+            self._set_current(channel, msg.seq)
+            return
+        if kind == "MISSION_ACK":
+            return                  # a client's ACK ends a download: nothing to do here
+        mission_type = msg.mission_type
+        if mission_type not in MISSION_TYPES and not (
+                kind == "MISSION_CLEAR_ALL" and mission_type == MISSION_TYPE_ALL):
+            self._notify(f"{kind}: mission type {mission_type} not supported", WARNING)
+            self._ack(channel, peer, mav.MAV_MISSION_UNSUPPORTED, mission_type)
         elif kind == "MISSION_COUNT":
-            self._start_upload(channel, peer, msg.count, now_s)
-        elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+            self._start_upload(channel, peer, mission_type, msg.count, now_s)
+        elif kind in ITEM_KINDS:
             self._receive_item(channel, peer, msg, now_s)
         elif kind == "MISSION_REQUEST_LIST":
+            if self._refuse_while_uploading(channel, peer, mission_type):
+                return
             self._send(channel, mav.MAVLink_mission_count_message(
-                peer[0], peer[1], len(self.items), mav.MAV_MISSION_TYPE_MISSION))
-        elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-            self._serve_item(channel, peer, msg.seq, float_item=kind == "MISSION_REQUEST")
+                peer[0], peer[1], len(self.stored(mission_type)), mission_type))
+        elif kind in REQUEST_KINDS:
+            self._serve_item(channel, peer, mission_type, msg.seq, kind == "MISSION_REQUEST")
         elif kind == "MISSION_CLEAR_ALL":
-            self.items = ()
-            self._upload = None
-            self._ack(channel, peer, mav.MAV_MISSION_ACCEPTED)
-        # a client's MISSION_ACK ends a download: nothing to do on the vehicle side
+            self._clear(channel, peer, mission_type)
 
-    def _start_upload(self, channel, peer, count: int, now_s: float) -> None:
-        if self._upload is not None and self._upload.peer != peer:
-            self._notify("mission upload refused: another upload is in progress",
-                         mav.MAV_SEVERITY_WARNING)
-            self._ack(channel, peer, mav.MAV_MISSION_DENIED)
+    # ------------------------------------------------------------------ upload
+    def _start_upload(self, channel, peer, mission_type: int, count: int, now_s: float) -> None:
+        name = TYPE_NAMES[mission_type]
+        up = self._uploads.get(mission_type)
+        if up is not None and up.peer != peer:
+            self._notify(f"{name} upload refused: another upload is in progress", WARNING)
+            self._ack(channel, peer, mav.MAV_MISSION_DENIED, mission_type)
             return
+        self._uploads.pop(mission_type, None)            # the same uploader may restart
+        self._finished.pop(mission_type, None)
         if count > MAX_ITEMS:
-            self._notify(f"mission upload refused: {count} items > {MAX_ITEMS}",
-                         mav.MAV_SEVERITY_WARNING)
-            self._ack(channel, peer, mav.MAV_MISSION_NO_SPACE)
+            self._notify(f"{name} upload refused: {count} items > {MAX_ITEMS}", WARNING)
+            self._ack(channel, peer, mav.MAV_MISSION_NO_SPACE, mission_type)
             return
         if count == 0:
-            self.items = ()
-            self._upload = None
-            self._ack(channel, peer, mav.MAV_MISSION_ACCEPTED)
+            self._complete(channel, peer, mission_type, ())
             return
-        self._upload = _Upload(channel, peer, count, [], now_s)
-        self._request_next()
+        up = _Upload(channel, peer, mission_type, count, [], now_s)
+        self._uploads[mission_type] = up
+        self._request_next(up)
 
-    def _request_next(self) -> None:
-        up = self._upload
+    def _request_next(self, up: _Upload) -> None:
         self._send(up.channel, mav.MAVLink_mission_request_int_message(
-            up.peer[0], up.peer[1], len(up.items), mav.MAV_MISSION_TYPE_MISSION))
+            up.peer[0], up.peer[1], len(up.items), up.mission_type))
 
     def _receive_item(self, channel, peer, msg, now_s: float) -> None:
-        up = self._upload
+        mission_type = msg.mission_type
+        up = self._uploads.get(mission_type)
         if up is None or up.peer != peer:
-            return                                   # stray item: no upload from this peer
+            if msg.current == GUIDED_WAYPOINT and mission_type == nav.MISSION_TYPE_MISSION:
+                self._guided_waypoint(channel, peer, msg)
+                return
+            done = self._finished.get(mission_type)
+            if done is not None and done.peer == peer and msg.seq == done.count - 1:
+                self._ack(channel, peer, done.result, mission_type)   # our ACK was lost
+            return                                       # stray item: no upload from this peer
         if msg.seq != len(up.items):
-            self._request_next()                     # out of order: ask again for ours
+            self._request_next(up)                       # out of order: ask again for ours
             return
-        item = item_from_message(msg)
-        result = check_item(item)
-        if result != mav.MAV_MISSION_ACCEPTED:
-            self._notify(f"mission upload failed: item {item.seq} invalid "
-                         f"({mav.enums['MAV_MISSION_RESULT'][result].name}); old mission kept",
-                         mav.MAV_SEVERITY_WARNING)
-            self._upload = None
-            self._ack(channel, peer, result)
+        item, error = item_from_message(msg)
+        if error is not None:
+            self._uploads.pop(mission_type)
+            self._notify(f"{TYPE_NAMES[mission_type]} upload refused: item {msg.seq}: "
+                         f"{error.reason}; old {TYPE_NAMES[mission_type]} kept", WARNING)
+            self._finish(channel, peer, mission_type, up.count, error.result)
             return
         up.items.append(item)
         up.requested_at_s, up.retries = now_s, 0
         if len(up.items) < up.count:
-            self._request_next()
+            self._request_next(up)
             return
-        self.items = tuple(up.items)
-        self._upload = None
-        self._ack(channel, peer, mav.MAV_MISSION_ACCEPTED)
-        self._notify(f"mission stored: {len(self.items)} items", mav.MAV_SEVERITY_INFO)
+        self._uploads.pop(mission_type)
+        self._complete(channel, peer, mission_type, tuple(up.items))
 
-    def _serve_item(self, channel, peer, seq: int, float_item: bool) -> None:
-        if not 0 <= seq < len(self.items):
-            self._ack(channel, peer, mav.MAV_MISSION_INVALID_SEQUENCE)
+    def _complete(self, channel, peer, mission_type: int, items: tuple[MissionItem, ...]) -> None:
+        """Hand a whole list to the autopilot and acknowledge its verdict."""
+        name = TYPE_NAMES[mission_type]
+        accepted, reason = self._store(mission_type, items)
+        if accepted:
+            self._notify(f"{name} stored: {len(items)} items" if items else f"{name} cleared",
+                         INFO)
+            result = mav.MAV_MISSION_ACCEPTED
+        else:
+            self._notify(f"{name} upload refused: {reason}; old {name} kept", WARNING)
+            result = mav.MAV_MISSION_INVALID
+        self._finish(channel, peer, mission_type, len(items), result)
+
+    def _finish(self, channel, peer, mission_type: int, count: int, result: int) -> None:
+        self._finished[mission_type] = _Finished(peer, count, result)
+        self._ack(channel, peer, result, mission_type)
+
+    def check_timeouts(self, now_s: float) -> None:
+        """Repeat the pending item requests; give up after MAX_RETRIES (old list kept)."""
+        for mission_type, up in list(self._uploads.items()):
+            if now_s - up.requested_at_s < ITEM_TIMEOUT_S:
+                continue
+            if up.retries >= MAX_RETRIES:
+                del self._uploads[mission_type]
+                name = TYPE_NAMES[mission_type]
+                self._notify(f"{name} upload timed out at item {len(up.items)}; old {name} "
+                             "kept", WARNING)
+                self._finish(up.channel, up.peer, mission_type, up.count,
+                             mav.MAV_MISSION_OPERATION_CANCELLED)
+                continue
+            up.retries += 1
+            up.requested_at_s = now_s
+            self._request_next(up)
+
+    # ------------------------------------------------------------------ download, clear
+    def _refuse_while_uploading(self, channel, peer, mission_type: int) -> bool:
+        if mission_type in self._uploads:
+            self._notify(f"{TYPE_NAMES[mission_type]} download refused: upload in progress",
+                         WARNING)
+            self._ack(channel, peer, mav.MAV_MISSION_DENIED, mission_type)
+            return True
+        return False
+
+    def _serve_item(self, channel, peer, mission_type: int, seq: int, float_item: bool) -> None:
+        if self._refuse_while_uploading(channel, peer, mission_type):
+            return
+        items = self.stored(mission_type)
+        if not 0 <= seq < len(items):
+            self._ack(channel, peer, mav.MAV_MISSION_INVALID_SEQUENCE, mission_type)
             return
         build = item_float_message if float_item else item_int_message
-        self._send(channel, build(self.items[seq], peer))
+        self._send(channel, build(items[seq], peer))
 
-    def _ack(self, channel, peer, result: int, mission_type: int = 0) -> None:
+    def _clear(self, channel, peer, mission_type: int) -> None:
+        types = MISSION_TYPES if mission_type == MISSION_TYPE_ALL else (mission_type,)
+        for t in types:
+            up = self._uploads.get(t)
+            if up is not None and up.peer != peer:
+                self._notify(f"{TYPE_NAMES[t]} clear refused: another upload is in progress",
+                             WARNING)
+                self._ack(channel, peer, mav.MAV_MISSION_DENIED, mission_type)
+                return
+        for t in types:
+            self._uploads.pop(t, None)
+            self._finished.pop(t, None)
+            accepted, reason = self._store(t, ())
+            if not accepted:
+                self._notify(f"{TYPE_NAMES[t]} clear refused: {reason}", WARNING)
+                self._ack(channel, peer, mav.MAV_MISSION_DENIED, mission_type)
+                return
+        self._notify(f"{' and '.join(TYPE_NAMES[t] for t in types)} cleared", INFO)
+        self._ack(channel, peer, mav.MAV_MISSION_ACCEPTED, mission_type)
+
+    # ------------------------------------------------------------------ current item, guided
+    def _set_current(self, channel, seq: int) -> None:
+        accepted, reason = self.autopilot.set_mission_current(seq)
+        if not accepted:
+            self._notify(f"MISSION_SET_CURRENT {seq} refused: {reason}", WARNING)
+        self._send(channel, telemetry.mission_current_message(
+            self.autopilot.status, seq if accepted else None))
+
+    def _guided_waypoint(self, channel, peer, msg) -> None:
+        item, error = item_from_message(msg, guided=True)
+        if error is None and item.command != nav.NAV_WAYPOINT:
+            error = item_check.FieldError(mav.MAV_MISSION_UNSUPPORTED, "command",
+                                          "a guided target is a NAV_WAYPOINT")
+        if error is None:
+            accepted, reason = self.autopilot.go_to(item.lat_deg, item.lon_deg)
+        else:
+            accepted, reason = False, error.reason
+        if not accepted:
+            self._notify(f"guided waypoint refused: {reason}", WARNING)
+        self._ack(channel, peer, mav.MAV_MISSION_ACCEPTED if accepted else mav.MAV_MISSION_ERROR,
+                  nav.MISSION_TYPE_MISSION)
+
+    def _ack(self, channel, peer, result: int, mission_type: int) -> None:
         self._send(channel, mav.MAVLink_mission_ack_message(peer[0], peer[1], result,
                                                             mission_type))
 
-    def check_timeouts(self, now_s: float) -> None:
-        """Repeat the pending item request; give up after MAX_RETRIES (old mission kept)."""
-        up = self._upload
-        if up is None or now_s - up.requested_at_s < ITEM_TIMEOUT_S:
-            return
-        if up.retries >= MAX_RETRIES:
-            self._upload = None
-            self._notify(f"mission upload timed out at item {len(up.items)}; old mission kept",
-                         mav.MAV_SEVERITY_WARNING)
-            self._ack(up.channel, up.peer, mav.MAV_MISSION_OPERATION_CANCELLED)
-            return
-        up.retries += 1
-        up.requested_at_s = now_s
-        self._request_next()

@@ -303,12 +303,18 @@ def read_plan_json(text: str, name: str = "<plan>") -> MissionPlan:
     return MissionPlan(mission, fence, rally)
 
 
-def _simple_items(entries: list, where: str):
-    """(where, SimpleItem dict) of every item, complex items expanded."""
+def _objects(entries: list, where: str):
+    """(where, entry) of each JSON object of a list."""
     for index, entry in enumerate(entries):
-        at = f"{where}.items[{index}]"
+        at = f"{where}[{index}]"
         if not isinstance(entry, dict):
             raise MissionFileError(f"{at}: {entry!r} is not an object")
+        yield at, entry
+
+
+def _simple_items(entries: list, where: str):
+    """(where, SimpleItem dict) of every item, complex items expanded."""
+    for at, entry in _objects(entries, f"{where}.items"):
         kind = entry.get("type")
         if kind == "SimpleItem":
             yield at, entry
@@ -386,10 +392,7 @@ def _plan_fence(section: dict, where: str) -> tuple[MissionItem, ...]:
         lat, lon = _lat_lon(ret, f"{where}.breachReturn")
         items.append(_position_item(0, FRAME_GLOBAL, FENCE_RETURN_POINT, lat, lon,
                                     f"{where}.breachReturn", kind))
-    for index, polygon in enumerate(polygons):
-        at = f"{where}.polygons[{index}]"
-        if not isinstance(polygon, dict):
-            raise MissionFileError(f"{at}: {polygon!r} is not an object")
+    for at, polygon in _objects(polygons, f"{where}.polygons"):
         inclusion = _get(polygon, "inclusion", bool, at, True)
         vertices = _get(polygon, "polygon", list, at)
         if len(vertices) < 3:
@@ -398,10 +401,7 @@ def _plan_fence(section: dict, where: str) -> tuple[MissionItem, ...]:
             lat, lon = _lat_lon(point, f"{at}.polygon[{v}]", (2,))
             items.append(_position_item(len(items), FRAME_GLOBAL, POLYGON_COMMANDS[inclusion],
                                         lat, lon, f"{at}.polygon[{v}]", kind, len(vertices)))
-    for index, circle in enumerate(circles):
-        at = f"{where}.circles[{index}]"
-        if not isinstance(circle, dict):
-            raise MissionFileError(f"{at}: {circle!r} is not an object")
+    for at, circle in _objects(circles, f"{where}.circles"):
         inclusion = _get(circle, "inclusion", bool, at, True)
         geometry = _get(circle, "circle", dict, at)
         lat, lon = _lat_lon(geometry.get("center"), f"{at}.circle.center", (2,))

@@ -5,9 +5,15 @@ HEARTBEAT.custom_mode carries ``autopilot.status.Mode`` unchanged: with
 and MAVSDK decode it with ArduPilot Rover's table (MANUAL 0, HOLD 4, AUTO 10, GUIDED 15).
 TEST (20) has no Rover name; ground stations show it as a number.
 
-Standard modes (MAVLink ``MAV_STANDARD_MODE``): AUTO, the course hold of speed and
-heading, is CRUISE ("maintain heading and speed"); the other modes have no standard
-equivalent and are NON_STANDARD.
+Standard modes (MAVLink ``MAV_STANDARD_MODE``, as QGroundControl and MAVSDK map them for
+ArduPilot): AUTO flies the mission (MISSION), RTL goes home (value 5: SAFE_RECOVERY in the
+dialect installed here, RETURN_HOME in newer MAVLink; QGC reads both as "Return"), LOITER
+keeps a position (POSITION_HOLD).  HOLD only idles the jets (the boat drifts, it holds no
+position), so it is NON_STANDARD, like MANUAL, GUIDED and TEST.
+
+HEARTBEAT.base_mode: the custom-mode flag, the armed flag, MANUAL_INPUT in MANUAL, and
+GUIDED | STABILIZE in the modes that steer on the estimate (AUTO, RTL, LOITER, GUIDED), with
+AUTO in those that follow a plan of their own (AUTO, RTL).
 """
 from __future__ import annotations
 
@@ -15,12 +21,22 @@ from autopilot.status import Mode
 
 from .dialect import mavlink2
 
-STANDARD_MODE = {Mode.AUTO: mavlink2.MAV_STANDARD_MODE_CRUISE}
+STANDARD_MODE = {Mode.AUTO: mavlink2.MAV_STANDARD_MODE_MISSION,
+                 Mode.RTL: mavlink2.MAV_STANDARD_MODE_SAFE_RECOVERY,
+                 Mode.LOITER: mavlink2.MAV_STANDARD_MODE_POSITION_HOLD}
+NAVIGATING = frozenset({Mode.AUTO, Mode.RTL, Mode.LOITER, Mode.GUIDED})   # steer on the estimate
+PLANNED = frozenset({Mode.AUTO, Mode.RTL})                                # targets of their own
+ADVANCED = frozenset({Mode.TEST})                                         # AVAILABLE_MODES flag
 MODE_BY_STANDARD = {number: mode for mode, number in STANDARD_MODE.items()}
 
 
 def standard_mode(mode: Mode) -> int:
     return STANDARD_MODE.get(mode, mavlink2.MAV_STANDARD_MODE_NON_STANDARD)
+
+
+def mode_properties(mode: Mode) -> int:
+    """AVAILABLE_MODES.properties."""
+    return mavlink2.MAV_MODE_PROPERTY_ADVANCED if mode in ADVANCED else 0
 
 
 def mode_from_name(name: str) -> Mode:
@@ -49,8 +65,8 @@ def base_mode_flags(mode: Mode, armed: bool) -> int:
         flags |= mavlink2.MAV_MODE_FLAG_SAFETY_ARMED
     if mode == Mode.MANUAL:
         flags |= mavlink2.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-    if mode in (Mode.AUTO, Mode.GUIDED):
+    if mode in NAVIGATING:
         flags |= mavlink2.MAV_MODE_FLAG_GUIDED_ENABLED | mavlink2.MAV_MODE_FLAG_STABILIZE_ENABLED
-    if mode == Mode.AUTO:
+    if mode in PLANNED:
         flags |= mavlink2.MAV_MODE_FLAG_AUTO_ENABLED
     return flags

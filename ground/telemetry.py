@@ -4,7 +4,11 @@ Every builder takes the status and a ``TelemetryContext`` and returns the messag
 send (none when the data does not exist yet, e.g. no position before the EKF starts).
 Positions and velocities come from the navigation solution (``status.estimate``);
 GPS_RAW_INT reports that solution with the fix state from the GPS health flag, since the
-raw fix is not part of ``VehicleStatus``.
+raw fix is not part of ``VehicleStatus``.  Navigation: MISSION_CURRENT from ``status.nav``,
+NAV_CONTROLLER_OUTPUT in the modes that steer on the estimate, FENCE_STATUS and the SYS_STATUS
+geofence bits from ``status.fence`` (health set unless breached, so a ground station without a
+fence sees no "breach").  MISSION_ITEM_REACHED and prompt HOME_POSITION / MISSION_CURRENT on a
+change are sent by the link (``ground.link``), not on a rate.
 """
 from __future__ import annotations
 
@@ -12,13 +16,14 @@ import math
 from dataclasses import dataclass
 from typing import Callable
 
-from autopilot.status import Mode, VehicleStatus
+from autopilot.status import MISSION_STATE_UNKNOWN, Mode, VehicleStatus
 from hal.geodesy import wrap_pi
 
 from . import modes
 from .dialect import mavlink2 as mav
 
 UINT16_MAX = 65535
+UINT32_MAX = 2 ** 32 - 1
 INT16_MAX = 32767
 EKF_POS_SIGMA_REF_M = 5.0            # EKF_STATUS_REPORT "variance" = sigma / reference:
 EKF_PSI_SIGMA_REF_RAD = math.radians(10.0)  # < 0.5 good, > 1 bad, as ArduPilot's ratios
@@ -35,6 +40,7 @@ SENSOR_BITS = {                      # SYS_STATUS bit -> SensorHealth field
     mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS: "motors",
 }
 SENSORS_PRESENT = sum(SENSOR_BITS) | mav.MAV_SYS_STATUS_AHRS
+GEOFENCE = mav.MAV_SYS_STATUS_GEOFENCE
 
 
 @dataclass(frozen=True, slots=True)
@@ -86,10 +92,22 @@ def sensor_health_bits(status: VehicleStatus) -> int:
     return bits
 
 
+def geofence_bits(status: VehicleStatus) -> tuple[int, int, int]:
+    """SYS_STATUS (present, enabled, health) geofence bits, as ArduPilot sets them."""
+    fence = status.fence
+    if fence is None:
+        return 0, 0, GEOFENCE
+    present = GEOFENCE if fence.present else 0
+    return present, present if fence.enabled else 0, 0 if fence.breached else GEOFENCE
+
+
 def sys_status(status: VehicleStatus, ctx: TelemetryContext):
     millivolts = UINT16_MAX if status.battery_v is None else battery_mv(status.battery_v)
+    present, enabled, health = geofence_bits(status)
     return [mav.MAVLink_sys_status_message(
-        SENSORS_PRESENT, SENSORS_PRESENT, sensor_health_bits(status), 0, millivolts, -1, -1, min(ctx.drop_rate_comm, 10000), min(ctx.errors_comm, UINT16_MAX), 0, 0, 0, 0)]
+        SENSORS_PRESENT | present, SENSORS_PRESENT | enabled,
+        sensor_health_bits(status) | health, 0, millivolts, -1, -1,
+        min(ctx.drop_rate_comm, 10000), min(ctx.errors_comm, UINT16_MAX), 0, 0, 0, 0)]
 
 
 def global_position_int(status: VehicleStatus, ctx: TelemetryContext):
@@ -157,6 +175,68 @@ def home_position(status: VehicleStatus, ctx: TelemetryContext):
         [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(ctx.unix_time_s * 1e6))]
 
 
+def mission_current_message(status: VehicleStatus, seq: int | None = None):
+    """MISSION_CURRENT of ``status.nav`` (``seq``: a new current item not yet in the status).
+
+    ``total`` as the message defines it: the items without home (item 0), so that the last
+    item's seq equals it; UINT16_MAX when there is no mission.
+    """
+    nav = status.nav
+    if nav is None:
+        return mav.MAVLink_mission_current_message(0 if seq is None else seq, 0,
+                                                   MISSION_STATE_UNKNOWN, 0)
+    total = min(nav.mission_total - 1, UINT16_MAX - 1) if nav.mission_total > 0 else UINT16_MAX
+    return mav.MAVLink_mission_current_message(
+        nav.mission_seq if seq is None else seq, total, nav.mission_state, nav.mission_mode)
+
+
+def mission_current(status: VehicleStatus, ctx: TelemetryContext):
+    return [] if status.nav is None else [mission_current_message(status)]
+
+
+def _finite_or(value: float, default: float) -> float:
+    return value if math.isfinite(value) else default
+
+
+def bearing_deg(angle_rad: float) -> int:
+    """NAV_CONTROLLER_OUTPUT's int16 bearings: degrees in -180..180, as ArduPilot sends them."""
+    return int(round(math.degrees(wrap_pi(angle_rad))))
+
+
+def nav_controller_output(status: VehicleStatus, ctx: TelemetryContext):
+    """Path following of AUTO / RTL / LOITER / GUIDED: nav_bearing the desired heading,
+    target_bearing and wp_dist to the target point, xtrack_error the signed cross-track
+    error (m, + to starboard of the leg), aspd_error the speed error u_d - u (m/s).  Without
+    a target (GUIDED on speed/heading setpoints) the distances are 0 and the bearings the
+    heading setpoint."""
+    nav = status.nav
+    if nav is None or status.mode not in modes.NAVIGATING:
+        return []
+    nav_bearing = _finite_or(nav.nav_bearing_rad, status.psi_d_rad)
+    target_bearing = _finite_or(nav.target_bearing_rad, nav_bearing)
+    wp_dist = _finite_or(nav.wp_dist_m, 0.0)
+    est = status.estimate
+    speed_error = status.u_d_m_s - est.u_m_s if est is not None else 0.0
+    return [mav.MAVLink_nav_controller_output_message(
+        0.0, 0.0, bearing_deg(nav_bearing), bearing_deg(target_bearing),
+        min(int(round(wp_dist)), UINT16_MAX), 0.0, _finite_or(speed_error, 0.0),
+        _finite_or(nav.xtrack_m, 0.0))]
+
+
+def fence_status(status: VehicleStatus, ctx: TelemetryContext):
+    """FENCE_STATUS while a fence is stored or enabled; breach_time in ms since boot."""
+    fence = status.fence
+    if fence is None or not (fence.present or fence.enabled):
+        return []
+    breach_ms = 0
+    if math.isfinite(fence.breach_t_s):
+        since_s = ctx.time_boot_ms * 1e-3 - (status.t_s - fence.breach_t_s)
+        breach_ms = max(0, min(int(since_s * 1000.0), UINT32_MAX))
+    return [mav.MAVLink_fence_status_message(
+        int(fence.breached), min(fence.breach_count, UINT16_MAX), fence.breach_type, breach_ms,
+        mav.FENCE_MITIGATE_UNKNOWN)]
+
+
 def system_time(status: VehicleStatus, ctx: TelemetryContext):
     return [mav.MAVLink_system_time_message(int(ctx.unix_time_s * 1e6), ctx.time_boot_ms)]
 
@@ -206,8 +286,8 @@ def available_modes(status: VehicleStatus, ctx: TelemetryContext, index: int = 0
     all_modes = list(Mode)
     chosen = range(1, len(all_modes) + 1) if index == 0 else [index]
     return [mav.MAVLink_available_modes_message(
-        len(all_modes), i, modes.standard_mode(all_modes[i - 1]), int(all_modes[i - 1]), 0,
-        all_modes[i - 1].name.encode("ascii"))
+        len(all_modes), i, modes.standard_mode(all_modes[i - 1]), int(all_modes[i - 1]),
+        modes.mode_properties(all_modes[i - 1]), all_modes[i - 1].name.encode("ascii"))
         for i in chosen if 1 <= i <= len(all_modes)]
 
 
@@ -228,6 +308,9 @@ BUILDERS: dict[int, Builder] = {
     mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: named_value_float,
     mav.MAVLINK_MSG_ID_CURRENT_MODE: current_mode,
     mav.MAVLINK_MSG_ID_AVAILABLE_MODES: available_modes,
+    mav.MAVLINK_MSG_ID_MISSION_CURRENT: mission_current,
+    mav.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT: nav_controller_output,
+    mav.MAVLINK_MSG_ID_FENCE_STATUS: fence_status,
 }
 
 DEFAULT_RATE_HZ: dict[int, float] = {       # what a link streams before anyone asks
@@ -244,12 +327,16 @@ DEFAULT_RATE_HZ: dict[int, float] = {       # what a link streams before anyone 
     mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT: 1.0,
     mav.MAVLINK_MSG_ID_BATTERY_STATUS: 0.5,
     mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT: 1.0,
+    mav.MAVLINK_MSG_ID_MISSION_CURRENT: 1.0,
+    mav.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT: 2.0,
+    mav.MAVLINK_MSG_ID_FENCE_STATUS: 1.0,
 }
 
 DATA_STREAMS: dict[int, tuple[int, ...]] = {   # legacy REQUEST_DATA_STREAM groups
     mav.MAV_DATA_STREAM_EXTENDED_STATUS: (
         mav.MAVLINK_MSG_ID_SYS_STATUS, mav.MAVLINK_MSG_ID_GPS_RAW_INT,
-        mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT),
+        mav.MAVLINK_MSG_ID_EKF_STATUS_REPORT, mav.MAVLINK_MSG_ID_MISSION_CURRENT,
+        mav.MAVLINK_MSG_ID_NAV_CONTROLLER_OUTPUT, mav.MAVLINK_MSG_ID_FENCE_STATUS),
     mav.MAV_DATA_STREAM_RC_CHANNELS: (
         mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mav.MAVLINK_MSG_ID_RC_CHANNELS),
     mav.MAV_DATA_STREAM_RAW_CONTROLLER: (mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT,),
