@@ -11,9 +11,24 @@ Commands (``--cmd "mode AUTO; speed 1.0; heading 150"`` runs them and exits; wit
                                  failsafes, link quality)
     watch [S]                    status lines every second for S seconds (default 10)
     arm [force] | disarm [force]
-    mode MANUAL|HOLD|AUTO|GUIDED|TEST
+    mode MANUAL|HOLD|LOITER|AUTO|RTL|GUIDED|TEST
     speed M_S                    speed setpoint (DO_CHANGE_SPEED)
     heading DEG                  heading setpoint, true (CONDITION_YAW, absolute)
+    mission load FILE            upload the mission of FILE (QGC WPL 110 .waypoints or a
+                                 QGroundControl .plan); waits for the vehicle's verdict
+    mission start [N]            fly the mission (MISSION_START; from item N)
+    mission status               current item, total, state, last item reached
+    mission current N            continue the mission at item N (DO_SET_MISSION_CURRENT)
+    mission download [FILE]      print the vehicle's mission, or save it (.plan or WPL)
+    mission clear
+    fence load FILE              upload the fence of FILE (.plan geoFence, QGC WPL 110 fence
+                                 items, or MAVProxy's LAT LON point list)
+    fence enable | fence disable (DO_FENCE_ENABLE)
+    fence download [FILE] | fence clear
+    rally load FILE | rally download [FILE] | rally clear
+    rtl | loiter                 mode RTL / LOITER
+    goto LAT LON [SPEED]         GUIDED: go there (at SPEED m/s) and loiter (DO_REPOSITION)
+    home here | home LAT LON     move home, RTL's target (DO_SET_HOME)
     param get NAME | param set NAME VALUE | param show [PREFIX]
     param save FILE | param load FILE      (.parm, as MAVProxy: "NAME VALUE" lines)
     drive                        keyboard manual drive (MANUAL_CONTROL at 10 Hz):
@@ -31,16 +46,22 @@ import sys
 import time
 from pathlib import Path
 
+from autopilot.navigation import items as nav
 from autopilot.params import parse_parm_value
+from autopilot.status import Mode
 
-from . import modes, signing, telemetry
+from . import item_check, mission_file, modes, signing, telemetry
 from .dialect import GCS_COMPONENT_ID, GCS_SYSTEM_ID, STATUSTEXT_LEN, mavlink2 as mav
+from .mission import item_float_message, item_from_message, item_int_message, result_name
 from .transport import Channel, parse_endpoint
 
 DEFAULT_CONNECT = "udpin:0.0.0.0:14550"
 COMMAND_TRIES = 3
 COMMAND_TIMEOUT_S = 1.0
 PARAM_TIMEOUT_S = 2.0
+MISSION_TIMEOUT_S = 3.0        # no request or ack for this long: the count is sent again
+MISSION_TYPES = {"mission": nav.MISSION_TYPE_MISSION, "fence": nav.MISSION_TYPE_FENCE,
+                 "rally": nav.MISSION_TYPE_RALLY}
 DRIVE_RATE_HZ = 10.0
 DRIVE_STEP = 0.1
 
@@ -65,6 +86,7 @@ class GroundStation:
         self.lost_packets = 0
         self.packets = 0
         self._seq: int | None = None
+        self.reached: int | None = None             # last MISSION_ITEM_REACHED.seq
         self._next_heartbeat_s = 0.0
         self._chunks: dict[int, list[str]] = {}    # STATUSTEXT id -> texts so far
 
@@ -110,6 +132,8 @@ class GroundStation:
             self.param_count = msg.param_count
         elif kind == "STATUSTEXT":
             self._statustext(msg)
+        elif kind == "MISSION_ITEM_REACHED":
+            self.reached = msg.seq
         self.last[kind] = msg
 
     def _statustext(self, msg) -> None:
@@ -140,9 +164,22 @@ class GroundStation:
     def command(self, command: int, *params: float) -> None:
         """COMMAND_LONG with retries; GcsError unless ACCEPTED."""
         p = list(params) + [0.0] * (7 - len(params))
+        self._send_command(command, lambda confirmation: mav.MAVLink_command_long_message(
+            *self.target, command, confirmation, *p))
+
+    def command_int(self, command: int, lat_deg: float, lon_deg: float, *params: float) -> None:
+        """COMMAND_INT with a position (degrees * 1e7, MAV_FRAME_GLOBAL) and retries."""
+        p = list(params) + [0.0] * (4 - len(params))
+        x, y = (item_check.coordinate_int(mav.MAV_FRAME_GLOBAL, v)
+                for v in (lat_deg, lon_deg))
+        if x is None or y is None:
+            raise ValueError(f"position {lat_deg} {lon_deg}: not a latitude and longitude")
+        self._send_command(command, lambda confirmation: mav.MAVLink_command_int_message(
+            *self.target, mav.MAV_FRAME_GLOBAL, command, confirmation, 0, *p, x, y, 0.0))
+
+    def _send_command(self, command: int, build) -> None:
         for confirmation in range(COMMAND_TRIES):
-            self.channel.send(mav.MAVLink_command_long_message(
-                *self.target, command, confirmation, *p))
+            self.channel.send(build(confirmation))
             ack = self.wait_for("COMMAND_ACK", lambda m: m.command == command, COMMAND_TIMEOUT_S)
             if ack is None:
                 continue
@@ -165,6 +202,11 @@ class GroundStation:
 
     def set_heading(self, heading_deg: float) -> None:
         self.command(mav.MAV_CMD_CONDITION_YAW, heading_deg % 360.0, 0.0, 0.0, 0.0)
+
+    def goto(self, lat_deg: float, lon_deg: float, speed_m_s: float | None = None) -> None:
+        self.command_int(mav.MAV_CMD_DO_REPOSITION, lat_deg, lon_deg,
+                         -1.0 if speed_m_s is None else speed_m_s,
+                         mav.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE, 0.0, math.nan)
 
     def manual(self, throttle: float, steering: float) -> None:
         self.channel.send(mav.MAVLink_manual_control_message(
@@ -227,6 +269,82 @@ class GroundStation:
             count += 1
         return count
 
+    # ------------------------------------------------------------------ missions
+    def _for_us(self, msg) -> bool:
+        return (msg.target_system, msg.target_component) == (GCS_SYSTEM_ID, GCS_COMPONENT_ID)
+
+    def upload(self, items, mission_type: int) -> None:
+        """The mission protocol's upload; GcsError unless the vehicle ACCEPTED the list."""
+        name = item_check.TYPE_NAMES[mission_type]
+        last = mav.MAVLink_mission_count_message(*self.target, len(items), mission_type)
+        self.channel.send(last)
+        tries, last_s = 1, time.monotonic()
+        while True:
+            if time.monotonic() - last_s > MISSION_TIMEOUT_S:   # lost: the count or an item
+                if tries >= COMMAND_TRIES:                      # again (a repeated last item
+                    raise GcsError(f"{name} upload: no answer from the vehicle")  # gets the ACK)
+                self.channel.send(last)
+                tries, last_s = tries + 1, time.monotonic()
+            for msg in self.pump(0.05):
+                kind = msg.get_type()
+                if getattr(msg, "mission_type", None) != mission_type or not self._for_us(msg):
+                    continue
+                if kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and msg.seq < len(items):
+                    build = item_int_message if kind == "MISSION_REQUEST_INT" else \
+                        item_float_message
+                    last = build(items[msg.seq], self.target)
+                    self.channel.send(last)
+                    tries, last_s = 1, time.monotonic()
+                elif kind == "MISSION_ACK":
+                    if msg.type != mav.MAV_MISSION_ACCEPTED:
+                        raise GcsError(f"{name} upload refused: {result_name(msg.type)}")
+                    return
+
+    def download(self, mission_type: int) -> tuple:
+        """The vehicle's list of ``mission_type`` (MissionItem tuple)."""
+        name = item_check.TYPE_NAMES[mission_type]
+        count = self._request(
+            mav.MAVLink_mission_request_list_message(*self.target, mission_type), "MISSION_COUNT",
+            lambda m: m.mission_type == mission_type and self._for_us(m), name)
+        items = []
+        for seq in range(count.count):
+            reply = self._request(
+                mav.MAVLink_mission_request_int_message(*self.target, seq, mission_type),
+                "MISSION_ITEM_INT",
+                lambda m: m.seq == seq and m.mission_type == mission_type and self._for_us(m),
+                f"{name} item {seq}")
+            items.append(item_from_message(reply)[0])
+        self.channel.send(mav.MAVLink_mission_ack_message(
+            *self.target, mav.MAV_MISSION_ACCEPTED, mission_type))
+        return tuple(items)
+
+    def _request(self, msg, kind: str, pred, what: str):
+        for _ in range(COMMAND_TRIES):
+            self.channel.send(msg)
+            reply = self.wait_for(kind, pred, COMMAND_TIMEOUT_S)
+            if reply is not None:
+                return reply
+        raise GcsError(f"{what}: no answer from the vehicle")
+
+    def clear(self, mission_type: int) -> None:
+        name = item_check.TYPE_NAMES[mission_type]
+        ack = self._request(mav.MAVLink_mission_clear_all_message(*self.target, mission_type),
+                            "MISSION_ACK", lambda m: m.mission_type == mission_type
+                            and self._for_us(m), f"{name} clear")
+        if ack.type != mav.MAV_MISSION_ACCEPTED:
+            raise GcsError(f"{name} clear refused: {result_name(ack.type)}")
+
+    def mission_status(self) -> str:
+        current = self.wait_for("MISSION_CURRENT", timeout_s=2.0) or self.last.get(
+            "MISSION_CURRENT")
+        if current is None:
+            return "mission: no MISSION_CURRENT from the vehicle"
+        state = mav.enums["MISSION_STATE"].get(current.mission_state)
+        state = state.name.removeprefix("MISSION_STATE_") if state is not None else "?"
+        total = "none" if current.total == telemetry.UINT16_MAX else str(current.total)
+        reached = "none" if self.reached is None else str(self.reached)
+        return f"mission: item {current.seq} of {total}, {state}, last reached {reached}"
+
     # ------------------------------------------------------------------ display
     def status_line(self) -> str:
         hb, hud, sys_status = (self.last.get(k) for k in ("HEARTBEAT", "VFR_HUD", "SYS_STATUS"))
@@ -240,6 +358,12 @@ class GroundStation:
         sp_heading = self.values.get(telemetry.SETPOINT_HEADING)
         if sp_speed is not None and sp_heading is not None:
             text += f" | setpoint {sp_speed:4.2f} m/s {sp_heading:5.1f} deg"
+        current = self.last.get("MISSION_CURRENT")
+        if current is not None and hb.custom_mode == Mode.AUTO:
+            text += f" | item {current.seq}"
+        fence = self.last.get("FENCE_STATUS")
+        if fence is not None and fence.breach_status:
+            text += " | FENCE BREACH"
         if hb.system_status == mav.MAV_STATE_CRITICAL:
             text += " | FAILSAFE"
         if sys_status is not None:
@@ -310,6 +434,16 @@ def run_command(gcs: GroundStation, line: str) -> None:
         gcs.drive()
     elif verb == "param" and args:
         run_param(gcs, args)
+    elif verb in MISSION_TYPES and args:
+        run_mission(gcs, MISSION_TYPES[verb], args)
+    elif verb in ("rtl", "loiter") and not args:
+        gcs.set_mode(verb)
+    elif verb == "goto" and len(args) in (2, 3):
+        gcs.goto(*(float(a) for a in args))
+    elif verb == "home" and args == ["here"]:
+        gcs.command(mav.MAV_CMD_DO_SET_HOME, 1.0)
+    elif verb == "home" and len(args) == 2:
+        gcs.command_int(mav.MAV_CMD_DO_SET_HOME, float(args[0]), float(args[1]), 0.0)
     else:
         raise ValueError(f"unknown command {line.strip()!r} (see usv-gcs --help)")
 
@@ -330,6 +464,52 @@ def run_param(gcs: GroundStation, args: list[str]) -> None:
         print(f"loaded {gcs.param_load(rest[0])} parameters from {rest[0]}", file=gcs.out)
     else:
         raise ValueError(f"param {' '.join(args)!r}: use get/set/show/save/load")
+
+
+def run_mission(gcs: GroundStation, mission_type: int, args: list[str]) -> None:
+    """mission|fence|rally load/download/clear, mission start/status/current, fence enable."""
+    name = item_check.TYPE_NAMES[mission_type]
+    action, rest = args[0], args[1:]
+    out = gcs.out
+    if action == "load" and len(rest) == 1:
+        items = mission_file.load(rest[0]).of_type(mission_type)
+        if not items:
+            raise GcsError(f"{rest[0]}: no {name} items in this file")
+        gcs.upload(items, mission_type)
+        print(f"{name}: {len(items)} items from {rest[0]} accepted", file=out, flush=True)
+    elif action == "download" and len(rest) <= 1:
+        items = gcs.download(mission_type)
+        if rest:
+            mission_file.save(rest[0], mission_file.MissionPlan(
+                **{name: items}), mission_type)
+            print(f"{name}: {len(items)} items saved to {rest[0]}", file=out, flush=True)
+        else:
+            print(f"{name}: {len(items)} items", file=out)
+            for item in items:
+                print("  " + describe(item), file=out)
+            out.flush()
+    elif action == "clear" and not rest:
+        gcs.clear(mission_type)
+        print(f"{name} cleared", file=out, flush=True)
+    elif name == "mission" and action == "start" and len(rest) <= 1:
+        gcs.command(mav.MAV_CMD_MISSION_START, float(rest[0]) if rest else 0.0, 0.0)
+    elif name == "mission" and action == "status" and not rest:
+        print(gcs.mission_status(), file=out, flush=True)
+    elif name == "mission" and action == "current" and len(rest) == 1:
+        gcs.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, float(int(rest[0])), 0.0)
+    elif name == "fence" and action in ("enable", "disable") and not rest:
+        gcs.command(mav.MAV_CMD_DO_FENCE_ENABLE, 1.0 if action == "enable" else 0.0)
+    else:
+        raise ValueError(f"{name} {' '.join(args)!r}: see usv-gcs --help")
+
+
+def describe(item) -> str:
+    """One line of a downloaded item: seq, command, frame, params and position."""
+    params = " ".join(f"{v:g}" for v in (item.param1, item.param2, item.param3, item.param4))
+    where = (f"{item.lat_deg:.7f} {item.lon_deg:.7f}" if item.frame in nav.GLOBAL_FRAMES
+             else f"{item.x} {item.y}")
+    return (f"{item.seq:3d} {item_check.command_name(item.command):<28} "
+            f"{item_check.frame_name(item.frame):<20} {params} | {where} {item.z:g}")
 
 
 def make_parser() -> argparse.ArgumentParser:
