@@ -144,3 +144,72 @@ def sitl_rig():
         raise AssertionError("EKF not healthy after 20 s of SITL")
     yield r
     r.close()
+
+
+SITL_START = (26.058506, -80.114010)     # the simulator's start position (home)
+FRAME_REL_ALT_INT = mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
+
+
+def offset(north_m: float, east_m: float, origin=SITL_START) -> tuple[float, float]:
+    """Latitude, longitude ``north_m``, ``east_m`` from ``origin`` (exact WGS-84)."""
+    from hal.geodesy import LocalFrame
+    lat, lon, _ = LocalFrame(*origin).to_geodetic(north_m, east_m)
+    return lat, lon
+
+
+def item_msg(seq, lat_deg=26.1, lon_deg=-80.1, command=mav.MAV_CMD_NAV_WAYPOINT,
+             mission_type=0, frame=FRAME_REL_ALT_INT, p=(0.0, 0.0, 0.0, 0.0), z=0.0,
+             current=0):
+    """A MISSION_ITEM_INT as a ground station sends it (position in degrees)."""
+    return mav.MAVLink_mission_item_int_message(
+        1, 1, seq, frame, command, current, 1, *p, int(round(lat_deg * 1e7)),
+        int(round(lon_deg * 1e7)), z, mission_type)
+
+
+def do_item(seq, command, p=(0.0, 0.0, 0.0, 0.0), z=0.0):
+    """A DO_/CONDITION_ item (MAV_FRAME_MISSION, no position)."""
+    return mav.MAVLink_mission_item_int_message(1, 1, seq, mav.MAV_FRAME_MISSION, command, 0, 1,
+                                                *p, 0, 0, z, 0)
+
+
+def waypoints(*north_east_m, origin=SITL_START):
+    """Home (item 0) and a NAV_WAYPOINT at each (north, east) metres from ``origin``."""
+    points = [origin] + [offset(n, e, origin) for n, e in north_east_m]
+    return [item_msg(seq, lat, lon) for seq, (lat, lon) in enumerate(points)]
+
+
+def upload(rig, items, mission_type=0, advance_s=0.0):
+    """The ground station's side of an upload; the vehicle's MISSION_ACK."""
+    rig.send(mav.MAVLink_mission_count_message(1, 1, len(items), mission_type))
+    while True:
+        msg = rig.wait_for(("MISSION_REQUEST_INT", "MISSION_ACK"),
+                           lambda m: m.mission_type == mission_type, advance_s=advance_s)
+        if msg.get_type() == "MISSION_ACK":
+            return msg
+        rig.send(items[msg.seq])
+
+
+def download(rig, mission_type=0, float_items=False):
+    rig.send(mav.MAVLink_mission_request_list_message(1, 1, mission_type))
+    count = rig.wait_for("MISSION_COUNT", lambda m: m.mission_type == mission_type).count
+    got = []
+    for seq in range(count):
+        request = mav.MAVLink_mission_request_message if float_items else \
+            mav.MAVLink_mission_request_int_message
+        rig.send(request(1, 1, seq, mission_type))
+        got.append(rig.wait_for("MISSION_ITEM" if float_items else "MISSION_ITEM_INT",
+                                lambda m: m.seq == seq))
+    rig.send(mav.MAVLink_mission_ack_message(1, 1, mav.MAV_MISSION_ACCEPTED, mission_type))
+    return got
+
+
+def texts(rig) -> str:
+    """Every STATUSTEXT received so far, one per line, chunks joined."""
+    lines: list[str] = []
+    for m in rig.received:
+        if m.get_type() == "STATUSTEXT":
+            if m.id and m.chunk_seq and lines:
+                lines[-1] += m.text
+            else:
+                lines.append(m.text)
+    return "\n".join(lines)

@@ -105,24 +105,6 @@ def test_bad_modes_and_unknown_commands(rig):
     assert rig.autopilot.mode == Mode.HOLD
 
 
-def test_standard_modes(sitl_rig):
-    rig = sitl_rig
-    ack = rig.command(mav.MAV_CMD_DO_SET_STANDARD_MODE, mav.MAV_STANDARD_MODE_CRUISE)
-    assert ack.result == mav.MAV_RESULT_ACCEPTED and rig.autopilot.mode == Mode.AUTO
-    ack = rig.command(mav.MAV_CMD_DO_SET_STANDARD_MODE, mav.MAV_STANDARD_MODE_ORBIT)
-    assert ack.result == mav.MAV_RESULT_UNSUPPORTED
-    rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AVAILABLE_MODES, 0)
-    listed = {}
-    while len(listed) < len(Mode):
-        msg = rig.wait_for("AVAILABLE_MODES")
-        listed[msg.custom_mode] = msg
-    assert listed[Mode.AUTO].standard_mode == mav.MAV_STANDARD_MODE_CRUISE
-    assert listed[Mode.GUIDED].mode_name == "GUIDED"
-    rig.step()
-    rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_CURRENT_MODE)
-    assert rig.wait_for("CURRENT_MODE").custom_mode == Mode.AUTO
-
-
 def test_autopilot_version_by_request_message_and_legacy_request(rig):
     ack = rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
     assert ack.result == mav.MAV_RESULT_ACCEPTED

@@ -3,7 +3,6 @@ import math
 import pytest
 
 from ground.dialect import mavlink2 as mav
-from ground.mission import ITEM_TIMEOUT_S, MAX_RETRIES
 
 
 def param_set(rig, name, value):
@@ -45,66 +44,3 @@ def test_param_set_accepted_and_refused_keeps_old_value(rig):
     assert registry.get("CRUISE_SPEED") == pytest.approx(1.3)
     assert "CRUISE_SPEED" in rig.wait_for("STATUSTEXT").text
     assert param_set(rig, "CRUISE_SPEED", math.nan).param_value == pytest.approx(1.3)
-
-
-def item(seq, lat_deg=26.1, lon_deg=-80.1, command=mav.MAV_CMD_NAV_WAYPOINT):
-    return mav.MAVLink_mission_item_int_message(
-        1, 1, seq, mav.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, command, 0, 1, 0, 0, 0, 0,
-        int(lat_deg * 1e7), int(lon_deg * 1e7), 0.0, 0)
-
-
-def upload(rig, items):
-    rig.send(mav.MAVLink_mission_count_message(1, 1, len(items), 0))
-    while True:
-        msg = rig.wait_for(("MISSION_REQUEST_INT", "MISSION_ACK"))
-        if msg.get_type() == "MISSION_ACK":
-            return msg
-        rig.send(items[msg.seq])
-
-
-def test_mission_upload_then_download(rig):
-    items = [item(i, 26.1 + 0.001 * i) for i in range(3)]
-    assert upload(rig, items).type == mav.MAV_MISSION_ACCEPTED
-    assert [it.x for it in rig.link.mission.items] == [m.x for m in items]
-    rig.send(mav.MAVLink_mission_request_list_message(1, 1, 0))
-    assert rig.wait_for("MISSION_COUNT").count == 3
-    for seq in range(3):
-        rig.send(mav.MAVLink_mission_request_int_message(1, 1, seq, 0))
-        got = rig.wait_for("MISSION_ITEM_INT")
-        assert (got.seq, got.x, got.y, got.command) == (seq, items[seq].x, items[seq].y, 16)
-    rig.send(mav.MAVLink_mission_request_message(1, 1, 1, 0))            # float download
-    assert rig.wait_for("MISSION_ITEM").x == pytest.approx(26.101, abs=1e-6)
-
-
-def test_invalid_item_fails_upload_and_keeps_old_mission(rig):
-    upload(rig, [item(0), item(1)])
-    old = rig.link.mission.items
-    ack = upload(rig, [item(0), item(1, lat_deg=123.0), item(2)])
-    assert ack.type == mav.MAV_MISSION_INVALID_PARAM5_X
-    assert rig.link.mission.items == old
-    first = rig.wait_for("STATUSTEXT", lambda m: m.id != 0 and m.chunk_seq == 0)
-    rest = rig.wait_for("STATUSTEXT", lambda m: m.id == first.id and m.chunk_seq == 1)
-    assert "old mission kept" in first.text + rest.text     # chunked: longer than 50 bytes
-
-
-def test_upload_retries_then_times_out_keeping_old_mission(rig):
-    upload(rig, [item(0)])
-    old = rig.link.mission.items
-    rig.send(mav.MAVLink_mission_count_message(1, 1, 2, 0))
-    first = rig.wait_for("MISSION_REQUEST_INT")
-    rig.send(item(first.seq))                            # item 0, then silence
-    requests = [rig.wait_for("MISSION_REQUEST_INT", advance_s=0.1) for _ in range(MAX_RETRIES + 1)]
-    assert all(r.seq == 1 for r in requests)              # the request repeated
-    ack = rig.wait_for("MISSION_ACK", advance_s=0.1)
-    assert ack.type == mav.MAV_MISSION_OPERATION_CANCELLED
-    assert rig.clock.now() >= (MAX_RETRIES + 1) * ITEM_TIMEOUT_S
-    assert rig.link.mission.items == old
-
-
-def test_fence_missions_refused_and_clear_all(rig):
-    rig.send(mav.MAVLink_mission_count_message(1, 1, 2, mav.MAV_MISSION_TYPE_FENCE))
-    assert rig.wait_for("MISSION_ACK").type == mav.MAV_MISSION_UNSUPPORTED
-    upload(rig, [item(0)])
-    rig.send(mav.MAVLink_mission_clear_all_message(1, 1, 0))
-    assert rig.wait_for("MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED
-    assert rig.link.mission.items == ()

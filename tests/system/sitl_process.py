@@ -5,6 +5,7 @@ import contextlib
 import socket
 import subprocess
 import sys
+import time
 
 
 def free_udp_port() -> int:
@@ -30,3 +31,29 @@ def running_sitl(*endpoints: str, speedup: float = 1.0, duration_s: float = 600.
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(timeout=10)
+
+
+def until(predicate, timeout_s: float = 10.0, poll_s: float = 0.1) -> bool:
+    """Wait (wall time) until ``predicate()`` is true; False after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(poll_s)
+    return False
+
+
+@contextlib.contextmanager
+def mavsdk_system(port: int, timeout_s: float = 20.0):
+    """MAVSDK (the native 4.x binding) as a ground station on udpin ``port``: its first
+    autopilot's System; the library is destroyed on exit."""
+    import mavsdk
+    sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(
+        mavsdk.ComponentType.GROUND_STATION))
+    try:
+        sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = sdk.first_autopilot(timeout_s)
+        assert system is not None, f"no autopilot on udp {port} within {timeout_s} s"
+        yield system
+    finally:
+        sdk.destroy()

@@ -3,7 +3,7 @@ import time
 
 import pytest
 
-from sitl_process import free_udp_port, running_sitl
+from sitl_process import free_udp_port, mavsdk_system, running_sitl, until
 
 mavsdk = pytest.importorskip("mavsdk")
 from mavsdk.plugins.action.action import Action, ActionResult  # noqa: E402
@@ -14,41 +14,24 @@ pytestmark = pytest.mark.system
 SITL_START = (26.058506, -80.114010)    # the simulator's start position, heading north
 
 
-def until(predicate, timeout_s=10.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.1)
-    return False
-
-
 @pytest.mark.timeout(120)
 def test_mavsdk_reads_state_gets_sets_params_arms_and_disarms():
     port = free_udp_port()
-    with running_sitl(f"udpout:127.0.0.1:{port}", speedup=4.0):
-        sdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(
-            mavsdk.ComponentType.GROUND_STATION))
-        try:
-            sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
-            system = sdk.first_autopilot(20.0)
-            assert system is not None
-            telemetry, action, param = Telemetry(system), Action(system), Param(system)
-            assert until(lambda: abs(telemetry.position().latitude_deg) > 1.0)   # not NaN, not 0
-            position = telemetry.position()
-            assert position.latitude_deg == pytest.approx(SITL_START[0], abs=5e-5)
-            assert position.longitude_deg == pytest.approx(SITL_START[1], abs=5e-5)
-            heading = telemetry.heading().heading_deg
-            assert min(heading, 360.0 - heading) < 3.0
-            assert telemetry.flight_mode() == FlightMode.HOLD
-            assert not telemetry.armed()
-            assert param.get_param_float("CRUISE_SPEED") == pytest.approx(1.0)
-            assert param.set_param_float("CRUISE_SPEED", 1.3) == ParamResult.SUCCESS
-            assert param.get_param_float("CRUISE_SPEED") == pytest.approx(1.3)
-            time.sleep(2.0)                      # 8 s simulated: the EKF converges
-            assert action.arm() == ActionResult.SUCCESS
-            assert until(telemetry.armed)
-            assert action.disarm() == ActionResult.SUCCESS
-            assert until(lambda: not telemetry.armed())
-        finally:
-            sdk.destroy()
+    with running_sitl(f"udpout:127.0.0.1:{port}", speedup=4.0), mavsdk_system(port) as system:
+        telemetry, action, param = Telemetry(system), Action(system), Param(system)
+        assert until(lambda: abs(telemetry.position().latitude_deg) > 1.0)   # not NaN, not 0
+        position = telemetry.position()
+        assert position.latitude_deg == pytest.approx(SITL_START[0], abs=5e-5)
+        assert position.longitude_deg == pytest.approx(SITL_START[1], abs=5e-5)
+        heading = telemetry.heading().heading_deg
+        assert min(heading, 360.0 - heading) < 3.0
+        assert telemetry.flight_mode() == FlightMode.HOLD
+        assert not telemetry.armed()
+        assert param.get_param_float("CRUISE_SPEED") == pytest.approx(1.0)
+        assert param.set_param_float("CRUISE_SPEED", 1.3) == ParamResult.SUCCESS
+        assert param.get_param_float("CRUISE_SPEED") == pytest.approx(1.3)
+        time.sleep(2.0)                      # 8 s simulated: the EKF converges
+        assert action.arm() == ActionResult.SUCCESS
+        assert until(telemetry.armed)
+        assert action.disarm() == ActionResult.SUCCESS
+        assert until(lambda: not telemetry.armed())
