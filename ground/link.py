@@ -106,12 +106,13 @@ class MavlinkLink:
             self.close()
             raise
         self.params = ParamServer(params, self.notify) if params is not None else None
-        self.mission = MissionServer(autopilot, self.send, self.notify)
+        self.mission = MissionServer(autopilot, self.send, self.notify,
+                                     verdicts_as_events=options.forward_events)
         self.commands = CommandServer(self)
         self.handler_errors = 0                 # handlers that raised (a bug: kept at 0)
         self._warned_at: dict[str, float] = {}
         self._reached_seq = -1                  # last MISSION_ITEM_REACHED sent
-        self._mission_seq: int | None = None    # last MISSION_CURRENT.seq sent on a change
+        self._mission_progress: tuple | None = None   # last MISSION_CURRENT sent on a change
         self._home: tuple[float, float] | None = None
         self._streams = {ch: telemetry.StreamScheduler(self._t0_s) for ch in self.channels}
         events = getattr(autopilot, "events", None)
@@ -250,7 +251,8 @@ class MavlinkLink:
             and target_component in (0, COMPONENT_ID)
 
     def _send_changes(self, now_s: float) -> None:
-        """MISSION_ITEM_REACHED, MISSION_CURRENT and HOME_POSITION as soon as they change."""
+        """MISSION_ITEM_REACHED, MISSION_CURRENT (seq, total, state, mode) and HOME_POSITION as
+        soon as they change."""
         status = self.autopilot.status
         nav = status.nav
         if nav is not None:
@@ -258,8 +260,9 @@ class MavlinkLink:
                 self._reached_seq = nav.reached_seq
                 if nav.reached_seq >= 0:
                     self.broadcast(mav.MAVLink_mission_item_reached_message(nav.reached_seq))
-            if nav.mission_seq != self._mission_seq:
-                self._mission_seq = nav.mission_seq
+            progress = (nav.mission_seq, nav.mission_total, nav.mission_state, nav.mission_mode)
+            if progress != self._mission_progress:
+                self._mission_progress = progress
                 self.broadcast(telemetry.mission_current_message(status))
         if status.home != self._home:
             self._home = status.home

@@ -5,7 +5,8 @@ The protocol only.  A complete upload whose every field passed ``ground.item_che
 the autopilot (``upload_mission`` / ``upload_fence`` / ``upload_rally``), which checks the list
 as a whole and swaps it in atomically (also while AUTO flies the old one) or refuses it and
 keeps the old one.  The MISSION_ACK carries its verdict: MAV_MISSION_ACCEPTED, or
-MAV_MISSION_INVALID with the autopilot's reason as STATUSTEXT.  Downloads serve the
+MAV_MISSION_INVALID; the reason reaches the ground station as the STATUSTEXT of the
+autopilot's event (with events not forwarded, as the link's own).  Downloads serve the
 autopilot's stored lists (``mission_items`` / ``fence_items`` / ``rally_items``) unchanged.
 
 - Upload, per mission_type, one uploader at a time (another peer is DENIED): MISSION_COUNT ->
@@ -117,10 +118,11 @@ class MissionServer:
     ``notify(text, severity)`` (STATUSTEXT) reply."""
 
     def __init__(self, autopilot, send: Callable[[object, object], None],
-                 notify: Callable[[str, int], None]):
+                 notify: Callable[[str, int], None], verdicts_as_events: bool = True):
         self.autopilot = autopilot
         self._send = send
         self._notify = notify
+        self._verdicts_as_events = verdicts_as_events   # the autopilot's events say it
         self._uploads: dict[int, _Upload] = {}
         self._finished: dict[int, _Finished] = {}
 
@@ -230,15 +232,9 @@ class MissionServer:
 
     def _complete(self, channel, peer, mission_type: int, items: tuple[MissionItem, ...]) -> None:
         """Hand a whole list to the autopilot and acknowledge its verdict."""
-        name = TYPE_NAMES[mission_type]
         accepted, reason = self._store(mission_type, items)
-        if accepted:
-            self._notify(f"{name} stored: {len(items)} items" if items else f"{name} cleared",
-                         INFO)
-            result = mav.MAV_MISSION_ACCEPTED
-        else:
-            self._notify(f"{name} upload refused: {reason}; old {name} kept", WARNING)
-            result = mav.MAV_MISSION_INVALID
+        self._report(f"{TYPE_NAMES[mission_type]} upload", accepted, reason)
+        result = mav.MAV_MISSION_ACCEPTED if accepted else mav.MAV_MISSION_INVALID
         self._finish(channel, peer, mission_type, len(items), result)
 
     def _finish(self, channel, peer, mission_type: int, count: int, result: int) -> None:
@@ -294,12 +290,16 @@ class MissionServer:
             self._uploads.pop(t, None)
             self._finished.pop(t, None)
             accepted, reason = self._store(t, ())
+            self._report(f"{TYPE_NAMES[t]} clear", accepted, reason)
             if not accepted:
-                self._notify(f"{TYPE_NAMES[t]} clear refused: {reason}", WARNING)
                 self._ack(channel, peer, mav.MAV_MISSION_DENIED, mission_type)
                 return
-        self._notify(f"{' and '.join(TYPE_NAMES[t] for t in types)} cleared", INFO)
         self._ack(channel, peer, mav.MAV_MISSION_ACCEPTED, mission_type)
+
+    def _report(self, what: str, accepted: bool, reason: str) -> None:
+        """The autopilot's verdict as STATUSTEXT, unless its own event already says it."""
+        if not self._verdicts_as_events:
+            self._notify(f"{what}: {reason}", INFO if accepted else WARNING)
 
     # ------------------------------------------------------------------ current item, guided
     def _set_current(self, channel, seq: int) -> None:

@@ -96,6 +96,12 @@ class Rig:
             self.poll()
         raise AssertionError(f"no {kind} within {WAIT_S} s")
 
+    def fresh(self, kind: str, pred=lambda m: True, advance_s: float = 0.0):
+        """The next ``kind`` to arrive from now on (older ones waiting in the inbox dropped)."""
+        self.poll()
+        self._inbox = [m for m in self._inbox if m.get_type() != kind]
+        return self.wait_for(kind, pred, advance_s)
+
     def quiet(self, kind: str, rounds: int = 20) -> list:
         """Pump without advancing time; every ``kind`` message that came back."""
         got = []

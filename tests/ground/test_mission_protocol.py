@@ -58,7 +58,7 @@ def test_upload_then_download_int_and_float(rig, mission_type, make):
         [(m.seq, m.command, m.x, m.y, m.frame, mission_type) for m in items]
     assert [m.param1 for m in got] == [m.param1 for m in items]
     floats = download(rig, mission_type, float_items=True)
-    assert [m.x for m in floats] == pytest.approx([m.x * 1e-7 for m in items], abs=1e-7)
+    assert [m.x for m in floats] == pytest.approx([m.x * 1e-7 for m in items], abs=2e-6)  # float32
     if mission_type == 0:
         assert math.isnan(got[2].z) and got[2].param2 == pytest.approx(1.2)   # NaN kept
 
@@ -142,7 +142,7 @@ def test_autopilot_refusal_is_invalid_with_its_reason_and_keeps_the_old_mission(
     assert ack.type == mav.MAV_MISSION_INVALID
     assert rig.autopilot.mission_items == old
     rig.quiet("STATUSTEXT")
-    assert "mission upload refused" in texts(rig) and "old mission kept" in texts(rig)
+    assert "mission refused" in texts(rig) and "old mission kept" in texts(rig)   # the event
 
 
 def test_too_many_items_another_uploader_and_download_during_upload(rig):
@@ -204,6 +204,8 @@ def test_mission_set_current_answers_with_mission_current(sitl_rig):
     assert rig.wait_for("MISSION_CURRENT", lambda m: m.seq == 2).total == 3
     rig.step()
     assert rig.autopilot.status.nav.mission_seq == 2
+    rig.poll()
+    rig._inbox.clear()
     rig.send(mav.MAVLink_mission_set_current_message(1, 1, 9))          # no item 9
     assert rig.wait_for("MISSION_CURRENT").seq == 2
     rig.quiet("STATUSTEXT")

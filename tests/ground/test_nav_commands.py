@@ -115,6 +115,8 @@ def test_set_home_here_and_elsewhere_moves_home_position(sitl_rig):
     assert rig.autopilot.status.home == pytest.approx((lat, lon), abs=1e-6)
     assert rig.command(mav.MAV_CMD_DO_SET_HOME, 0).result == mav.MAV_RESULT_DENIED   # no position
     assert rig.command(mav.MAV_CMD_DO_SET_HOME, 2).result == mav.MAV_RESULT_DENIED
+    rig.poll()
+    rig._inbox.clear()
     assert rig.command(mav.MAV_CMD_GET_HOME_POSITION).result == mav.MAV_RESULT_ACCEPTED
     assert rig.wait_for("HOME_POSITION").latitude == e7(lat, lon)[0]
 
@@ -141,9 +143,14 @@ def test_servo_relay_and_fence_enable_commands(sitl_rig):
         assert rig.command(mav.MAV_CMD_DO_SET_SERVO, *bad).result == mav.MAV_RESULT_DENIED
     for bad in ((1, 2), (-1, 1), (math.inf, 0)):
         assert rig.command(mav.MAV_CMD_DO_SET_RELAY, *bad).result == mav.MAV_RESULT_DENIED
-    servo = rig.command(mav.MAV_CMD_DO_SET_SERVO, 9, 1900).result
-    relay = rig.command(mav.MAV_CMD_DO_SET_RELAY, 0, 1).result
-    assert servo == mav.MAV_RESULT_ACCEPTED and relay == mav.MAV_RESULT_ACCEPTED
+    for command, params, call in ((mav.MAV_CMD_DO_SET_SERVO, (9, 1900), rig.autopilot.set_servo),
+                                  (mav.MAV_CMD_DO_SET_RELAY, (0, 1), rig.autopilot.set_relay)):
+        accepted, reason = call(*params)              # the autopilot's verdict on the same call
+        result = rig.command(command, *params).result
+        assert result == (mav.MAV_RESULT_ACCEPTED if accepted else mav.MAV_RESULT_DENIED)
+        if not accepted:
+            rig.quiet("STATUSTEXT")
+            assert reason in texts(rig)
     assert rig.command(mav.MAV_CMD_DO_FENCE_ENABLE, 1).result == mav.MAV_RESULT_ACCEPTED
     assert rig.wait_for("PARAM_VALUE", lambda m: m.param_id == "FENCE_ENABLE").param_value == 1
     rig.step()

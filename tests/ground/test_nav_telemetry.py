@@ -132,6 +132,9 @@ def test_a_flown_mission_reports_progress_reached_items_and_mission_complete(sit
     NAV_CONTROLLER_OUTPUT true to the navigation status, then "Mission Complete"."""
     rig = sitl_rig
     assert upload(rig, waypoints((15, 0), (15, 15), (0, 15))).type == mav.MAV_MISSION_ACCEPTED
+    rig.step()
+    rig.poll()
+    rig.received.clear()
     rig.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     assert rig.command(mav.MAV_CMD_MISSION_START, 0, 0).result == mav.MAV_RESULT_ACCEPTED
     frame = LocalFrame(*SITL_START)
@@ -159,8 +162,7 @@ def test_a_flown_mission_reports_progress_reached_items_and_mission_complete(sit
     complete = [m for m in rig.received if m.get_type() == "STATUSTEXT"
                 and m.text == "Mission Complete"]
     assert len(complete) == 1
-    assert currents[-1].mission_state == MISSION_STATE_COMPLETE or \
-        rig.wait_for("MISSION_CURRENT", advance_s=0.1).mission_state == MISSION_STATE_COMPLETE
+    assert currents[-1].mission_state == MISSION_STATE_COMPLETE     # sent on the change
 
 
 def test_mission_current_streams_at_one_hertz(sitl_rig):
@@ -173,16 +175,22 @@ def test_mission_current_streams_at_one_hertz(sitl_rig):
 
 
 def test_fence_status_and_sys_status_bits_true_to_the_fence(sitl_rig):
-    """A fence stored, enabled, then breached (an inclusion square the boat is outside of)."""
+    """A fence stored, enabled, then breached (an inclusion square the boat is outside of).
+    (FENCE_TYPE's circle about home counts as a fence, so "present" may be set before.)"""
     rig = sitl_rig
 
     def bits():
-        msg = rig.wait_for("SYS_STATUS", advance_s=0.1)
+        msg = rig.fresh("SYS_STATUS", advance_s=0.1)
         return tuple(f & GEOFENCE for f in (msg.onboard_control_sensors_present,
                                             msg.onboard_control_sensors_enabled,
                                             msg.onboard_control_sensors_health))
 
-    assert bits() == (0, 0, GEOFENCE)
+    def expected():
+        fence = rig.autopilot.status.fence
+        return (GEOFENCE * fence.present, GEOFENCE * (fence.present and fence.enabled),
+                GEOFENCE * (not fence.breached))
+
+    assert bits() == expected() and not rig.autopilot.status.fence.enabled
     square = [offset(n, e) for n, e in ((100, 100), (200, 100), (200, 200), (100, 200))]
     items = [mav.MAVLink_mission_item_int_message(
         1, 1, i, mav.MAV_FRAME_GLOBAL, 5001, 0, 0, 4.0, 0, 0, 0, int(round(lat * 1e7)),
@@ -196,7 +204,7 @@ def test_fence_status_and_sys_status_bits_true_to_the_fence(sitl_rig):
     fence = rig.autopilot.status.fence
     assert fence.breached                              # the boat is outside the inclusion square
     assert bits() == (GEOFENCE, GEOFENCE, 0)
-    status = rig.wait_for("FENCE_STATUS", advance_s=0.1)
+    status = rig.fresh("FENCE_STATUS", advance_s=0.1)
     assert status.breach_status == 1 and status.breach_count == fence.breach_count >= 1
     assert status.breach_type == mav.FENCE_BREACH_BOUNDARY
     assert rig.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mav.MAV_RESULT_DENIED
