@@ -27,7 +27,6 @@ def test_mavproxy_loads_a_mission_and_fence_flies_auto_then_rtl_and_loiter(tmp_p
             mp.expect("Got MISSION_ACK: TYPE_MISSION: ACCEPTED")
             mp.sendline(f"fence load {fence}")
             mp.expect("Got MISSION_ACK: TYPE_FENCE: ACCEPTED")
-            mp.expect("fence present")
             mp.sendline("fence enable")
             mp.expect("fence enabled")
             mp.sendline("arm throttle")
@@ -45,7 +44,8 @@ def test_mavproxy_loads_a_mission_and_fence_flies_auto_then_rtl_and_loiter(tmp_p
             mp.sendline("exit")
             mp.close(force=True)
     text = "".join(log)
-    assert "fence breach" not in text            # SYS_STATUS geofence bits true to the fence
+    assert "fence present" in text               # SYS_STATUS geofence bits true to the fence ...
+    assert "fence breach" not in text            # ... and healthy: MAVProxy says so otherwise
     for seq in range(1, count):
         assert f"waypoint {seq}" in text          # MAVProxy announces each MISSION_CURRENT
 
