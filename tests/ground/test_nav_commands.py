@@ -143,14 +143,12 @@ def test_servo_relay_and_fence_enable_commands(sitl_rig):
         assert rig.command(mav.MAV_CMD_DO_SET_SERVO, *bad).result == mav.MAV_RESULT_DENIED
     for bad in ((1, 2), (-1, 1), (math.inf, 0)):
         assert rig.command(mav.MAV_CMD_DO_SET_RELAY, *bad).result == mav.MAV_RESULT_DENIED
-    for command, params, call in ((mav.MAV_CMD_DO_SET_SERVO, (9, 1900), rig.autopilot.set_servo),
-                                  (mav.MAV_CMD_DO_SET_RELAY, (0, 1), rig.autopilot.set_relay)):
-        accepted, reason = call(*params)              # the autopilot's verdict on the same call
-        result = rig.command(command, *params).result
-        assert result == (mav.MAV_RESULT_ACCEPTED if accepted else mav.MAV_RESULT_DENIED)
-        if not accepted:
-            rig.quiet("STATUSTEXT")
-            assert reason in texts(rig)
+    assert rig.command(mav.MAV_CMD_DO_SET_SERVO, 9, 1900).result == mav.MAV_RESULT_ACCEPTED
+    for command, params, reason in ((mav.MAV_CMD_DO_SET_SERVO, (1, 1500), "drives a jet"),
+                                    (mav.MAV_CMD_DO_SET_RELAY, (0, 1), "relays configured")):
+        assert rig.command(command, *params).result == mav.MAV_RESULT_DENIED   # the autopilot's
+        rig.quiet("STATUSTEXT")                                                # verdict, with
+        assert reason in texts(rig)                                            # its reason
     assert rig.command(mav.MAV_CMD_DO_FENCE_ENABLE, 1).result == mav.MAV_RESULT_ACCEPTED
     assert rig.wait_for("PARAM_VALUE", lambda m: m.param_id == "FENCE_ENABLE").param_value == 1
     rig.step()
