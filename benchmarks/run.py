@@ -7,6 +7,9 @@ tick_us_median / tick_us_p99   one full loop tick (all loop tasks: sensor driver
                                control log, task scheduling), lockstep SITL, AUTO at 1 m/s
 sitl_realtime_factor           simulated / wall seconds of the full stack (byte-level
                                sensors) flying the mass-drop-tow scenario (160 s)
+link_us_median / link_us_p99   the MAVLink link's update per tick (not in the tick figures):
+                               one ground station on UDP sending a heartbeat per second,
+                               the default telemetry streamed to it, 60 s lockstep
 jitter_us_p99 / overruns       wake-up lateness on the wall clock at 50 Hz in real time
                                (SITL paced 1:1), and ticks later than one period; under
                                SCHED_FIFO where the system allows it (as the unit file)
@@ -81,6 +84,37 @@ def lockstep_figures(seed: int) -> dict:
             "ticks_measured": min(ticks, len(costs))}
 
 
+def link_figures(seed: int, seconds: float = 60.0) -> dict:
+    from ground import link as ground_link
+    from ground.dialect import GCS_COMPONENT_ID, GCS_SYSTEM_ID, mavlink2 as mav
+    from ground.transport import Channel, parse_endpoint
+
+    gcs = Channel(parse_endpoint("udpin:127.0.0.1:0"), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
+    stack, _ = build_sitl_stack(seed=seed)
+    link = ground_link.attach(stack, [f"udpout:127.0.0.1:{gcs.transport.local_port}"])
+    vehicle = ("127.0.0.1", link.channels[0].transport.local_port)
+    heartbeat = mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
+                                              0, 0, 0, 4)
+    costs: list[float] = []
+
+    def timed_update():
+        start = time.perf_counter()
+        link.update()
+        costs.append(time.perf_counter() - start)
+    next(t for t in stack.loop.tasks if t.name == "mavlink").fn = timed_update
+    stack.add_task(1.0, lambda: gcs.transport._sock.sendto(heartbeat.pack(gcs.mav), vehicle),
+                   "gcs-heartbeat")
+    stack.add_task(stack.loop.rate_hz, gcs.receive, "gcs-read")
+    try:
+        stack.run(seconds)
+    finally:
+        stack.close()
+        gcs.close()
+    costs_us = [c * 1e6 for c in costs]
+    return {"link_us_median": round(percentile(costs_us, 50), 1),
+            "link_us_p99": round(percentile(costs_us, 99), 1)}
+
+
 def realtime_scheduling() -> str:
     """SCHED_FIFO as the systemd unit asks for (CPUSchedulingPolicy=fifo), where allowed."""
     try:
@@ -128,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.realtime_s > 0:
         parser.error("--realtime-s must be positive")
-    figures = {**lockstep_figures(args.seed), **realtime_figures(args.seed, args.realtime_s),
+    figures = {**lockstep_figures(args.seed), **link_figures(args.seed),
+               **realtime_figures(args.seed, args.realtime_s),
                "startup_s": startup_seconds(),
                "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)}
     figures["targets"] = TARGETS

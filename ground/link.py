@@ -1,8 +1,9 @@
 """Vehicle-side MAVLink link: telemetry out, commands, parameters, missions and control in.
 
 ``MavlinkLink.update()`` is called every loop tick; it never blocks and never raises for
-anything a peer sends.  It reads every endpoint, handles what arrived, then sends the
-telemetry due on each link.  The vehicle is changed only through the ``Autopilot``
+anything a peer sends.  It reads every endpoint, handles what arrived (known ground stations
+first, within ``LinkOptions.handle_budget_s``: a flood cannot stretch the tick), then sends
+the telemetry due on each link.  The vehicle is changed only through the ``Autopilot``
 command methods (``arm``, ``set_mode``, ``set_speed``, ``manual_input`` ...).
 
 Control input mapping (documented for ground-station users):
@@ -53,6 +54,7 @@ class LinkOptions:
     tlog_path: str | None = None            # .tlog of everything sent and received
     guided_full_thrust_m_s: float = 2.5     # SET_ATTITUDE_TARGET thrust 1.0 -> speed
     forward_events: bool = True             # autopilot events as STATUSTEXT
+    handle_budget_s: float = 0.004          # wall time per update for received messages
 
 
 class MavlinkLink:
@@ -68,6 +70,7 @@ class MavlinkLink:
         self._t0_s = self._now_s = clock.now()
         self._key = None if options.signing_key_file is None \
             else signing.load_key(options.signing_key_file)
+        self._replay = signing.ReplayGuard(wall_time_s)   # one for every endpoint
         self.tlog = None if options.tlog_path is None \
             else TlogWriter(options.tlog_path, wall_time_s)
         hook = self.tlog.write if self.tlog is not None else None
@@ -77,7 +80,7 @@ class MavlinkLink:
         try:
             for link_id, spec in enumerate(specs):
                 channel = Channel(spec, options.system_id, COMPONENT_ID, link_id, hook,
-                                  secure=spec in secure)
+                                  secure=spec in secure, replay=self._replay)
                 self.channels.append(channel)
                 if self._key is not None:
                     signing.enable(channel.mav, self._key, link_id, wall_time_s())
@@ -121,8 +124,11 @@ class MavlinkLink:
     def update(self) -> None:
         """Read all endpoints, handle the messages, send what is due.  Never blocks."""
         self._now_s = now_s = self._clock.now()
+        if self._key is not None:
+            self._follow_signing_time()
+        share_s = self.options.handle_budget_s / max(1, len(self.channels))
         for channel in self.channels:
-            for msg in channel.receive():
+            for msg in channel.messages(time.perf_counter() + share_s):
                 self._dispatch(channel, msg)
         self.mission.check_timeouts(now_s)
         if self.params is not None:
@@ -182,6 +188,13 @@ class MavlinkLink:
         return telemetry.TelemetryContext(
             int((now_s - self._t0_s) * 1000.0), self._wall_time_s(), bad,
             int(10000 * bad / total) if total else 0)
+
+    def _follow_signing_time(self) -> None:
+        """Outgoing signing timestamps never behind the vehicle's signing time (wall clock)."""
+        stamp = self._replay.now()
+        for channel in self.channels:
+            if channel.mav.signing.timestamp < stamp:
+                channel.mav.signing.timestamp = stamp
 
     def _dispatch(self, channel: Channel, msg) -> None:
         handler = self._handlers.get(msg.get_type())
@@ -340,9 +353,10 @@ class MavlinkLink:
             self.notify("signing disabled", mav.MAV_SEVERITY_WARNING)
             return
         self._key = key
+        self._replay.advance(msg.initial_timestamp)
         for ch in self.channels:
             signing.enable(ch.mav, key, ch.link_id, self._wall_time_s())
-            ch.mav.signing.timestamp = max(ch.mav.signing.timestamp, msg.initial_timestamp)
+        self._follow_signing_time()
         if self.options.signing_key_file is not None:
             signing.save_key(self.options.signing_key_file, key)
         self.notify("signing key set", mav.MAV_SEVERITY_INFO)

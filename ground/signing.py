@@ -5,13 +5,20 @@ characters (one line).  The key is never logged or printed; errors name the file
 When signing is on, every outgoing message is signed and an incoming message is accepted
 only with a valid signature from a stream whose timestamp moves forward (replays are
 refused), except RADIO_STATUS, which radios inject unsigned.
+
+The replay state (:class:`ReplayGuard`) belongs to the vehicle, not to one endpoint: every
+endpoint checks against the same table of streams, so a packet captured on the radio cannot
+be replayed through UDP (ArduPilot likewise shares one table of signing streams between
+its channels).
 """
 from __future__ import annotations
 
 import hashlib
 import os
 import tempfile
+import time
 from pathlib import Path
+from typing import Callable
 
 from autopilot.errors import ConfigError
 
@@ -20,6 +27,8 @@ from .dialect import mavlink2
 KEY_LEN = 32
 UNSIGNED_ALLOWED = frozenset({mavlink2.MAVLINK_MSG_ID_RADIO_STATUS})
 _EPOCH_2015_S = 1420070400.0  # 1 Jan 2015 00:00:00 UTC, the signing time origin
+NEW_STREAM_WINDOW = 6_000_000  # 10 us units: a new stream may start up to 1 min behind
+TIMESTAMP_MAX = (1 << 48) - 1  # the signature block carries 48 bits
 
 
 def load_key(path: str | os.PathLike) -> bytes:
@@ -58,6 +67,40 @@ def signing_timestamp(unix_time_s: float) -> int:
     return max(0, int((unix_time_s - _EPOCH_2015_S) * 100_000))
 
 
+class ReplayGuard:
+    """The vehicle's signing replay state, shared by all its endpoints (MAVLink 2 rules).
+
+    A signed message is fresh if its timestamp is newer than the last one accepted on its
+    stream (link id, system id, component id: the link id is inside the signed bytes), or,
+    for a stream not seen before, at most one minute behind the vehicle's signing time.
+    That time follows the wall clock and the newest timestamp accepted, so a message
+    captured more than a minute ago is refused even on a stream the vehicle never heard.
+    """
+
+    def __init__(self, wall_time_s: Callable[[], float] = time.time) -> None:
+        self._wall_time_s = wall_time_s
+        self.streams: dict[tuple[int, int, int], int] = {}
+        self.timestamp = 0      # 10 us units since 2015
+
+    def now(self) -> int:
+        """The signing time: the wall clock, never behind a timestamp already accepted."""
+        self.timestamp = max(self.timestamp, signing_timestamp(self._wall_time_s()))
+        return self.timestamp
+
+    def advance(self, timestamp: int) -> None:
+        self.timestamp = max(self.timestamp, min(int(timestamp), TIMESTAMP_MAX))
+
+    def accept(self, stream: tuple[int, int, int], timestamp: int) -> bool:
+        """Whether a correctly signed message is fresh; if so, its stream moves on."""
+        last = self.streams.get(stream)
+        fresh = timestamp > last if last is not None \
+            else timestamp + NEW_STREAM_WINDOW >= self.now()
+        if fresh:
+            self.streams[stream] = timestamp
+            self.advance(timestamp)
+        return fresh
+
+
 def _allow_unsigned(_mav, msg_id: int) -> bool:
     return msg_id in UNSIGNED_ALLOWED
 
@@ -80,16 +123,26 @@ def disable(mav: "mavlink2.MAVLink") -> None:
 
 
 class VerifyingMAVLink(mavlink2.MAVLink):
-    """pymavlink's MAVLink with the signature checked before the replay timestamp.
+    """pymavlink's MAVLink with the signature checked first and the replay state in ``replay``.
 
     pymavlink records a stream's timestamp before comparing the signature, so one forged
     message carrying a far-future timestamp would make every genuine message after it
     look like a replay.  Here a message must carry a valid signature before its timestamp
-    is believed.
+    is believed, and freshness is decided by ``replay`` (a :class:`ReplayGuard`, private
+    unless the owner shares one between several links).
     """
 
+    def __init__(self, *args, replay: ReplayGuard | None = None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.replay = replay if replay is not None else ReplayGuard()
+
     def check_signature(self, msgbuf, srcSystem, srcComponent) -> bool:
-        digest = hashlib.sha256(self.signing.secret_key + bytes(msgbuf[:-6])).digest()
+        signing = self.signing
+        digest = hashlib.sha256(signing.secret_key + bytes(msgbuf[:-6])).digest()
         if digest[:6] != bytes(msgbuf[-6:]):
             return False
-        return super().check_signature(msgbuf, srcSystem, srcComponent)
+        timestamp = int.from_bytes(msgbuf[-12:-6], "little")
+        if not self.replay.accept((msgbuf[-13], srcSystem, srcComponent), timestamp):
+            return False
+        signing.timestamp = max(signing.timestamp, timestamp)   # as pymavlink: send newer
+        return True

@@ -11,16 +11,26 @@ Endpoint strings (the same syntax as MAVProxy / mavutil):
 A channel may be marked secure (physically under the operator's control, a USB cable):
 only there is SETUP_SIGNING accepted.
 
-A ``Channel`` is one endpoint plus its MAVLink parser/packer (sequence numbers and signing
-state are per link).  Reading never blocks and never raises for bad input: malformed
-packets are counted in ``stats`` and dropped.
+A ``Channel`` is one endpoint plus its MAVLink parser/packer (sequence numbers and the
+outgoing signing timestamp are per link; the signing replay state is the vehicle's, shared).
+Reading never blocks and never raises for bad input: malformed packets are counted in
+``stats`` and dropped.
+
+Floods: each read empties the socket (up to ``MAX_DATAGRAMS_PER_READ``, about 1 ms of
+``recvfrom``), so the kernel never drops a datagram for want of buffer space, and handling
+stops at the caller's deadline.  Datagrams from a known ground station are handled first:
+the ``udpout`` peer, and every address and system id that sent a GCS HEARTBEAT; among the
+others the senders take turns.  What is left at the deadline is dropped and counted in
+``datagrams_dropped``; the link keeps its tick time.
 """
 from __future__ import annotations
 
+import itertools
+import math
 import socket
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterator
 
 import serial
 
@@ -32,8 +42,12 @@ from .dialect import mavlink2
 
 KINDS = ("udpout", "udpin", "serial")
 MAX_DATAGRAM = 65535
-MAX_READS_PER_POLL = 64          # bounds the time one poll can take under a flood
+MAX_DATAGRAMS_PER_READ = 2048    # a 100k datagrams/s flood at 50 Hz; memory bound per read
+RECEIVE_BUFFER_BYTES = 1 << 20   # SO_RCVBUF asked for (the kernel caps it at rmem_max)
+MAX_PEERS = 8                    # udpin: ground stations answered, the least recent dropped
+MAX_GROUND_STATIONS = 8          # addresses preferred under a flood
 SERIAL_READ_BYTES = 4096
+SYSTEM_ID_OFFSET = {0xFD: 5, 0xFE: 3}   # header byte of the sender's system id: v2, v1
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,38 +79,49 @@ def parse_endpoint(text: str) -> EndpointSpec:
 
 
 class _UdpTransport:
-    """Non-blocking UDP socket.  ``udpout`` sends to a fixed peer, ``udpin`` to all heard."""
+    """Non-blocking UDP socket.  ``udpout`` sends to a fixed peer, ``udpin`` to the peers heard."""
 
     def __init__(self, spec: EndpointSpec):
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
+        except OSError:
+            pass                 # the default buffer: a flood may then lose datagrams
         self._sock.setblocking(False)
-        if spec.kind == "udpin":
-            try:
-                self._sock.bind((spec.host, spec.port))
-            except OSError as exc:
-                self._sock.close()
-                raise ConfigError(f"endpoint {spec}: cannot listen ({exc.strerror})") from None
-            self.peers: list[tuple[str, int]] = []
-        else:
-            self._sock.bind(("0.0.0.0", 0))
-            self.peers = [(spec.host, spec.port)]
         self._fixed_peer = spec.kind == "udpout"
+        try:
+            if self._fixed_peer:
+                self._sock.bind(("0.0.0.0", 0))
+                self.peers = [(socket.gethostbyname(spec.host), spec.port)]
+            else:
+                self._sock.bind((spec.host, spec.port))
+                self.peers: list[tuple[str, int]] = []
+        except OSError as exc:
+            self._sock.close()
+            what = "cannot resolve the host" if self._fixed_peer else "cannot listen"
+            raise ConfigError(f"endpoint {spec}: {what} ({exc.strerror or exc})") from None
+        self.ground_stations: list[tuple[str, int]] = list(self.peers)
 
-    def read(self) -> list[bytes]:
-        """Datagrams received since the last call (at most MAX_READS_PER_POLL)."""
+    def read(self) -> list[tuple[bytes, tuple[str, int]]]:
+        """Every datagram waiting (at most MAX_DATAGRAMS_PER_READ), with its sender."""
+        recv = self._sock.recvfrom
         out = []
-        for _ in range(MAX_READS_PER_POLL):
+        for _ in range(MAX_DATAGRAMS_PER_READ):
             try:
-                data, addr = self._sock.recvfrom(MAX_DATAGRAM)
+                out.append(recv(MAX_DATAGRAM))
             except BlockingIOError:
                 break
             except OSError:      # ICMP port unreachable from an absent peer, etc.
                 continue
-            if not self._fixed_peer and addr not in self.peers:
-                self.peers.append(addr)
-            out.append(data)
         return out
+
+    def heard(self, addr, ground_station: bool) -> None:
+        """``addr`` sent a good packet: udpin answers it; a GCS heartbeat makes it preferred."""
+        if ground_station and addr not in self.ground_stations:
+            _push_bounded(self.ground_stations, addr, MAX_GROUND_STATIONS)
+        if not self._fixed_peer and addr not in self.peers:
+            _push_bounded(self.peers, addr, MAX_PEERS)
 
     def write(self, data: bytes) -> bool:
         sent = True
@@ -115,6 +140,12 @@ class _UdpTransport:
         self._sock.close()
 
 
+def _push_bounded(items: list, item, limit: int) -> None:
+    items.append(item)
+    if len(items) > limit:
+        del items[0]
+
+
 class _SerialTransport:
     """Non-blocking serial port (pyserial, timeouts 0)."""
 
@@ -124,12 +155,17 @@ class _SerialTransport:
         except (serial.SerialException, ValueError) as exc:
             raise ConfigError(f"endpoint {spec}: cannot open ({exc})") from None
 
-    def read(self) -> list[bytes]:
+    ground_stations: tuple = ()      # one peer: nothing to prefer
+
+    def read(self) -> list[tuple[bytes, None]]:
         try:
             data = self._port.read(SERIAL_READ_BYTES)
         except serial.SerialException:
             return []
-        return [data] if data else []
+        return [(data, None)] if data else []
+
+    def heard(self, addr, ground_station: bool) -> None:
+        pass
 
     def write(self, data: bytes) -> bool:
         try:
@@ -149,37 +185,87 @@ class Channel:
     """One MAVLink link: transport + parser/packer + packet accounting."""
 
     def __init__(self, spec: EndpointSpec, system_id: int, component_id: int, link_id: int = 0,
-                 packet_hook: Callable[[bytes], None] | None = None, secure: bool = False):
+                 packet_hook: Callable[[bytes], None] | None = None, secure: bool = False,
+                 replay: signing.ReplayGuard | None = None):
         self.spec = spec
         self.secure = secure
         self.link_id = link_id
         self.transport = open_transport(spec)
-        self.mav = signing.VerifyingMAVLink(None, system_id, component_id)
+        self.mav = signing.VerifyingMAVLink(None, system_id, component_id, replay=replay)
         self.mav.robust_parsing = True
         self.stats = StreamStats()
         self.send_failures = 0
+        self.datagrams_in = 0          # datagrams (UDP) or reads (serial) taken in
+        self.datagrams_dropped = 0     # left unhandled at the deadline (a flood)
+        self.ground_station_ids: set[int] = set()   # system ids of GCS heartbeats heard
         self._packet_hook = packet_hook   # sees every raw packet, in and out (tlog)
 
     def receive(self) -> list:
         """Good messages received since the last call; bad packets are counted, dropped."""
-        messages = []
-        for chunk in self.transport.read():
-            try:
-                parsed = self.mav.parse_buffer(chunk) or []
-            except mavlink2.MAVError as exc:   # the parser's first bad prefix byte
-                parsed = []
-                self.stats.count_bad(str(exc))
-            for msg in parsed:
-                if isinstance(msg, (mavlink2.MAVLink_bad_data, mavlink2.MAVLink_unknown)):
-                    self.stats.count_bad(getattr(msg, "reason", "unknown message id"))
-                    continue
-                self.stats.count_ok(msg.get_type())
-                if self._packet_hook is not None:
-                    self._packet_hook(bytes(msg.get_msgbuf()))
-                messages.append(msg)
-            if self.spec.kind != "serial":
-                self._drop_partial()
-        return messages
+        return list(self.messages())
+
+    def messages(self, deadline_s: float = math.inf,
+                 timer: Callable[[], float] = time.perf_counter) -> Iterator:
+        """The good messages waiting, known ground stations first, until ``timer()`` passes
+        ``deadline_s`` (at least one datagram is handled, the rest counted as dropped).
+
+        A generator: the caller's handling of each message counts against the deadline.
+        """
+        datagrams = self.transport.read()
+        if not datagrams:
+            return
+        self.datagrams_in += len(datagrams)
+        if len(datagrams) > 1:
+            datagrams = self._ground_stations_first(datagrams)
+        for n, (chunk, addr) in enumerate(datagrams):
+            if n and timer() > deadline_s:
+                self.datagrams_dropped += len(datagrams) - n
+                return
+            yield from self._parse(chunk, addr)
+
+    def _parse(self, chunk: bytes, addr) -> Iterator:
+        try:
+            parsed = self.mav.parse_buffer(chunk) or []
+        except mavlink2.MAVError as exc:   # the parser's first bad prefix byte
+            parsed = []
+            self.stats.count_bad(str(exc))
+        if self.spec.kind != "serial":
+            self._drop_partial()
+        for msg in parsed:
+            if isinstance(msg, (mavlink2.MAVLink_bad_data, mavlink2.MAVLink_unknown)):
+                self.stats.count_bad(getattr(msg, "reason", "unknown message id"))
+                continue
+            kind = msg.get_type()
+            self.stats.count_ok(kind)
+            gcs = kind == "HEARTBEAT" and msg.type == mavlink2.MAV_TYPE_GCS
+            if gcs:
+                self.ground_station_ids.add(msg.get_srcSystem())
+            if addr is not None:
+                self.transport.heard(addr, gcs)
+            if self._packet_hook is not None:
+                self._packet_hook(bytes(msg.get_msgbuf()))
+            yield msg
+
+    def _ground_stations_first(self, datagrams: list) -> list:
+        """Datagrams from a known GCS address, then with a known GCS system id, then the
+        rest; within each, the senders take turns (a flooder does not crowd out one
+        heartbeat from a station not known yet)."""
+        known, ids = self.transport.ground_stations, self.ground_station_ids
+        classes: tuple[dict, dict, dict] = ({}, {}, {})
+        for item in datagrams:
+            chunk, addr = item
+            offset = SYSTEM_ID_OFFSET.get(chunk[0]) if chunk else None
+            rank = 0 if addr in known else \
+                1 if offset is not None and len(chunk) > offset and chunk[offset] in ids else 2
+            classes[rank].setdefault(addr, []).append(item)
+        ordered = []
+        for senders in classes:
+            if len(senders) == 1:
+                ordered += next(iter(senders.values()))
+            elif senders:
+                ordered += [item for turn in itertools.zip_longest(*senders.values())
+                            for item in turn if item is not None]
+        return ordered
 
     def _drop_partial(self) -> None:
         """A UDP datagram holds whole packets: a truncated tail must not eat the next one."""

@@ -1,17 +1,21 @@
 import os
 import random
+import select
 import subprocess
 import sys
 import time
 
 import pytest
 
+from autopilot.config import AutopilotConfig
+from autopilot.core import Autopilot
 from ground import signing
 from ground.commands import FORCE_MAGIC
-from ground.dialect import mavlink2 as mav
-from ground.link import LinkOptions
+from ground.dialect import GCS_COMPONENT_ID, GCS_SYSTEM_ID, mavlink2 as mav
+from ground.link import LinkOptions, MavlinkLink
+from ground.transport import Channel, parse_endpoint
 
-from conftest import Rig
+from conftest import WAIT_S, Rig, StepClock, null_hal
 
 KEY = bytes(range(32))
 
@@ -129,3 +133,83 @@ def test_tlog_is_read_by_mavlogdump(tmp_path):
                          capture_output=True, text=True, timeout=60, check=True).stdout
     assert out.count("HEARTBEAT") >= 3
     assert "COMMAND_LONG" in out and "COMMAND_ACK" in out
+
+
+class TwoEndpointVehicle:
+    """A signed vehicle link on two endpoints (say radio and UDP), a GCS socket on each,
+    and a wall clock the test moves (signing time)."""
+
+    def __init__(self, key_file):
+        self.wall_offset_s = 0.0
+        self.clock = StepClock()
+        hal = null_hal()
+        hal.clock = self.clock
+        self.autopilot = Autopilot(AutopilotConfig(), hal)
+        self.gcs = [Channel(parse_endpoint("udpin:127.0.0.1:0"), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
+                    for _ in range(2)]
+        endpoints = [f"udpout:127.0.0.1:{g.transport.local_port}" for g in self.gcs]
+        self.link = MavlinkLink(self.autopilot, endpoints, clock=self.clock,
+                                options=LinkOptions(signing_key_file=str(key_file)),
+                                wall_time_s=lambda: time.time() + self.wall_offset_s)
+        for link_id, gcs in enumerate(self.gcs):
+            signing.enable(gcs.mav, KEY, link_id, time.time())
+
+    def vehicle_port(self, endpoint: int) -> int:
+        return self.link.channels[endpoint].transport.local_port
+
+    def deliver(self, endpoint: int, packet: bytes) -> list:
+        """``packet`` into the vehicle's endpoint; pump until it is handled; what came back."""
+        stats = self.link.channels[endpoint].stats
+        seen = stats.frames_ok + stats.frames_bad
+        self.gcs[endpoint].transport._sock.sendto(packet, ("127.0.0.1", self.vehicle_port(endpoint)))
+        deadline = time.monotonic() + WAIT_S
+        while stats.frames_ok + stats.frames_bad == seen and time.monotonic() < deadline:
+            self.link.update()
+            time.sleep(0.001)
+        assert stats.frames_ok + stats.frames_bad > seen, "the vehicle never read the packet"
+        self.link.update()
+        replies = []
+        while select.select([self.gcs[endpoint].transport._sock], [], [], 0.05)[0]:
+            replies += self.gcs[endpoint].receive()
+        return [m for m in replies if m.get_type() == "COMMAND_ACK"]
+
+    def close(self):
+        self.link.close()
+        for gcs in self.gcs:
+            gcs.close()
+
+
+def force_arm_disarm(arm: bool):
+    return mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0,
+                                            1.0 if arm else 0.0, FORCE_MAGIC, 0, 0, 0, 0, 0)
+
+
+def test_a_signed_packet_captured_on_one_endpoint_is_refused_on_the_other(tmp_path):
+    key_file = tmp_path / "signing.key"
+    key_file.write_text(KEY.hex() + "\n")
+    boat = TwoEndpointVehicle(key_file)
+    radio = boat.gcs[0]
+    try:
+        assert boat.deliver(0, force_arm_disarm(True).pack(radio.mav))[0].result == \
+            mav.MAV_RESULT_ACCEPTED
+        captured = force_arm_disarm(False).pack(radio.mav)          # heard on the radio
+        assert boat.deliver(0, captured)[0].result == mav.MAV_RESULT_ACCEPTED
+        assert not boat.autopilot.armed
+        boat.deliver(0, force_arm_disarm(True).pack(radio.mav))
+        assert boat.autopilot.armed
+        elsewhere = Channel(parse_endpoint("udpin:127.0.0.1:0"), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
+        signing.enable(elsewhere.mav, KEY, 7, time.time())          # a stream the boat never heard
+        recorded = force_arm_disarm(False).pack(elsewhere.mav)
+        elsewhere.close()
+        boat.wall_offset_s = 100.0                                  # 100 s later, through UDP
+        assert boat.deliver(1, captured) == []
+        assert boat.deliver(1, recorded) == []                      # new stream, > 1 min old
+        assert boat.autopilot.armed
+        assert boat.deliver(0, captured) == [] and boat.autopilot.armed
+        udp = boat.gcs[1]                                           # a genuine GCS on UDP
+        signing.enable(udp.mav, KEY, 1, time.time() + 100.0)
+        assert boat.deliver(1, force_arm_disarm(False).pack(udp.mav))[0].result == \
+            mav.MAV_RESULT_ACCEPTED
+        assert not boat.autopilot.armed
+    finally:
+        boat.close()
