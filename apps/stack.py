@@ -27,7 +27,7 @@ from autopilot.errors import ConfigError, ParameterError
 from autopilot.gains import gain_specs, is_gain_name
 from autopilot.logs import ControlLog
 from autopilot.loop import FixedRateLoop
-from autopilot.params import ParamRegistry, default_registry
+from autopilot.params import ParamRegistry, default_registry, remove_stale_temporaries
 from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, MotorOutput
 
 MAINTENANCE_HZ = 1.0
@@ -180,6 +180,8 @@ def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistr
     """Everything of one process on ``hal``; ``stall_guard`` for the real-time vehicle."""
     controller = controller if controller is not None else build_controller(config)
     params = params if params is not None else build_params(config, controller)
+    if config.params.file is not None:       # what a save killed mid-write left behind
+        remove_stale_temporaries(config.params.file)
     if stall_guard:
         hal.motors = GuardedMotorOutput(hal.motors)
     log = None

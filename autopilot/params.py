@@ -9,20 +9,34 @@ The ``.parm`` text format is the one of MAVProxy's ``param save`` / ``param load
 ``NAME VALUE`` per line, ``#`` starts a comment (also at the end of a line), a comma may
 separate name and value, values may be hex (``0x1F``).  ``save_parm`` writes atomically
 (temporary file in the same directory, flush, fsync, rename, fsync of the directory), so a
-crash at any moment leaves either the complete old file or the complete new one.
+crash at any moment leaves either the complete old file or the complete new one; the file
+keeps its mode, and the temporary files a crash leaves are removed at the next start
+(:func:`remove_stale_temporaries`).
+
+Values must also agree with each other (:func:`consistency_problem`, checked on every change
+and on every file or boot value set): each ``X_MIN < X_TRIM < X_MAX`` present, distinct RC
+channels, CRUISE_SPEED within SPEED_MAX.
 """
 from __future__ import annotations
 
+import glob
 import math
 import os
+import re
+import stat
 import tempfile
 from dataclasses import dataclass
-from typing import Callable, Iterable, Iterator
+from typing import Callable, Iterable, Iterator, Mapping
 
 from autopilot.errors import ParameterError
 
 NAME_MAX_CHARS = 16   # MAVLink param_id is char[16]
+TMP_SUFFIX = ".tmp"   # write_atomic's temporary files: NAME.<random>.tmp
+NAME_RE = re.compile(rf"[A-Z][A-Z0-9_]{{0,{NAME_MAX_CHARS - 1}}}")
 KINDS = ("float", "int", "bool")
+RANGE_SUFFIXES = ("_MIN", "_TRIM", "_MAX")         # X_MIN < X_TRIM < X_MAX, any X
+CHANNEL_PREFIX, MODE_CHANNEL = "RCMAP_", "MODE_CH"  # RC functions: one channel each
+SPEED_SETPOINTS = ("CRUISE_SPEED",)                # each <= SPEED_MAX
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,18 +152,30 @@ class ParamRegistry:
         """Validate and store; returns the stored value.  ParameterError keeps the old one."""
         checked = self.spec(name).check(value)
         if checked != self._values[name]:
-            for validator in self._validators:
-                validator(name, checked)
-            self._values[name] = checked
-            for listener in self._listeners:
-                listener(name, checked)
+            self._check_consistent({name: checked})
+            self._store(name, checked)
         return checked
 
     def set_many(self, values: dict[str, float]) -> None:
-        """All or nothing: every value is checked before any is stored."""
+        """All or nothing: every value, and the new set as a whole, is checked before any is
+        stored."""
         checked = {name: self.spec(name).check(value) for name, value in values.items()}
-        for name, value in checked.items():
-            self.set(name, value)
+        changed = {name: v for name, v in checked.items() if v != self._values[name]}
+        self._check_consistent(changed)
+        for name, value in changed.items():
+            self._store(name, value)
+
+    def _check_consistent(self, changed: dict[str, float]) -> None:
+        problem = consistency_problem({**self._values, **changed}, changed)
+        if problem:
+            raise ParameterError(problem)
+
+    def _store(self, name: str, value: float) -> None:
+        for validator in self._validators:
+            validator(name, value)
+        self._values[name] = value
+        for listener in self._listeners:
+            listener(name, value)
 
     # ------------------------------------------------------------------ .parm files
     def format_parm(self) -> str:
@@ -170,14 +196,16 @@ class ParamRegistry:
                   keep_unknown: bool | Callable[[str], bool] = False) -> int:
         """Load a ``.parm`` file; all or nothing.  Returns the number of values applied.
 
-        A malformed line, an unknown name or a value out of bounds raises ParameterError
-        naming the file and line, and changes nothing.  Unknown names accepted by
+        A malformed line, a name that is not a MAVLink parameter name (16 ASCII capitals,
+        digits or '_'), a name given twice, an unknown name, a value out of bounds or not
+        finite, or values that disagree (:func:`consistency_problem`) raise ParameterError
+        naming the file (and line), and change nothing.  Unknown names accepted by
         ``keep_unknown`` (e.g. the gains of a controller not flown now) are kept as they
         are and written back by ``save_parm``, so switching controllers loses nothing.
         """
-        with open(path, encoding="ascii", errors="replace") as stream:
+        with open(path, encoding="utf-8", errors="replace") as stream:
             text = stream.read()
-        values, foreign = {}, {}
+        values, foreign, seen = {}, {}, {}
         for line_no, raw in enumerate(text.splitlines(), start=1):
             where = f"{os.fspath(path)}:{line_no}"
             fields = raw.split("#")[0].replace(",", " ").split()
@@ -186,19 +214,58 @@ class ParamRegistry:
             if len(fields) != 2:
                 raise ParameterError(f"{where}: expected 'NAME VALUE', got {raw.strip()!r}")
             name, text_value = fields
-            if name not in self._specs:
-                if keep_unknown is True or (callable(keep_unknown) and keep_unknown(name)):
-                    foreign[name] = parse_parm_value(text_value)
-                    continue
-                raise ParameterError(f"{where}: unknown parameter {name!r}")
+            if not NAME_RE.fullmatch(name):
+                raise ParameterError(f"{where}: {name!r} is not a parameter name (1-"
+                                     f"{NAME_MAX_CHARS} ASCII capitals, digits or '_')")
+            if name in seen:
+                raise ParameterError(f"{where}: {name} given twice (first on line {seen[name]})")
+            seen[name] = line_no
             try:
                 value = parse_parm_value(text_value)
-                values[name] = self._specs[name].check(value)
+                if name in self._specs:
+                    values[name] = self._specs[name].check(value)
+                elif keep_unknown is True or (callable(keep_unknown) and keep_unknown(name)):
+                    if not math.isfinite(value):
+                        raise ParameterError(f"parameter {name}: value {value} is not finite")
+                    foreign[name] = value
+                else:
+                    raise ParameterError(f"unknown parameter {name!r}")
             except ParameterError as exc:
                 raise ParameterError(f"{where}: {exc}") from None
-        self.set_many(values)
+        try:
+            self.set_many(values)
+        except ParameterError as exc:
+            raise ParameterError(f"{os.fspath(path)}: {exc}") from None
         self._foreign.update(foreign)
         return len(values)
+
+
+def consistency_problem(values: Mapping[str, float], changed: Iterable[str]) -> str:
+    """Why ``values`` (all parameters, after a change of the names ``changed``) do not agree
+    with each other, or "" when they do.  Only rules touching a changed name are checked;
+    each applies to whichever names exist (RC_MIN / RC_MAX, RC1_MIN / RC1_TRIM / RC1_MAX ...).
+    """
+    changed = set(changed)
+    for stem in {n.rsplit("_", 1)[0] for n in changed if n.endswith(RANGE_SUFFIXES)}:
+        lo, trim, hi = (values.get(stem + suffix) for suffix in RANGE_SUFFIXES)
+        if lo is None or hi is None:
+            continue
+        if not lo < hi:
+            return f"{stem}_MIN {lo:g} must be below {stem}_MAX {hi:g}"
+        if trim is not None and not lo < trim < hi:
+            return f"{stem}_TRIM {trim:g} must lie between {stem}_MIN {lo:g} and {stem}_MAX {hi:g}"
+    if any(n.startswith(CHANNEL_PREFIX) or n == MODE_CHANNEL for n in changed):
+        owner: dict[float, str] = {}
+        for name, channel in values.items():
+            if name.startswith(CHANNEL_PREFIX) or name == MODE_CHANNEL:
+                if channel in owner:
+                    return f"{owner[channel]} and {name} both on RC channel {channel:g}"
+                owner[channel] = name
+    if changed & {"SPEED_MAX", *SPEED_SETPOINTS} and "SPEED_MAX" in values:
+        for name in SPEED_SETPOINTS:
+            if name in values and values[name] > values["SPEED_MAX"]:
+                return f"{name} {values[name]:g} m/s above SPEED_MAX {values['SPEED_MAX']:g} m/s"
+    return ""
 
 
 def parse_parm_value(text: str) -> float:
@@ -212,13 +279,21 @@ def parse_parm_value(text: str) -> float:
 
 
 def write_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Replace ``path`` by ``data`` so that readers only ever see the old or the new file."""
+    """Replace ``path`` by ``data`` so that readers only ever see the old or the new file.
+
+    The file keeps its mode (a new one gets 0666 less the umask, as ``open`` would).
+    """
     path = os.fspath(path)
     directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp_path = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=".tmp",
+    try:
+        mode = stat.S_IMODE(os.stat(path).st_mode)
+    except FileNotFoundError:
+        mode = 0o666 & ~_umask()
+    fd, tmp_path = tempfile.mkstemp(prefix=os.path.basename(path) + ".", suffix=TMP_SUFFIX,
                                     dir=directory)
     try:
         with os.fdopen(fd, "wb") as tmp:
+            os.fchmod(tmp.fileno(), mode)
             tmp.write(data)
             tmp.flush()
             os.fsync(tmp.fileno())
@@ -232,6 +307,32 @@ def write_atomic(path: str | os.PathLike, data: bytes) -> None:
         os.fsync(dir_fd)
     finally:
         os.close(dir_fd)
+
+
+def remove_stale_temporaries(path: str | os.PathLike) -> list[str]:
+    """Remove the temporary files ``write_atomic(path, ...)`` leaves when killed mid-write.
+
+    Call at start, before anything saves ``path`` (never while another process may).
+    Returns the files removed.
+    """
+    path = os.fspath(path)
+    pattern = os.path.join(glob.escape(os.path.dirname(os.path.abspath(path))),
+                           glob.escape(os.path.basename(path)) + ".*" + TMP_SUFFIX)
+    removed = []
+    for stale in glob.glob(pattern):
+        try:
+            if os.path.isfile(stale) and not os.path.islink(stale):
+                os.unlink(stale)
+                removed.append(stale)
+        except OSError:
+            pass
+    return removed
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _p(name, default, lo, hi, kind="float", units="", description="", choices=(), reboot=False):

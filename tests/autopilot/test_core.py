@@ -4,6 +4,7 @@ import math
 import pytest
 
 from apps.sitl_main import build_sitl_stack
+from autopilot.errors import ParameterError
 from autopilot.status import Mode
 
 
@@ -29,14 +30,13 @@ def test_prearm_checks(vehicle):
     assert ap.status.armed
 
 
-def test_invalid_rc_parameters_block_arming(vehicle):
+def test_invalid_rc_parameters_are_refused_and_arming_still_works(vehicle):
     stack, sitl = vehicle
     ap = stack.autopilot
     stack.run(1.0)
-    stack.params.set("MODE_CH", 3)                       # same channel as the throttle
-    assert ap.arm() == (False, "RC parameters invalid (RCMAP_*, MODE_CH, RC_MIN/TRIM/MAX)")
-    assert any(e.kind == "param" and "RC parameters rejected" in e.detail for e in ap.events)
-    stack.params.set("MODE_CH", 5)
+    with pytest.raises(ParameterError, match="RCMAP_THROTTLE and MODE_CH both on RC channel 3"):
+        stack.params.set("MODE_CH", 3)                   # same channel as the throttle
+    assert stack.params.get("MODE_CH") == 5
     assert ap.arm() == (True, "armed")
 
 

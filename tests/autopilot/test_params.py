@@ -1,4 +1,5 @@
 """Parameter registry: types, bounds, .parm format (MAVProxy-compatible), atomic persistence."""
+import os
 import random
 import signal
 import subprocess
@@ -137,3 +138,93 @@ def test_file_survives_sigkill_during_writes(tmp_path):
         proc.stdout.close()
         assert path.read_text() in expected
         default_registry().load_parm(path)
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ("DOBS_K\u00c41 1.0\n", ":1: 'DOBS_K\u00c41' is not a parameter name"),
+    ("CRUISE_SPEED 1.5\nBS_K1 nan\n", ":2: parameter BS_K1: value nan is not finite"),
+    ("BS_K1 inf\n", ":1: parameter BS_K1: value inf is not finite"),
+    ("CRUISE_SPEED 1.5\nFS_TIMEOUT 2\nCRUISE_SPEED 2.0\n", ":3: CRUISE_SPEED given twice (first on line 1)"),
+    ("RC_MIN 1900\n", "RC_MIN 1900 must be below RC_MAX 1811"),
+    ("RC_TRIM 100\n", "RC_TRIM 100 must lie between RC_MIN 172 and RC_MAX 1811"),
+    ("RCMAP_STEER 3\n", "RCMAP_THROTTLE and RCMAP_STEER both on RC channel 3"),
+    ("MODE_CH 1\n", "RCMAP_STEER and MODE_CH both on RC channel 1"),
+    ("CRUISE_SPEED 2.9\n", "CRUISE_SPEED 2.9 m/s above SPEED_MAX 2.8 m/s"),
+    ("SPEED_MAX 0.5\n", "CRUISE_SPEED 1 m/s above SPEED_MAX 0.5 m/s"),
+])
+def test_bad_names_values_and_disagreeing_values_refused_at_load(tmp_path, text, fragment):
+    path = tmp_path / "p.parm"
+    path.write_text(text, encoding="utf-8")
+    reg = default_registry()
+    before = reg.format_parm()
+    with pytest.raises(ParameterError) as err:
+        reg.load_parm(path, keep_unknown=lambda name: name.startswith(("BS_", "DOBS_")))
+    assert fragment in str(err.value) and str(path) in str(err.value)
+    assert reg.format_parm() == before
+    reg.save_parm(tmp_path / "saved.parm")                 # saving still works
+
+
+@pytest.mark.parametrize("name,value,fragment", [
+    ("RC_MIN", 1900, "RC_MIN 1900 must be below RC_MAX 1811"),
+    ("RC_MAX", 100, "RC_MIN 172 must be below RC_MAX 100"),
+    ("RCMAP_THROTTLE", 1, "both on RC channel 1"),
+    ("CRUISE_SPEED", 2.9, "above SPEED_MAX"),
+    ("SPEED_MAX", 0.5, "CRUISE_SPEED 1 m/s above SPEED_MAX 0.5 m/s"),
+])
+def test_a_change_that_disagrees_with_another_parameter_is_refused(name, value, fragment):
+    reg = default_registry()
+    old = reg.get(name)
+    with pytest.raises(ParameterError, match=fragment):
+        reg.set(name, value)
+    assert reg.get(name) == old
+
+
+def test_values_that_agree_only_together_load_from_one_file(tmp_path):
+    path = tmp_path / "p.parm"
+    path.write_text("RC_MIN 1900\nRC_TRIM 1950\nRC_MAX 2000\nSPEED_MAX 3.0\nCRUISE_SPEED 2.9\n"
+                    "RCMAP_THROTTLE 1\nRCMAP_STEER 3\n")
+    reg = default_registry()
+    assert reg.load_parm(path) == 7
+    assert (reg.get("RC_MIN"), reg.get("RC_MAX"), reg.get("CRUISE_SPEED")) == (1900, 2000, 2.9)
+    assert (reg.get("RCMAP_THROTTLE"), reg.get("RCMAP_STEER")) == (1, 3)
+
+
+def test_a_comment_in_another_language_is_fine(tmp_path):
+    path = tmp_path / "p.parm"
+    path.write_text("# Geschwindigkeit f\u00fcr die \u00dcberfahrt\nCRUISE_SPEED 1.5\n", encoding="utf-8")
+    reg = default_registry()
+    assert reg.load_parm(path) == 1 and reg.get("CRUISE_SPEED") == 1.5
+
+
+def test_save_keeps_the_file_mode(tmp_path):
+    path = tmp_path / "vehicle.parm"
+    reg = default_registry()
+    reg.save_parm(path)
+    os.chmod(path, 0o640)
+    reg.set("CRUISE_SPEED", 1.5)
+    reg.save_parm(path)
+    assert os.stat(path).st_mode & 0o777 == 0o640
+    assert default_registry().load_parm(path) == len(reg)
+
+
+def test_temporaries_left_by_a_killed_save_are_removed_at_start(tmp_path):
+    from apps.stack import build_stack
+    from autopilot.config import AutopilotConfig, LogConfig, ParamsConfig
+    from hal import null
+    from hal.interfaces import HalBundle
+    from hal.realtime import MonotonicClock
+
+    path = tmp_path / "vehicle.parm"
+    default_registry().save_parm(path)
+    stale = [tmp_path / f"vehicle.parm.{tag}.tmp" for tag in ("k3j_9x2a", "0aq1w2e3")]
+    for leftover in stale:
+        leftover.write_text("CRUISE_SPEED 0.")            # a torn write
+    other = tmp_path / "notes.tmp"
+    other.write_text("not ours")
+    config = AutopilotConfig(log=LogConfig(enabled=False), params=ParamsConfig(file=str(path)))
+    hal = HalBundle(MonotonicClock(), null.NullImuGps(), null.NullCompass(), null.NullMotorOutput(),
+                    null.NullRcInput())
+    stack = build_stack(config, hal)
+    stack.close()
+    assert not any(leftover.exists() for leftover in stale)
+    assert other.exists() and path.exists()

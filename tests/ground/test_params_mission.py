@@ -108,3 +108,12 @@ def test_fence_missions_refused_and_clear_all(rig):
     rig.send(mav.MAVLink_mission_clear_all_message(1, 1, 0))
     assert rig.wait_for("MISSION_ACK").type == mav.MAV_MISSION_ACCEPTED
     assert rig.link.mission.items == ()
+
+
+def test_param_set_that_disagrees_with_another_parameter_is_refused(rig):
+    registry = rig.autopilot.params
+    assert param_set(rig, "RC_MIN", 1900).param_value == registry.get("RC_MIN") == 172
+    assert "refused: RC_MIN 1900 must be" in rig.wait_for("STATUSTEXT").text   # 1st chunk
+    assert param_set(rig, "RCMAP_STEER", 3).param_value == registry.get("RCMAP_STEER") == 1
+    assert "RCMAP_THROTTLE and RCMAP_STEER" in rig.wait_for(
+        "STATUSTEXT", lambda m: m.chunk_seq == 0 and "RCMAP" in m.text).text
