@@ -1,7 +1,8 @@
 """``usv-autopilot --config FILE``: the autopilot on the vehicle (started by systemd).
 
-Exit status 2 with one line on standard error for a bad configuration or parameter file;
-1 if a device cannot be opened or configured.  SIGTERM/SIGINT stop the loop cleanly
+Exit status 2 with one line on standard error for a bad configuration or parameter file, or
+a directory, signing key or endpoint it names that cannot be used (all found by ``--check``,
+before any device is opened); 1 if a device cannot be opened or configured.  SIGTERM/SIGINT stop the loop cleanly
 (motors off, log flushed, parameters saved).
 """
 from __future__ import annotations
@@ -14,7 +15,7 @@ import time
 import serial
 
 from apps.stack import Stack, build_params, build_stack
-from autopilot.config import AutopilotConfig, SerialPort, load_config
+from autopilot.config import AutopilotConfig, SerialPort, check_paths, load_config
 from autopilot.control.base import Controller
 from autopilot.core import build_controller
 from autopilot.errors import ConfigError
@@ -61,10 +62,14 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def check_config(config: AutopilotConfig) -> tuple[ParamRegistry, Controller]:
-    """Everything that can be wrong in the files, checked before any device is opened."""
+    """Everything the configuration names, checked before any device is opened: the
+    controller, the parameters, the log, parameter and tlog directories, the MAVLink
+    endpoints and signing key (ConfigError: exit 2, never restarted by systemd)."""
     if config.sensors.sitl:
         raise ConfigError(f'{config.path}: sensors = "sitl": use usv-sitl for the simulator')
     controller = build_controller(config)
+    check_paths(config)
+    ground_link.check_config(config)
     return build_params(config, controller), controller
 
 

@@ -32,7 +32,9 @@ ARM_GIVE_UP_S = 30.0
 class PacedClock(Clock):
     """The simulated clock, held back so simulated time runs ``speedup`` x the wall clock.
 
-    ``lateness_s`` (if a list) receives, per wake-up, how late it came on the wall clock.
+    The pace starts at the first ``sleep_until`` (the loop's first tick), so simulated time
+    since then is never ahead of the wall clock.  ``lateness_s`` (if a list) receives, per
+    wake-up, how late it came on the wall clock.
     """
 
     def __init__(self, sim_clock: Clock, speedup: float, lateness_s: list | None = None) -> None:
@@ -41,12 +43,14 @@ class PacedClock(Clock):
         self.wall = MonotonicClock()
         self.lateness_s = lateness_s
         self._t0_sim = sim_clock.now()
-        self._t0_wall = self.wall.now()
+        self._t0_wall: float | None = None
 
     def now(self) -> float:
         return self.sim_clock.now()
 
     def sleep_until(self, t_s: float) -> None:
+        if self._t0_wall is None:
+            self._t0_sim, self._t0_wall = self.sim_clock.now(), self.wall.now()
         self.sim_clock.sleep_until(t_s)
         wall_due = self._t0_wall + (t_s - self._t0_sim) / self.speedup
         self.wall.sleep_until(wall_due)

@@ -4,7 +4,8 @@
 whose message is one line naming the file and the field (or the line, for a syntax error).
 Unknown sections or keys, wrong types and out-of-range values are all errors: a typo never
 silently falls back to a default.  Relative paths are taken from the file's directory.
-``config/usv-autopilot.toml`` documents every field.
+``config/usv-autopilot.toml`` documents every field.  ``check_paths(config)`` then checks the
+directories the file names on this machine (``usv-autopilot --check`` runs it).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from autopilot.errors import ConfigError
 
 CONDITIONS = ("slick", "lightship", "full")
 FS_ACTIONS = {"none": 0, "hold": 2, "disarm": 5}       # ArduPilot Rover FS_ACTION values
-ENDPOINT_RE = re.compile(r"^(udpout|udpin|udp|tcp|tcpin):[^:\s]+:\d{1,5}$|^serial:[^:\s]+:\d+$")
+ENDPOINT_RE = re.compile(r"^(udpout|udpin):[^:\s]+:\d{1,5}$|^serial:[^:\s]+:\d+$")  # ground.transport
 
 
 @dataclass(frozen=True)
@@ -161,8 +162,8 @@ def _one_of(choices) -> Callable[[Any], str]:
 def _endpoints(values: list) -> str:
     for value in values:
         if not isinstance(value, str) or not ENDPOINT_RE.match(value):
-            return (f"bad endpoint {value!r} (expected udpout:HOST:PORT, udpin:HOST:PORT, "
-                    f"tcp:HOST:PORT or serial:DEVICE:BAUD)")
+            return (f"bad endpoint {value!r} (expected udpout:HOST:PORT, udpin:HOST:PORT "
+                    f"or serial:DEVICE:BAUD)")
     return ""
 
 
@@ -243,9 +244,14 @@ def load_config(path: str | os.PathLike) -> AutopilotConfig:
     path = os.fspath(path)
     try:
         with open(path, "rb") as stream:
-            document = tomllib.load(stream)
+            data = stream.read()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        document = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file (UTF-8): byte 0x{data[exc.start]:02x} at "
+                          f"offset {exc.start}") from None
     except tomllib.TOMLDecodeError as exc:
         match = re.search(r"\(at line (\d+), column \d+\)", str(exc))
         line = f":{match.group(1)}" if match else ""
@@ -316,8 +322,48 @@ def _sensors(check: _Checker, value: Any) -> SensorsConfig:
             if key not in table:
                 raise check.fail(f"[sensors.{name}].{key}", "missing")
         options = {k: v for k, v in table.items() if k not in _PORT_SCHEMA}
+        if name == "maestro":
+            _check_maestro(check, options)
         ports[name] = SerialPort(table["port"], table["baud"], options)
     for required in ("xsens", "maestro"):
         if required not in ports:
             raise check.fail(f"[sensors.{required}]", "missing (required on the vehicle)")
     return SensorsConfig(sitl=False, **ports)
+
+
+def _check_maestro(check: _Checker, options: dict[str, int]) -> None:
+    """The jets on two channels, pulse widths in the order the Maestro driver needs."""
+    from hal.maestro import PulseLimits
+
+    port, stbd = options.get("port_channel", 0), options.get("stbd_channel", 1)  # driver's defaults
+    if port == stbd:
+        raise check.fail("[sensors.maestro]", f"port and starboard jets on the same channel {port}")
+    try:
+        PulseLimits(**{k: v for k, v in options.items() if k.endswith("_us")})
+    except ValueError as exc:
+        raise check.fail("[sensors.maestro]", str(exc)) from None
+
+
+# --------------------------------------------------------------------------- this machine
+def directory_problem(path: str) -> str:
+    """Why files cannot be written in directory ``path`` (made if missing), "" if they can."""
+    existing = os.path.abspath(path)
+    while not os.path.exists(existing) and os.path.dirname(existing) != existing:
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        return f"{existing} is not a directory"
+    if not os.access(existing, os.W_OK | os.X_OK):
+        return f"{existing} is not writable" if existing == os.path.abspath(path) \
+            else f"cannot create it: {existing} is not writable"
+    return ""
+
+
+def check_paths(config: AutopilotConfig) -> None:
+    """The log directory and the parameter file's directory are writable (ConfigError)."""
+    wanted = {"[log].dir": config.log.dir if config.log.enabled else None,
+              "[params].file": (os.path.dirname(os.path.abspath(config.params.file))
+                                if config.params.file is not None else None)}
+    for where, directory in wanted.items():
+        problem = directory_problem(directory) if directory is not None else ""
+        if problem:
+            raise ConfigError(f"{config.path}: {where}: {problem}")

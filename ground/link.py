@@ -23,6 +23,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
+from autopilot.config import directory_problem
+from autopilot.errors import ConfigError
 from autopilot.status import Mode
 
 from . import signing, telemetry
@@ -35,6 +37,7 @@ from .transport import Channel, parse_endpoint, wall_clock_s
 
 DEFAULT_ENDPOINTS = ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540")
 MAX_EVENTS_PER_UPDATE = 10       # events forwarded as STATUSTEXT per update, newest kept
+BUDGET_SHARE_OF_PERIOD = 0.2     # received messages may take 20 % of a loop period
 FTP_NAK = 129
 FTP_ERR_UNKNOWN_COMMAND = 7      # MAVLink FTP error codes
 FTP_ERR_FILE_NOT_FOUND = 10
@@ -71,8 +74,11 @@ class MavlinkLink:
         self._key = None if options.signing_key_file is None \
             else signing.load_key(options.signing_key_file)
         self._replay = signing.ReplayGuard(wall_time_s)   # one for every endpoint
-        self.tlog = None if options.tlog_path is None \
-            else TlogWriter(options.tlog_path, wall_time_s)
+        try:
+            self.tlog = None if options.tlog_path is None \
+                else TlogWriter(options.tlog_path, wall_time_s)
+        except OSError as exc:
+            raise ConfigError(f"tlog {options.tlog_path}: cannot write ({exc.strerror})") from None
         hook = self.tlog.write if self.tlog is not None else None
         specs = [parse_endpoint(text) for text in endpoints]
         secure = {parse_endpoint(text) for text in options.secure_endpoints}
@@ -368,18 +374,44 @@ def tlog_file_name(tlog_dir: str, unix_time_s: float) -> str:
     return os.path.join(tlog_dir, f"usv-{stamp}.tlog")
 
 
+def check_config(config) -> None:
+    """What the ``[mavlink]`` section of ``config`` (an ``AutopilotConfig``) names, checked
+    without opening it: endpoints, the signing key, the tlog directory.  ConfigError."""
+    mavlink = config.mavlink
+    for where, names in (("endpoints", mavlink.endpoints),
+                         ("secure_endpoints", mavlink.secure_endpoints)):
+        for name in names:
+            try:
+                parse_endpoint(name)
+            except ConfigError as exc:
+                raise ConfigError(f"{config.path}: [mavlink].{where}: {exc}") from None
+    if mavlink.signing_key_file is not None:
+        try:
+            signing.load_key(mavlink.signing_key_file)
+        except ConfigError as exc:
+            raise ConfigError(f"{config.path}: [mavlink].signing_key_file: {exc}") from None
+    problem = directory_problem(mavlink.tlog_dir) if mavlink.tlog_dir is not None else ""
+    if problem:
+        raise ConfigError(f"{config.path}: [mavlink].tlog_dir: {problem}")
+
+
 def link_from_config(autopilot, config, *, clock, params=None, endpoints=None,
-                     wall_time_s: Callable[[], float] = wall_clock_s) -> MavlinkLink:
+                     wall_time_s: Callable[[], float] = wall_clock_s,
+                     handle_budget_s: float = LinkOptions.handle_budget_s) -> MavlinkLink:
     """A link from the ``[mavlink]`` section (``autopilot.config.MavlinkConfig``).
 
     ``endpoints`` (if given) replaces the configured ones, e.g. from a command-line option.
     """
     tlog_path = None
     if config.tlog_dir is not None:
-        os.makedirs(config.tlog_dir, exist_ok=True)
+        try:
+            os.makedirs(config.tlog_dir, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"[mavlink].tlog_dir {config.tlog_dir}: {exc.strerror}") from None
         tlog_path = tlog_file_name(config.tlog_dir, wall_time_s())
     options = LinkOptions(system_id=config.system_id, signing_key_file=config.signing_key_file,
-                          secure_endpoints=tuple(config.secure_endpoints), tlog_path=tlog_path)
+                          secure_endpoints=tuple(config.secure_endpoints), tlog_path=tlog_path,
+                          handle_budget_s=handle_budget_s)
     chosen = config.endpoints if endpoints is None else endpoints
     return MavlinkLink(autopilot, chosen, clock=clock, params=params, options=options,
                        wall_time_s=wall_time_s)
@@ -388,7 +420,8 @@ def link_from_config(autopilot, config, *, clock, params=None, endpoints=None,
 def attach(stack, endpoints=None) -> MavlinkLink:
     """Run a link in ``stack``'s loop (``apps.stack.Stack``), every tick, closed with it."""
     link = link_from_config(stack.autopilot, stack.config.mavlink, clock=stack.hal.clock,
-                            params=stack.params, endpoints=endpoints)
+                            params=stack.params, endpoints=endpoints,
+                            handle_budget_s=BUDGET_SHARE_OF_PERIOD / stack.loop.rate_hz)
     stack.add_task(stack.loop.rate_hz, link.update, "mavlink")
     stack.on_close(link.close)
     return link

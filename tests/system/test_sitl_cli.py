@@ -46,20 +46,19 @@ def test_usv_sitl_with_no_arguments_runs_in_real_time():
     try:
         first = proc.stdout.readline()             # the status line of the first tick
         assert first.startswith("t=") and "HOLD" in first and "disarmed" in first
-        try:
-            proc.wait(timeout=2.5)                  # real time: still running after 2.5 s
-        except subprocess.TimeoutExpired:
-            pass
+        second = proc.stdout.readline()            # the next one, 5 s of simulated time later
+        second_t_s = float(re.match(r"t=\s*([\d.]+)s", second).group(1))
+        assert second_t_s >= 5.0, second
         assert proc.poll() is None
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err
     simulated = float(re.search(r"usv-sitl: ([\d.]+) s simulated in ([\d.]+) s wall", out).group(1))
     wall = float(re.search(r"simulated in ([\d.]+) s wall", out).group(1))
-    assert simulated > 1.5 and simulated <= wall + 0.1        # paced: never ahead of the wall
+    assert second_t_s <= simulated <= wall + 0.05  # paced: never ahead of the wall (rounding)
 
 
 @pytest.mark.parametrize("text,fragment", [
@@ -84,11 +83,13 @@ def test_usv_autopilot_bad_config_exits_2_with_one_line(tmp_path, text, fragment
 
 
 def test_usv_autopilot_check_accepts_the_example_and_missing_devices_exit_1(tmp_path):
-    check = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", EXAMPLE, "--check"])
-    assert check.returncode == 0 and check.stdout.strip().endswith("OK")
-    text = open(EXAMPLE).read().replace("/dev/ttyUSB0", str(tmp_path / "no-such-port"))
+    text = open(EXAMPLE).read().replace("/var/log/usv-autopilot", str(tmp_path / "log"))
+    text = text.replace("/var/lib/usv-autopilot", str(tmp_path / "lib"))
     path = tmp_path / "c.toml"
     path.write_text(text)
+    check = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", str(path), "--check"])
+    assert check.returncode == 0 and check.stdout.strip().endswith("OK"), check.stderr
+    path.write_text(text.replace("/dev/ttyUSB0", str(tmp_path / "no-such-port")))
     result = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", str(path)])
     assert result.returncode == 1 and "cannot start the hardware" in result.stderr
 
