@@ -19,7 +19,7 @@ from hal.sitl import SitlHal
 from sim.simulator import Simulator
 from vessel import load_vehicle
 
-WAIT_S = 2.0     # bound of every wait for a reply (wall time, loopback)
+WAIT_S = 10.0    # bound of every wait (wall time, loopback): reached only when a test fails
 
 
 class StepClock(Clock):
@@ -50,6 +50,13 @@ class Rig:
         self.clock = hal.clock
         self.autopilot = Autopilot(AutopilotConfig(), hal)
         self.gcs = Channel(parse_endpoint("udpin:127.0.0.1:0"), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
+        self.sent = 0                     # datagrams the GCS sent to the vehicle
+        write = self.gcs.transport.write
+
+        def counted_write(data: bytes) -> bool:
+            self.sent += 1
+            return write(data)
+        self.gcs.transport.write = counted_write
         endpoint = f"udpout:127.0.0.1:{self.gcs.transport.local_port}"
         options = options or LinkOptions()
         if secure:
@@ -96,9 +103,19 @@ class Rig:
             self.poll()
         raise AssertionError(f"no {kind} within {WAIT_S} s")
 
-    def quiet(self, kind: str, rounds: int = 20) -> list:
-        """Pump without advancing time; every ``kind`` message that came back."""
+    def quiet(self, kind: str, rounds: int = 3) -> list:
+        """Pump without advancing time until the vehicle has read every datagram the GCS
+        sent (it answers within that update), then ``rounds`` more; every ``kind`` message
+        that came back.  A condition, not a time: "nothing came back" means nothing."""
         got = []
+        vehicle = self.link.channels[0]
+        deadline = time.monotonic() + WAIT_S
+        while vehicle.datagrams_in < self.sent:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"the vehicle read {vehicle.datagrams_in} of {self.sent} "
+                                     f"datagrams within {WAIT_S} s")
+            self.link.update()
+            got += [m for m in self.poll() if m.get_type() == kind]
         for _ in range(rounds):
             self.link.update()
             got += [m for m in self.poll() if m.get_type() == kind]
