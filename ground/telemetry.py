@@ -25,6 +25,23 @@ EKF_PSI_SIGMA_REF_RAD = math.radians(10.0)  # < 0.5 good, > 1 bad, as ArduPilot'
 NAMED_VALUE_LEN = 10                 # NAMED_VALUE_FLOAT.name is char[10]
 SETPOINT_SPEED = "SP_SPEED"          # NAMED_VALUE_FLOAT of the speed setpoint, m/s
 SETPOINT_HEADING = "SP_HDG"          # ... and of the heading setpoint, degrees
+NAMED_VALUE_NAMES = {                # controller diagnostic -> NAMED_VALUE_FLOAT name (README)
+    "X_u_hat": "ABS_XU",             # ABS estimate of X_u, N/(m/s)
+    "X_uu_hat": "ABS_XUU",           # ABS estimate of X_uu, N/(m/s)^2
+    "a_d_hat": "ABS_AD",             # ABS estimate of a_d, N/(m/s)
+    "u_m_m_s": "ABS_UM",             # ABS reference-model speed, m/s
+    "u_d_ref_m_s": "BS_UREF",        # BS rate-limited speed reference, m/s
+    "d_x_hat_N": "DOBS_DX",          # DOBS surge disturbance estimate, N
+    "d_z_hat_Nm": "DOBS_DZ",         # DOBS yaw disturbance estimate, N*m
+    "u_r_m_s": "DOBS_UR",            # DOBS speed reference, m/s
+    "psi_r_rad": "DOBS_PSIR",        # DOBS heading reference, rad
+    "r_hat_rad_s": "DOBS_RHAT",      # DOBS yaw-rate observer, rad/s
+    "tau_z_cmd_Nm": "DOBS_TAUZ",     # DOBS commanded yaw moment, N*m
+    "throttle": "PID_THR",           # PID throttle, 0..1
+    "steering": "PID_STEER",         # PID steering, -1..1
+    "rate_d_rad_s": "PID_RATE",      # PID desired yaw rate, rad/s
+    "input_invalid": "IN_INVALID",   # 1: the controller refused a non-finite input
+}
 
 SENSOR_BITS = {                      # SYS_STATUS bit -> SensorHealth field
     mav.MAV_SYS_STATUS_SENSOR_3D_GYRO: "imu",
@@ -187,10 +204,12 @@ def battery_status(status: VehicleStatus, ctx: TelemetryContext):
 
 def named_value_float(status: VehicleStatus, ctx: TelemetryContext):
     """The setpoints (SP_SPEED m/s, SP_HDG deg), then the controller's diagnostics (adaptive
-    estimates, errors), names cut to MAVLink's 10 characters."""
+    estimates, observers), named by ``NAMED_VALUE_NAMES`` (a name not listed there: cut to
+    MAVLink's 10 characters)."""
     values = [(SETPOINT_SPEED, status.u_d_m_s),
               (SETPOINT_HEADING, math.degrees(wrap_2pi(status.psi_d_rad)))]
-    values += sorted(status.diagnostics.items())
+    values += sorted((NAMED_VALUE_NAMES.get(key, key), value)
+                     for key, value in status.diagnostics.items())
     return [mav.MAVLink_named_value_float_message(
         ctx.time_boot_ms, name[:NAMED_VALUE_LEN].encode("ascii", "replace"), float(value))
         for name, value in values if math.isfinite(value)]

@@ -87,6 +87,12 @@ class Rig:
         self._inbox.extend(new)
         return new
 
+    def drain(self) -> None:
+        """Read and forget everything the GCS has received so far (old telemetry)."""
+        while self.poll():
+            pass
+        self._inbox.clear()
+
     def wait_for(self, kind: str | tuple[str, ...], pred=lambda m: True, advance_s: float = 0.0):
         """Pump the link until the GCS receives ``kind`` (one of) matching ``pred``, or fail."""
         kinds = (kind,) if isinstance(kind, str) else kind
