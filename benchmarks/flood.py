@@ -22,7 +22,6 @@ With ``--json -`` the JSON document goes to standard output and the table to sta
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
 import os
 import socket
@@ -31,7 +30,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from run import percentile, realtime_scheduling  # noqa: E402  (benchmarks/run.py)
+from run import percentile, realtime_scheduling, write_json  # noqa: E402  (benchmarks/run.py)
 
 LOOP_HZ = 50.0
 FLOOD_SYSTEM_ID = 42
@@ -207,12 +206,7 @@ def main(argv: list[str] | None = None) -> int:
             values = [f"{v}/{args.commands}" for v in values]
         if key != "commands":
             print(f"{key:22} {values[0]!s:>12} {values[1]!s:>14}", file=table)
-    if args.json == "-":
-        json.dump(figures, sys.stdout, indent=2)
-        print()
-    elif args.json:
-        with open(args.json, "w") as stream:
-            json.dump(figures, stream, indent=2)
+    write_json(figures, args.json)
     return 0
 
 

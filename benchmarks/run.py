@@ -179,13 +179,18 @@ def main(argv: list[str] | None = None) -> int:
             target = TARGETS.get(key)
             mark = "" if target is None else ("  ok" if figures["met"][key] else f"  MISSED (target {target})")
             print(f"{key:22} {value}{mark}", file=table)
-    if args.json == "-":
+    write_json(figures, args.json)
+    return 0
+
+
+def write_json(figures: dict, path: str | None) -> None:
+    """The figures as JSON: to standard output for "-", to the file ``path``, or nowhere."""
+    if path == "-":
         json.dump(figures, sys.stdout, indent=2)
         print()
-    elif args.json:
-        with open(args.json, "w") as stream:
+    elif path:
+        with open(path, "w") as stream:
             json.dump(figures, stream, indent=2)
-    return 0
 
 
 if __name__ == "__main__":
