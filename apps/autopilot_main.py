@@ -2,8 +2,8 @@
 
 Exit status 2 with one line on standard error for a bad configuration or parameter file, or
 a directory, signing key or endpoint it names that cannot be used (all found by ``--check``,
-before any device is opened); 1 if a device cannot be opened or configured.  SIGTERM/SIGINT stop the loop cleanly
-(motors off, log flushed, parameters saved).
+before any device is opened); 1 if a device cannot be opened or configured.  SIGTERM/SIGINT
+stop the loop cleanly (motors off, log flushed, parameters saved).
 """
 from __future__ import annotations
 

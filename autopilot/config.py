@@ -20,7 +20,8 @@ from autopilot.errors import ConfigError
 
 CONDITIONS = ("slick", "lightship", "full")
 FS_ACTIONS = {"none": 0, "hold": 2, "disarm": 5}       # ArduPilot Rover FS_ACTION values
-ENDPOINT_RE = re.compile(r"^(udpout|udpin):[^:\s]+:\d{1,5}$|^serial:[^:\s]+:\d+$")  # ground.transport
+ENDPOINT_RE = re.compile(  # the kinds of ground.transport; it checks the numbers
+    r"^(udpout|udpin):[^:\s]+:\d{1,5}$|^serial:[^:\s]+:\d+$")
 
 
 @dataclass(frozen=True)

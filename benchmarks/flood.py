@@ -2,8 +2,9 @@
 
     python benchmarks/flood.py [--rate 20000] [--commands 19] [--json PATH|-]
 
-Two runs: a baseline without the flood, then the same with it.  The SITL stack runs in this process in real time at 50 Hz (SCHED_FIFO where allowed, as the
-unit file asks), its link listening on ``udpin:127.0.0.1:PORT``.  Two other processes:
+Two runs: a baseline without the flood, then the same with it.  The SITL stack runs in this
+process in real time at 50 Hz (SCHED_FIFO where allowed, as the unit file asks), its link
+listening on ``udpin:127.0.0.1:PORT``.  Two other processes:
 
 flooder         RATE datagrams/s to PORT from its own socket, each a valid MAVLink 2 packet
                 from system 42: HEARTBEATs and COMMAND_LONG REQUEST_MESSAGEs (which the link
@@ -16,7 +17,8 @@ acknowledged     commands acknowledged / sent
 loop_hz          loop ticks / wall seconds while the ground station ran
 overruns         ticks later than one period; jitter = wake-up lateness (p99, max)
 link_us_*        wall time of the link's update per tick (median, p99, max)
-flood_rate       datagrams/s the flooder achieved; handled / dropped by the vehicle
+flood_rate       datagrams/s the flooder achieved
+datagrams_*      datagrams the vehicle took in, and left unhandled at its deadline
 With ``--json -`` the JSON document goes to standard output and the table to standard error.
 """
 from __future__ import annotations

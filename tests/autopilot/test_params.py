@@ -144,7 +144,8 @@ def test_file_survives_sigkill_during_writes(tmp_path):
     ("DOBS_K\u00c41 1.0\n", ":1: 'DOBS_K\u00c41' is not a parameter name"),
     ("CRUISE_SPEED 1.5\nBS_K1 nan\n", ":2: parameter BS_K1: value nan is not finite"),
     ("BS_K1 inf\n", ":1: parameter BS_K1: value inf is not finite"),
-    ("CRUISE_SPEED 1.5\nFS_TIMEOUT 2\nCRUISE_SPEED 2.0\n", ":3: CRUISE_SPEED given twice (first on line 1)"),
+    ("CRUISE_SPEED 1.5\nFS_TIMEOUT 2\nCRUISE_SPEED 2.0\n",
+     ":3: CRUISE_SPEED given twice (first on line 1)"),
     ("RC_MIN 1900\n", "RC_MIN 1900 must be below RC_MAX 1811"),
     ("RC_TRIM 100\n", "RC_TRIM 100 must lie between RC_MIN 172 and RC_MAX 1811"),
     ("RCMAP_STEER 3\n", "RCMAP_THROTTLE and RCMAP_STEER both on RC channel 3"),
@@ -191,7 +192,8 @@ def test_values_that_agree_only_together_load_from_one_file(tmp_path):
 
 def test_a_comment_in_another_language_is_fine(tmp_path):
     path = tmp_path / "p.parm"
-    path.write_text("# Geschwindigkeit f\u00fcr die \u00dcberfahrt\nCRUISE_SPEED 1.5\n", encoding="utf-8")
+    path.write_text("# Geschwindigkeit f\u00fcr die \u00dcberfahrt\nCRUISE_SPEED 1.5\n",
+                    encoding="utf-8")
     reg = default_registry()
     assert reg.load_parm(path) == 1 and reg.get("CRUISE_SPEED") == 1.5
 

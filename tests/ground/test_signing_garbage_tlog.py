@@ -161,7 +161,8 @@ class TwoEndpointVehicle:
         """``packet`` into the vehicle's endpoint; pump until it is handled; what came back."""
         stats = self.link.channels[endpoint].stats
         seen = stats.frames_ok + stats.frames_bad
-        self.gcs[endpoint].transport._sock.sendto(packet, ("127.0.0.1", self.vehicle_port(endpoint)))
+        target = ("127.0.0.1", self.vehicle_port(endpoint))
+        self.gcs[endpoint].transport._sock.sendto(packet, target)
         deadline = time.monotonic() + WAIT_S
         while stats.frames_ok + stats.frames_bad == seen and time.monotonic() < deadline:
             self.link.update()

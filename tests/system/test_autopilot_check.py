@@ -43,7 +43,8 @@ CASES = {
     "maestro min above max": (lambda t: t.replace("min_us = 1100", "min_us = 1950"),
                               "[sensors.maestro]: pulse limits must satisfy"),
     "both jets on one channel": (lambda t: t.replace("stbd_channel = 1", "stbd_channel = 0"),
-                                 "[sensors.maestro]: port and starboard jets on the same channel 0"),
+                                 "[sensors.maestro]: port and starboard jets on the same "
+                                 "channel 0"),
     "tcp endpoint": (lambda t: t.replace('"udpout:127.0.0.1:14550"', '"tcp:127.0.0.1:5760"'),
                      "[mavlink].endpoints: bad endpoint 'tcp:127.0.0.1:5760'"),
     "UDP port 99999": (lambda t: t.replace('"udpout:127.0.0.1:14550"', '"udpout:127.0.0.1:99999"'),
