@@ -17,7 +17,7 @@ from ground.dialect import GCS_COMPONENT_ID, GCS_SYSTEM_ID, mavlink2 as mav
 from ground.link import MavlinkLink
 from ground.telemetry import NAMED_VALUE_LEN, NAMED_VALUE_NAMES
 
-from conftest import WAIT_S, null_hal
+from conftest import WAIT_S
 
 SITL_START = (26.058506, -80.114010)     # the simulator's start position
 IGNORE_ALL_BUT_VELOCITY = (mav.POSITION_TARGET_TYPEMASK_X_IGNORE
