@@ -1,8 +1,9 @@
 """Vehicle-side MAVLink link: telemetry out, commands, parameters, missions and control in.
 
 ``MavlinkLink.update()`` is called every loop tick; it never blocks and never raises for
-anything a peer sends.  It reads every endpoint, handles what arrived, then sends the
-telemetry due on each link.  The vehicle is changed only through the ``Autopilot``
+anything a peer sends.  It reads every endpoint, handles what arrived (known ground stations
+first, within ``LinkOptions.handle_budget_s``: a flood cannot stretch the tick), then sends
+the telemetry due on each link.  The vehicle is changed only through the ``Autopilot``
 command methods (``arm``, ``set_mode``, ``set_speed``, ``manual_input`` ...).
 
 Control input mapping (documented for ground-station users):
@@ -32,7 +33,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
-from autopilot.errors import ParameterError
+from autopilot.config import directory_problem
+from autopilot.errors import ConfigError, ParameterError
 from autopilot.navigation.items import GLOBAL_FRAMES
 from autopilot.status import Mode
 
@@ -46,6 +48,7 @@ from .transport import Channel, parse_endpoint, wall_clock_s
 
 DEFAULT_ENDPOINTS = ("udpout:127.0.0.1:14550", "udpout:127.0.0.1:14540")
 MAX_EVENTS_PER_UPDATE = 10       # events forwarded as STATUSTEXT per update, newest kept
+BUDGET_SHARE_OF_PERIOD = 0.2     # received messages may take 20 % of a loop period
 FTP_NAK = 129
 FTP_ERR_UNKNOWN_COMMAND = 7      # MAVLink FTP error codes
 FTP_ERR_FILE_NOT_FOUND = 10
@@ -74,6 +77,7 @@ class LinkOptions:
     tlog_path: str | None = None            # .tlog of everything sent and received
     guided_full_thrust_m_s: float = 2.5     # SET_ATTITUDE_TARGET thrust 1.0 -> speed
     forward_events: bool = True             # autopilot events as STATUSTEXT
+    handle_budget_s: float = 0.004          # wall time per update for received messages
 
 
 class MavlinkLink:
@@ -89,8 +93,12 @@ class MavlinkLink:
         self._t0_s = self._now_s = clock.now()
         self._key = None if options.signing_key_file is None \
             else signing.load_key(options.signing_key_file)
-        self.tlog = None if options.tlog_path is None \
-            else TlogWriter(options.tlog_path, wall_time_s)
+        self._replay = signing.ReplayGuard(wall_time_s)   # one for every endpoint
+        try:
+            self.tlog = None if options.tlog_path is None \
+                else TlogWriter(options.tlog_path, wall_time_s)
+        except OSError as exc:
+            raise ConfigError(f"tlog {options.tlog_path}: cannot write ({exc.strerror})") from None
         hook = self.tlog.write if self.tlog is not None else None
         specs = [parse_endpoint(text) for text in endpoints]
         secure = {parse_endpoint(text) for text in options.secure_endpoints}
@@ -98,7 +106,7 @@ class MavlinkLink:
         try:
             for link_id, spec in enumerate(specs):
                 channel = Channel(spec, options.system_id, COMPONENT_ID, link_id, hook,
-                                  secure=spec in secure)
+                                  secure=spec in secure, replay=self._replay)
                 self.channels.append(channel)
                 if self._key is not None:
                     signing.enable(channel.mav, self._key, link_id, wall_time_s())
@@ -148,8 +156,11 @@ class MavlinkLink:
     def update(self) -> None:
         """Read all endpoints, handle the messages, send what is due.  Never blocks."""
         self._now_s = now_s = self._clock.now()
+        if self._key is not None:
+            self._follow_signing_time()
+        share_s = self.options.handle_budget_s / max(1, len(self.channels))
         for channel in self.channels:
-            for msg in channel.receive():
+            for msg in channel.messages(time.perf_counter() + share_s):
                 self._dispatch(channel, msg)
         self.mission.check_timeouts(now_s)
         if self.params is not None:
@@ -232,6 +243,13 @@ class MavlinkLink:
         return telemetry.TelemetryContext(
             int((now_s - self._t0_s) * 1000.0), self._wall_time_s(), bad,
             int(10000 * bad / total) if total else 0)
+
+    def _follow_signing_time(self) -> None:
+        """Outgoing signing timestamps never behind the vehicle's signing time (wall clock)."""
+        stamp = self._replay.now()
+        for channel in self.channels:
+            if channel.mav.signing.timestamp < stamp:
+                channel.mav.signing.timestamp = stamp
 
     def _dispatch(self, channel: Channel, msg) -> None:
         kind = msg.get_type()
@@ -453,9 +471,10 @@ class MavlinkLink:
             self.notify("signing disabled", mav.MAV_SEVERITY_WARNING)
             return
         self._key = key
+        self._replay.advance(msg.initial_timestamp)
         for ch in self.channels:
             signing.enable(ch.mav, key, ch.link_id, self._wall_time_s())
-            ch.mav.signing.timestamp = max(ch.mav.signing.timestamp, msg.initial_timestamp)
+        self._follow_signing_time()
         if self.options.signing_key_file is not None:
             signing.save_key(self.options.signing_key_file, key)
         self.notify("signing key set", mav.MAV_SEVERITY_INFO)
@@ -467,18 +486,44 @@ def tlog_file_name(tlog_dir: str, unix_time_s: float) -> str:
     return os.path.join(tlog_dir, f"usv-{stamp}.tlog")
 
 
+def check_config(config) -> None:
+    """What the ``[mavlink]`` section of ``config`` (an ``AutopilotConfig``) names, checked
+    without opening it: endpoints, the signing key, the tlog directory.  ConfigError."""
+    mavlink = config.mavlink
+    for where, names in (("endpoints", mavlink.endpoints),
+                         ("secure_endpoints", mavlink.secure_endpoints)):
+        for name in names:
+            try:
+                parse_endpoint(name)
+            except ConfigError as exc:
+                raise ConfigError(f"{config.path}: [mavlink].{where}: {exc}") from None
+    if mavlink.signing_key_file is not None:
+        try:
+            signing.load_key(mavlink.signing_key_file)
+        except ConfigError as exc:
+            raise ConfigError(f"{config.path}: [mavlink].signing_key_file: {exc}") from None
+    problem = directory_problem(mavlink.tlog_dir) if mavlink.tlog_dir is not None else ""
+    if problem:
+        raise ConfigError(f"{config.path}: [mavlink].tlog_dir: {problem}")
+
+
 def link_from_config(autopilot, config, *, clock, params=None, endpoints=None,
-                     wall_time_s: Callable[[], float] = wall_clock_s) -> MavlinkLink:
+                     wall_time_s: Callable[[], float] = wall_clock_s,
+                     handle_budget_s: float = LinkOptions.handle_budget_s) -> MavlinkLink:
     """A link from the ``[mavlink]`` section (``autopilot.config.MavlinkConfig``).
 
     ``endpoints`` (if given) replaces the configured ones, e.g. from a command-line option.
     """
     tlog_path = None
     if config.tlog_dir is not None:
-        os.makedirs(config.tlog_dir, exist_ok=True)
+        try:
+            os.makedirs(config.tlog_dir, exist_ok=True)
+        except OSError as exc:
+            raise ConfigError(f"[mavlink].tlog_dir {config.tlog_dir}: {exc.strerror}") from None
         tlog_path = tlog_file_name(config.tlog_dir, wall_time_s())
     options = LinkOptions(system_id=config.system_id, signing_key_file=config.signing_key_file,
-                          secure_endpoints=tuple(config.secure_endpoints), tlog_path=tlog_path)
+                          secure_endpoints=tuple(config.secure_endpoints), tlog_path=tlog_path,
+                          handle_budget_s=handle_budget_s)
     chosen = config.endpoints if endpoints is None else endpoints
     return MavlinkLink(autopilot, chosen, clock=clock, params=params, options=options,
                        wall_time_s=wall_time_s)
@@ -487,7 +532,8 @@ def link_from_config(autopilot, config, *, clock, params=None, endpoints=None,
 def attach(stack, endpoints=None) -> MavlinkLink:
     """Run a link in ``stack``'s loop (``apps.stack.Stack``), every tick, closed with it."""
     link = link_from_config(stack.autopilot, stack.config.mavlink, clock=stack.hal.clock,
-                            params=stack.params, endpoints=endpoints)
+                            params=stack.params, endpoints=endpoints,
+                            handle_budget_s=BUDGET_SHARE_OF_PERIOD / stack.loop.rate_hz)
     stack.add_task(stack.loop.rate_hz, link.update, "mavlink")
     stack.on_close(link.close)
     return link

@@ -44,3 +44,12 @@ def test_param_set_accepted_and_refused_keeps_old_value(rig):
     assert registry.get("CRUISE_SPEED") == pytest.approx(1.3)
     assert "CRUISE_SPEED" in rig.wait_for("STATUSTEXT").text
     assert param_set(rig, "CRUISE_SPEED", math.nan).param_value == pytest.approx(1.3)
+
+
+def test_param_set_that_disagrees_with_another_parameter_is_refused(rig):
+    registry = rig.autopilot.params
+    assert param_set(rig, "RC_MIN", 1900).param_value == registry.get("RC_MIN") == 172
+    assert "refused: RC_MIN 1900 must be" in rig.wait_for("STATUSTEXT").text   # 1st chunk
+    assert param_set(rig, "RCMAP_STEER", 3).param_value == registry.get("RCMAP_STEER") == 1
+    assert "RCMAP_THROTTLE and RCMAP_STEER" in rig.wait_for(
+        "STATUSTEXT", lambda m: m.chunk_seq == 0 and "RCMAP" in m.text).text
