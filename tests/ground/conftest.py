@@ -20,6 +20,7 @@ from sim.simulator import Simulator
 from vessel import load_vehicle
 
 WAIT_S = 10.0    # bound of every wait (wall time, loopback): reached only when a test fails
+TEST_BUDGET_S = 1.0   # handling budget per update of the rigs: a loaded test machine is not a flood
 
 
 class StepClock(Clock):

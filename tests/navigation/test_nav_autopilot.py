@@ -4,6 +4,7 @@ import math
 import pytest
 
 from apps.sitl_main import build_sitl_stack
+from autopilot.errors import ParameterError
 from autopilot.navigation import items as it
 from autopilot.status import MISSION_STATE_ACTIVE, MISSION_STATE_NO_MISSION, Mode
 from trials.missions import mission_items, polygon_fence, waypoints, Step
@@ -61,8 +62,9 @@ def test_speed_setpoints_stay_within_speed_max_from_every_source(boat):
     assert ap.status.u_d_m_s == 1.0
     stack.run(40.0)
     assert sitl.truth.u_m_s < 1.1
-    # AUTO: CRUISE_SPEED and a DO_CHANGE_SPEED above SPEED_MAX
-    p.set("CRUISE_SPEED", 2.5)
+    # AUTO: a DO_CHANGE_SPEED above SPEED_MAX (CRUISE_SPEED above it the registry refuses)
+    with pytest.raises(ParameterError):
+        p.set("CRUISE_SPEED", 2.5)
     assert ap.upload_mission(mission_items(sitl.frame, [Step(it.NAV_WAYPOINT, 150.0, 0.0),
                                                         Step(it.DO_CHANGE_SPEED, param1=1, param2=2.8),
                                                         Step(it.NAV_WAYPOINT, 300.0, 0.0)]))[0]
@@ -70,7 +72,7 @@ def test_speed_setpoints_stay_within_speed_max_from_every_source(boat):
     seen = []
     stack.add_task(50, lambda: seen.append(ap.status.u_d_m_s), "watch")
     stack.run(150.0)
-    p.set("SPEED_MAX", 0.6)
+    p.set_many({"CRUISE_SPEED": 0.6, "SPEED_MAX": 0.6})       # lowered under way, together
     assert ap.set_mode(Mode.RTL)[0]
     stack.run(160.0)
     assert ap.set_mode(Mode.LOITER)[0]
