@@ -102,7 +102,8 @@ def test_set_home_here_and_elsewhere_moves_home_position(sitl_rig):
     rig.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     set_mode(rig, Mode.GUIDED)
     rig.command(mav.MAV_CMD_DO_CHANGE_SPEED, 1, 1.5)
-    rig.run(20.0)                                     # ~30 m north of the start
+    for _ in range(1000):                             # 20 s: ~30 m north of the start
+        rig.step()
     assert rig.command(mav.MAV_CMD_DO_SET_HOME, 1).result == mav.MAV_RESULT_ACCEPTED
     rig.step()
     est = rig.autopilot.status.estimate

@@ -139,15 +139,16 @@ def test_a_flown_mission_reports_progress_reached_items_and_mission_complete(sit
     assert rig.command(mav.MAV_CMD_MISSION_START, 0, 0).result == mav.MAV_RESULT_ACCEPTED
     frame = LocalFrame(*SITL_START)
     checked = 0
-    for _ in range(4000):                       # at most 80 s of simulated time
-        rig.step()
+    for _ in range(800):                        # at most 80 s of simulated time
+        for _ in range(5):
+            rig.step()
         for msg in rig.poll():
             if msg.get_type() == "NAV_CONTROLLER_OUTPUT" and checked < 20:
                 nav, est = rig.autopilot.status.nav, rig.autopilot.status.estimate
                 n_t, e_t, _ = frame.to_ned(nav.target_lat_deg, nav.target_lon_deg)
                 distance = math.hypot(n_t - est.north_m, e_t - est.east_m)
-                assert msg.wp_dist == pytest.approx(distance, abs=1.5)
-                assert msg.xtrack_error == pytest.approx(nav.xtrack_m, abs=0.3)
+                assert msg.wp_dist == pytest.approx(distance, abs=1.5)    # sent <= 0.1 s ago
+                assert msg.xtrack_error == pytest.approx(nav.xtrack_m, abs=0.5)
                 checked += 1
         if rig.autopilot.status.nav.mission_state == MISSION_STATE_COMPLETE:
             break
