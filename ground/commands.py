@@ -30,7 +30,7 @@ from typing import NamedTuple
 from autopilot.navigation import items as nav
 from autopilot.status import Mode
 
-from . import modes, telemetry
+from . import item_check, modes, telemetry
 from .dialect import mavlink2 as mav
 
 FORCE_MAGIC = 21196.0          # ARM_DISARM param2 that forces arming / disarming
@@ -46,7 +46,7 @@ CAPABILITIES = (mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mav.MAV_PROTOCOL_CAPABILI
 UINT8_MAX, UINT16_MAX, UINT32_MAX = 255, 65535, 2 ** 32 - 1
 MAX_MSG_ID = 2 ** 24 - 1                         # MAVLink 2 message ids are 24 bits
 INT32_MAX = 2 ** 31 - 1
-LAT_LIMIT_DEG, LON_LIMIT_DEG = 90.0, 180.0
+LAT_LIMIT_DEG, LON_LIMIT_DEG = item_check.LAT_LIMIT * 1e-7, item_check.LON_LIMIT * 1e-7
 FENCE_ENABLE = "FENCE_ENABLE"
 
 

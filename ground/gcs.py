@@ -60,6 +60,7 @@ COMMAND_TRIES = 3
 COMMAND_TIMEOUT_S = 1.0
 PARAM_TIMEOUT_S = 2.0
 MISSION_TIMEOUT_S = 3.0        # no request or ack for this long: the count is sent again
+REASON_WAIT_S = 0.3            # after a refusal, time for the vehicle's STATUSTEXT reason
 MISSION_TYPES = {"mission": nav.MISSION_TYPE_MISSION, "fence": nav.MISSION_TYPE_FENCE,
                  "rally": nav.MISSION_TYPE_RALLY}
 DRIVE_RATE_HZ = 10.0
@@ -185,6 +186,7 @@ class GroundStation:
                 continue
             if ack.result != mav.MAV_RESULT_ACCEPTED:
                 result = mav.enums["MAV_RESULT"][ack.result].name.removeprefix("MAV_RESULT_")
+                self.pump(REASON_WAIT_S)            # the vehicle's reason follows its ACK
                 raise GcsError(f"{mav.enums['MAV_CMD'][command].name}: {result}")
             return
         raise GcsError(f"{mav.enums['MAV_CMD'][command].name}: no answer")
@@ -297,6 +299,7 @@ class GroundStation:
                     tries, last_s = 1, time.monotonic()
                 elif kind == "MISSION_ACK":
                     if msg.type != mav.MAV_MISSION_ACCEPTED:
+                        self.pump(REASON_WAIT_S)        # the vehicle's reason follows its ACK
                         raise GcsError(f"{name} upload refused: {result_name(msg.type)}")
                     return
 

@@ -38,7 +38,7 @@ from autopilot.errors import ConfigError, ParameterError
 from autopilot.navigation.items import GLOBAL_FRAMES
 from autopilot.status import Mode
 
-from . import signing, telemetry
+from . import item_check, signing, telemetry
 from .commands import CommandServer, autopilot_version
 from .dialect import COMPONENT_ID, STATUSTEXT_LEN, SYSTEM_ID, mavlink2 as mav
 from .mission import MissionServer
@@ -63,7 +63,6 @@ POS_TARGET_IGNORE_POSITION = (mav.POSITION_TARGET_TYPEMASK_X_IGNORE
                               | mav.POSITION_TARGET_TYPEMASK_Y_IGNORE)
 MAX_YAW_RAD = 2.0 * math.pi + 1e-6
 WARNING_INTERVAL_S = 1.0         # a repeated warning about streamed messages, at most this often
-LAT_LIMIT_E7, LON_LIMIT_E7 = 900_000_000, 1_800_000_000
 MISSION_KINDS = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
                  "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_ACK",
                  "MISSION_SET_CURRENT")
@@ -411,8 +410,8 @@ class MavlinkLink:
         if msg.type_mask & POS_TARGET_IGNORE_POSITION:
             self._velocity_yaw_target(msg, body=False)
             return
-        if not (-LAT_LIMIT_E7 <= msg.lat_int <= LAT_LIMIT_E7
-                and -LON_LIMIT_E7 <= msg.lon_int <= LON_LIMIT_E7):
+        if not (-item_check.LAT_LIMIT <= msg.lat_int <= item_check.LAT_LIMIT
+                and -item_check.LON_LIMIT <= msg.lon_int <= item_check.LON_LIMIT):
             self.warn("position target", f"SET_POSITION_TARGET_GLOBAL_INT ignored: "
                       f"position {msg.lat_int * 1e-7:g}, {msg.lon_int * 1e-7:g} off the globe")
             return

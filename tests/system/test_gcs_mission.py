@@ -50,5 +50,6 @@ def test_usv_gcs_mission_fence_rtl_loiter_and_goto(tmp_path):
         assert goto.returncode == 1                  # the second goto is refused ...
         assert re.search(r"^GUIDED\s", goto.stdout, re.M)
         assert "DO_REPOSITION" in goto.stderr        # ... with the command named
+        assert re.search(r"^vehicle: DO_REPOSITION: latitude 95\.0 invalid", goto.stdout, re.M)
         bad = gcs(port, f"mission load {tmp_path / 'absent.waypoints'}")
         assert bad.returncode == 1 and "cannot read" in bad.stderr
