@@ -4,7 +4,7 @@
 
 tick_us_median / tick_us_p99   one full loop tick (all loop tasks: sensor drivers, EKF,
                                failsafes, mode, controller, allocation, Maestro bytes,
-                               control log, task scheduling), lockstep SITL, AUTO at 1 m/s
+                               control log, task scheduling), lockstep SITL, GUIDED at 1 m/s
 sitl_realtime_factor           simulated / wall seconds of the full stack (byte-level
                                sensors) flying the mass-drop-tow scenario (160 s)
 link_us_median / link_us_p99   the MAVLink link's update per tick (not in the tick figures):
@@ -48,7 +48,7 @@ def percentile(values: list[float], q: float) -> float:
 
 
 def scenario_stack(log_dir: str, seed: int, speedup=None, lateness=None):
-    """The full stack on the mass-drop-tow scenario, armed in AUTO at 1 m/s, 150 deg."""
+    """The full stack on the mass-drop-tow scenario, armed in GUIDED at 1 m/s, 150 deg."""
     sc, env = resolve(SCENARIOS["mass-drop-tow"], RunOptions(seed=seed))
     config = AutopilotConfig(log=LogConfig(dir=log_dir))
     stack, sitl = build_sitl_stack(config, seed=seed, condition=sc.condition, env=env,
@@ -58,7 +58,7 @@ def scenario_stack(log_dir: str, seed: int, speedup=None, lateness=None):
     stack.run(1.0)
     ap.set_speed(SPEED_M_S)
     ap.set_heading(math.radians(HEADING_DEG))
-    if not (ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]):
+    if not (ap.arm()[0] and ap.set_mode(Mode.GUIDED)[0]):
         raise RuntimeError(f"benchmark vehicle cannot arm: {ap.prearm_failure()}")
     return stack, sc
 
@@ -76,8 +76,8 @@ def lockstep_figures(seed: int) -> dict:
         ticks = stats.ticks - first_tick
         mode = stack.autopilot.mode
         stack.close()
-    if mode != Mode.AUTO:
-        raise RuntimeError(f"benchmark run left AUTO (mode {mode.name})")
+    if mode != Mode.GUIDED:
+        raise RuntimeError(f"benchmark run left GUIDED (mode {mode.name})")
     return {"tick_us_median": round(percentile(costs, 50), 1),
             "tick_us_p99": round(percentile(costs, 99), 1),
             "sitl_realtime_factor": round((sc.duration_s - t0) / wall_s, 1),
