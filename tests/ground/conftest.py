@@ -59,7 +59,9 @@ class Rig:
             return write(data)
         self.gcs.transport.write = counted_write
         endpoint = f"udpout:127.0.0.1:{self.gcs.transport.local_port}"
-        options = options or LinkOptions(handle_budget_s=TEST_BUDGET_S)
+        options = options or LinkOptions()
+        if options.handle_budget_s == LinkOptions().handle_budget_s:    # not the test's choice
+            options = dataclasses.replace(options, handle_budget_s=TEST_BUDGET_S)
         if secure:
             options = dataclasses.replace(options, secure_endpoints=(endpoint,))
         self.link = MavlinkLink(self.autopilot, [endpoint], clock=self.clock,
