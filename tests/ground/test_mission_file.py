@@ -156,12 +156,14 @@ def test_plan_round_trip_through_our_writer():
     ("QGC WPL 110\n0\t1\t0\t16\tinf\t0\t0\t0\t26.0\t-80.0\t0\t1\n", "m.txt:2: param1: param1 inf"),
     ("QGC WPL 110\n0\t1\t0\t60000\t0\t0\t0\t0\t26.0\t-80.0\t0\t1\n",
      "m.txt:2: command: command 60000 is not a MAV_CMD"),
-    ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t26.0\t-80.0\t0\t1\n2\t0\t0\t16\t0\t0\t0\t0\t26\t-80\t0\t1\n",
+    ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t26.0\t-80.0\t0\t1\n"
+     "2\t0\t0\t16\t0\t0\t0\t0\t26\t-80\t0\t1\n",
      "m.txt:3: INDEX 2, expected 1"),
     ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t26.0\tx80.0\t0\t1\n",
      "m.txt:2: y (longitude): 'x80.0' is not a number"),
     ("QGC WPL 100\n", "m.txt:1: header 'QGC WPL 100'"),
-    ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t26.0\t-80.0\t0\t1\n1\t0\t0\t5001\t3\t0\t0\t0\t26\t-80\t0\t1\n",
+    ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t26.0\t-80.0\t0\t1\n"
+     "1\t0\t0\t5001\t3\t0\t0\t0\t26\t-80\t0\t1\n",
      "5001) is not a mission item"),
     ("26.0 -80.0\n26.1 -80.1\n26.2 -80.1\n", "3 points"),
     ("hello\n", "not a mission file"),

@@ -193,7 +193,8 @@ def test_capabilities_name_fence_rally_and_global_position_targets(rig):
     rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
     version = rig.wait_for("AUTOPILOT_VERSION")
     assert version.capabilities == CAPABILITIES
-    for bit in (mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE, mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY,
+    for bit in (mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE,
+                mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY,
                 mav.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT,
                 mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT, mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT):
         assert version.capabilities & bit
