@@ -25,19 +25,25 @@ from hal.realtime import MonotonicClock
 
 
 def build_vehicle_hal(config: AutopilotConfig) -> HalBundle:
-    """Serial backends of the [sensors] section; absent devices get null backends."""
+    """Serial backends of the [sensors] section; absent devices get null backends.
+
+    Every port must open now (else OSError: exit 1).  Later, a USB adapter that vanishes
+    is reopened with backoff by its stable ``/dev/serial/by-id`` name when udev gave it
+    one, else by the configured path (``hal.serialio.ReconnectingPort``)."""
     from hal import null
     from hal.maestro import MaestroMotorOutput
     from hal.nmea import NmeaCompass, NmeaGps
     from hal.sbus import SbusRcInput
-    from hal.serialio import open_serial_port
+    from hal.serialio import ReconnectingPort, open_serial_port, stable_name
     from hal.xsens import XsensImuGps
 
     s = config.sensors
     clock = MonotonicClock()
 
-    def port(spec: SerialPort, **kwargs):
-        return open_serial_port(spec.port, spec.baud, **kwargs)
+    def port(spec: SerialPort, **kwargs) -> ReconnectingPort:
+        device = stable_name(spec.port)
+        return ReconnectingPort(lambda: open_serial_port(device, spec.baud, **kwargs), clock,
+                                spec.port, port=open_serial_port(spec.port, spec.baud, **kwargs))
 
     imu_gps = XsensImuGps(port(s.xsens), clock)
     imu_gps.configure()

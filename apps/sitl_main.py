@@ -22,6 +22,7 @@ from autopilot.status import Mode
 from hal.interfaces import Clock
 from hal.realtime import MonotonicClock
 from hal.sitl import SitlHal
+from hal.sitl_sensors import FAULT_KINDS
 from sim.environment import TRIALS_CURRENT, TRIALS_WIND, Environment
 from sim.simulator import Simulator
 
@@ -60,16 +61,19 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
                      transport: str = "pipe", feedback: str = "estimate",
                      speedup: float | None = None,
                      lateness_s: list | None = None,
-                     simulator: Simulator | None = None) -> tuple[Stack, SitlHal]:
+                     simulator: Simulator | None = None, nmea_gps: bool = False,
+                     record_dir: str | None = None) -> tuple[Stack, SitlHal]:
     """The full autopilot stack on a SitlHal; ``speedup`` None = lockstep, as fast as possible.
 
     ``condition`` is the simulated vehicle's true displacement; the controller is tuned to
     ``config.vehicle.condition`` (lightship) and is told nothing else.  A ready
     ``simulator`` (the scenarios build theirs) replaces condition/env/u0/psi0.
+    ``nmea_gps`` adds the stand-alone NMEA GPS; ``record_dir`` records the sensors' bytes.
     """
     config = config or AutopilotConfig(log=LogConfig(enabled=False))
     sim = simulator or Simulator(condition=condition, env=env, seed=seed, u0_m_s=u0_m_s, psi0_rad=psi0_rad)
-    sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults))
+    sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults), nmea_gps=nmea_gps,
+                   record_dir=record_dir)
     hal = sitl.bundle
     if speedup is not None:
         hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup, lateness_s))
@@ -96,7 +100,11 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--transport", choices=("pipe", "pty"), default="pipe",
                         help="sensor byte links: in-process pipes or pseudo-terminals")
     parser.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION_S]",
-                        help="inject a sensor fault (gps-loss, gps-glitch, compass-freeze, imu-stale)")
+                        help=f"inject a fault ({', '.join(FAULT_KINDS)}; see hal/sitl_sensors.py)")
+    parser.add_argument("--nmea-gps", action="store_true",
+                        help="add the stand-alone NMEA GPS (RMC, VTG, GGA at 4 Hz)")
+    parser.add_argument("--record-sensors", metavar="DIR",
+                        help="write the bytes every simulated sensor sends to DIR/<link>.log")
     parser.add_argument("--log-dir", help="write the control log here")
     parser.add_argument("--arm", action="store_true", help="arm once the pre-arm checks pass")
     parser.add_argument("--mode", choices=[m.name.lower() for m in Mode], help="mode after arming")
@@ -174,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
         stack, sitl = build_sitl_stack(
             sitl_config(args), seed=args.seed, condition=args.condition, env=env,
             faults=args.fault, transport=args.transport,
-            speedup=None if args.fast else args.speedup)
+            speedup=None if args.fast else args.speedup, nmea_gps=args.nmea_gps,
+            record_dir=args.record_sensors)
     except (ConfigError, ValueError) as exc:
         print(f"usv-sitl: {exc}", file=sys.stderr)
         return 2

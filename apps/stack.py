@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import threading
 from dataclasses import dataclass, field
 from typing import Callable
@@ -28,7 +29,7 @@ from autopilot.gains import gain_specs, is_gain_name
 from autopilot.logs import ControlLog
 from autopilot.loop import FixedRateLoop
 from autopilot.params import ParamRegistry, default_registry
-from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, MotorOutput
+from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, MotorOutput, MotorOutputError
 
 MAINTENANCE_HZ = 1.0
 WATCHDOG_NOTIFY_HZ = 4.0
@@ -161,12 +162,16 @@ class Stack:
             self.params.save_parm(self.config.params.file)
 
     def close(self) -> None:
+        """Motors off first (while the output is still open), then the parts, log and parameters."""
         self.notifier.notify("STOPPING=1")
+        self.autopilot.disarm()
+        try:
+            self.hal.motors.write(MOTORS_OFF, False)
+        except MotorOutputError as exc:      # the output is gone already: nothing to switch off
+            print(f"motors off at shutdown: {exc}", file=sys.stderr)
         for fn in reversed(self.closers):
             fn()
         self.closers.clear()
-        self.autopilot.disarm()
-        self.hal.motors.write(MOTORS_OFF, False)
         self.maintenance()
         if self.log is not None:
             self.log.close()

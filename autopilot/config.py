@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from autopilot.errors import ConfigError
+from autopilot.params import migrate_legacy
 
 CONDITIONS = ("slick", "lightship", "full")
 FS_ACTIONS = {"none": 0, "hold": 2, "disarm": 5}       # ArduPilot Rover FS_ACTION values
@@ -121,7 +122,7 @@ class AutopilotConfig:
             "FS_GCS_ENABLE": fs.gcs_enable, "FS_GCS_TIMEOUT": fs.gcs_timeout_s,
             "FS_EKF_ENABLE": fs.ekf_enable, "FS_LOOP_TIMEOUT": fs.loop_timeout_s,
         }
-        values.update(self.params.values)
+        values.update(migrate_legacy(self.params.values)[0])     # RC_MIN & co. -> RCn_*
         return {name: float(value) for name, value in values.items()}
 
 

@@ -24,12 +24,12 @@ from autopilot.errors import ConfigError
 from autopilot.estimation import EkfParams, NavigationEkf
 from autopilot.gains import GainBinding
 from autopilot.logs import ControlLog, Event
-from autopilot.modes import OpenLoopManoeuvre, dead_zone, mix_differential
-from autopilot.params import ParamRegistry, default_registry
+from autopilot.modes import OpenLoopManoeuvre, mix_differential
+from autopilot.params import RC_CHANNELS, ParamRegistry, default_registry
 from autopilot.status import Estimate, Mode, SensorHealth, VehicleStatus
 from hal.geodesy import LocalFrame
 from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, RcFrame
-from hal.sbus import RcChannelMap
+from hal.sbus import RcCalibration, RcChannelMap
 
 GCS_STICK_TIMEOUT_S = 1.0    # ground-station sticks older than this count as centred
 MAX_EVENTS = 10_000          # events kept in memory (all go to the control log)
@@ -41,7 +41,8 @@ LOG_FIELDS = (
     "saturated", "loop_cost_us", "loop_overruns",
 )
 _NAN6 = (math.nan,) * 6
-RC_PARAMS = ("RCMAP_THROTTLE", "RCMAP_STEER", "MODE_CH", "RC_MIN", "RC_TRIM", "RC_MAX")
+RC_PARAMS = frozenset(("RCMAP_THROTTLE", "RCMAP_STEER", "MODE_CH", *(
+    f"RC{ch}_{suffix}" for ch in range(1, RC_CHANNELS + 1) for suffix in ("MIN", "TRIM", "MAX", "DZ"))))
 
 
 def build_controller(config: AutopilotConfig) -> Controller:
@@ -112,6 +113,8 @@ class Autopilot:
         self._motors_ok = True
         self.loop_stats = None      # set by the program: the FixedRateLoop's LoopStats
         self.status = self._make_status(now)
+        for note in self.params.migrated:
+            self._event("param", f"migrated {note}", now)
 
     # ================================================================= commands
     def arm(self, force: bool = False) -> tuple[bool, str]:
@@ -136,7 +139,7 @@ class Autopilot:
         """Why the vehicle may not arm now ("" = all checks pass)."""
         now = self.hal.clock.now()
         m = self.monitor
-        for name in ("imu", "compass", "ekf", "loop", "nan", "task"):
+        for name in ("imu", "compass", "ekf", "loop", "nan", "task", "motors", "ahrs"):
             if m.active[name]:
                 return f"failsafe {name} active"
         if self.ekf is None or not self.ekf.converged:
@@ -145,7 +148,7 @@ class Autopilot:
             return "RC not present"
         self.rc_map()
         if not self._rc_params_ok:
-            return "RC parameters invalid (RCMAP_*, MODE_CH, RC_MIN/TRIM/MAX)"
+            return "RC parameters invalid (RCMAP_*, MODE_CH, RCn_MIN/TRIM/MAX/DZ)"
         return ""
 
     def disarm(self) -> tuple[bool, str]:
@@ -161,6 +164,9 @@ class Autopilot:
             return False, f"unknown mode {mode!r}"
         if mode in (Mode.AUTO, Mode.GUIDED) and self._estimate_unusable():
             return False, f"{mode.name} needs a healthy EKF"
+        blocked = failsafe.mode_blockers(mode, self.monitor.active)
+        if blocked:
+            return False, f"{mode.name} refused: failsafe {', '.join(blocked)} active"
         now = self.hal.clock.now()
         if mode in (Mode.AUTO, Mode.GUIDED):
             cruise = self.params.get("CRUISE_SPEED") if mode == Mode.AUTO else 0.0
@@ -246,11 +252,15 @@ class Autopilot:
             m.rc_frame(frame.t_s, not frame.frame_lost, frame.failsafe)
             if not frame.frame_lost and not frame.failsafe and len(frame.channels) >= 16:
                 self._rc_frame = frame
-        if imu_samples:
-            m.last_imu_s = imu_samples[-1].t_s
+        imu = _latest_valid(imu_samples)      # only valid samples are fresh: a sensor that sends
+        if imu is not None:                   # nothing but NaN goes stale like a silent one
+            m.last_imu_s = imu.t_s
+            if imu.orientation_ok:
+                m.last_attitude_s = imu.t_s
+        headings = [h for h in headings if h.valid]
         if headings:
             m.last_compass_s = headings[-1].t_s
-        good_fixes = [fix for fix in fixes if fix.fix_ok]
+        good_fixes = [fix for fix in fixes if fix.valid]     # in range: LocalFrame accepts it
         if good_fixes:
             m.last_gps_s = good_fixes[-1].t_s
             if self.ekf is None:
@@ -261,8 +271,8 @@ class Autopilot:
         ekf = self.ekf
         if ekf is None:
             return
-        if imu_samples:   # the latest sample holds over the tick (IMU rate >= loop rate)
-            ekf.predict(imu_samples[-1].t_s, imu_samples[-1])
+        if imu is not None:   # the latest sample holds over the tick (IMU rate >= loop rate)
+            ekf.predict(imu.t_s, imu)
         else:
             ekf.predict(now, None)
         for fix in good_fixes:
@@ -294,11 +304,15 @@ class Autopilot:
         self._follow_rc_switch()
 
     def rc_map(self) -> RcChannelMap:
-        """Channel assignment and stick end points from the RCMAP_*/MODE_CH/RC_* parameters."""
+        """Channel assignment and per-channel calibration from RCMAP_*/MODE_CH/RCn_*."""
         if self._rc_map is None:
-            key = tuple(self.params.get_int(n) for n in RC_PARAMS)
+            get = self.params.get_int
             try:
-                self._rc_map = RcChannelMap(*key)
+                calibration = tuple(
+                    RcCalibration(*(get(f"RC{ch}_{suffix}") for suffix in ("MIN", "TRIM", "MAX", "DZ")))
+                    for ch in range(1, RC_CHANNELS + 1))
+                self._rc_map = RcChannelMap(get("RCMAP_THROTTLE"), get("RCMAP_STEER"),
+                                            get("MODE_CH"), calibration)
                 self._rc_params_ok = True
             except ValueError as exc:   # keep the previous assignment, say why
                 self._event("param", f"RC parameters rejected: {exc}")
@@ -363,9 +377,9 @@ class Autopilot:
     def _manual(self, now: float) -> tuple[float, float]:
         p = self.params
         if self._rc_frame is not None and self.monitor.rc_present(now):
-            rc_map, zone = self.rc_map(), p.get("RC_DZ")
-            throttle = dead_zone(rc_map.throttle_of(self._rc_frame), zone)
-            steering = dead_zone(rc_map.steering_of(self._rc_frame), zone)
+            rc_map = self.rc_map()        # each channel's dead zone applied there
+            throttle = rc_map.throttle_of(self._rc_frame)
+            steering = rc_map.steering_of(self._rc_frame)
         else:
             throttle, steering, t_s = self._gcs_sticks
             if now - t_s > GCS_STICK_TIMEOUT_S:
@@ -385,16 +399,13 @@ class Autopilot:
         return self._estimate is None or not self._estimate_ok
 
     def _write_motors(self, cmd: MotorCommand, armed: bool | None = None) -> None:
+        """Write the jets; a failed write is the "motors" failsafe (HOLD, health bit false)."""
         try:
             self.hal.motors.write(cmd, self.armed if armed is None else armed)
-            ok = True
+            self._motors_ok = True
         except (OSError, ValueError) as exc:
-            ok = False
-            if self._motors_ok:
-                self._event("health", f"motor output failed: {exc}")
-        if ok and not self._motors_ok:
-            self._event("health", "motor output recovered")
-        self._motors_ok = ok
+            self._motors_ok = False
+            self.monitor.fault(self.hal.clock.now(), "motors", f"motor output failed: {exc}")
 
     # ================================================================= reporting
     def _event(self, kind: str, detail: str, t_s: float | None = None) -> None:
@@ -416,7 +427,8 @@ class Autopilot:
             rc_channels=self._rc_frame.channels if self._rc_frame is not None else (),
             health=SensorHealth(imu=not active["imu"], gps=not active["gps"],
                                 compass=not active["compass"], rc=m.rc_present(now),
-                                motors=self._motors_ok),
+                                motors=self._motors_ok and not active["motors"],
+                                ahrs=not active["ahrs"]),
             failsafes=m.active_names(), controller=self.controller.name,
             diagnostics=self._diagnostics,
             home=(self.frame.lat0_deg, self.frame.lon0_deg) if self.frame else None)
@@ -442,6 +454,14 @@ class Autopilot:
                cost, float(overruns))
         diag = self._diagnostics
         self.log.write(row + tuple([diag.get(k, math.nan) for k in self._diag_names]))
+
+
+def _latest_valid(samples: list):
+    """The newest sample whose ``valid`` holds, or None."""
+    for sample in reversed(samples):
+        if sample.valid:
+            return sample
+    return None
 
 
 def _finite_estimate(e: Estimate) -> bool:

@@ -17,23 +17,50 @@ gps        no GPS fix for FS_GPS_TIMEOUT (0.75 s)              none (EKF dead-re
 loop       no tick for FS_LOOP_TIMEOUT (0.5 s): loop stalled    motors off this tick, HOLD
 nan        a NaN/inf in the estimate or the controller output   idle output this tick, HOLD
 task       a loop task raised                                   HOLD
+motors     a motor-output write failed (Maestro unplugged)      HOLD
+ahrs       no IMU sample with a valid attitude for              none (the EKF takes the boat
+           FS_IMU_TIMEOUT (the MTi's filter not valid)          as level; health)
 =========  ==================================================  ===========================
+
+Only valid samples (``valid`` of the HAL values) count as "good inputs": a sensor that
+sends only NaN or impossible values goes stale like one that sends nothing.
 
 Actions apply only while armed and outside HOLD (in HOLD the motors already idle).
 Recovery (as in Rover): when a condition clears, the failsafe clears and is logged, but
 the vehicle stays in HOLD until the operator selects a mode again (RC switch moved, or a
 mode command).  FS_ACTION 5 disarms.
+
+A mode that needs a sensor or the motor output is refused while that failsafe is active
+(``mode_blockers``): the navigated modes need the IMU, the compass and the jets, and the
+safety pilot (RC) and ground station (GCS) when those failsafes are enabled; TEST (open
+loop, full throttle) needs RC, GCS and the jets; MANUAL the jets.  RTL, the way home, is
+not refused for RC or GCS loss.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 from autopilot.params import FS_ACTION_DISARM, FS_ACTION_HOLD, FS_ACTION_NONE, ParamRegistry
+from autopilot.status import Mode
 
 HOLD, DISARM, NONE = "HOLD", "DISARM", "none"
-NAMES = ("rc", "gcs", "ekf", "imu", "compass", "gps", "loop", "nan", "task")
-HEALTH_ONLY = ("gps",)        # reported as "health" events: no action of their own
+NAMES = ("rc", "gcs", "ekf", "imu", "compass", "gps", "loop", "nan", "task", "motors", "ahrs")
+HEALTH_ONLY = ("gps", "ahrs")        # reported as "health" events: no action of their own
 FAULT_HOLD_S = 1.0    # a one-off fault (stall, NaN, task error) stays reported this long
+_NAVIGATION = ("imu", "compass", "motors")
+MODE_NEEDS: dict[Mode, tuple[str, ...]] = {
+    Mode.MANUAL: ("motors",),
+    Mode.TEST: ("rc", "gcs", "motors"),
+    Mode.AUTO: _NAVIGATION + ("rc", "gcs"),
+    Mode.GUIDED: _NAVIGATION + ("rc", "gcs"),
+    Mode.LOITER: _NAVIGATION + ("rc", "gcs"),
+    Mode.RTL: _NAVIGATION,
+}
+
+
+def mode_blockers(mode: Mode, active: dict[str, bool]) -> tuple[str, ...]:
+    """The active failsafes that refuse ``mode`` (empty: the mode may be entered)."""
+    return tuple(name for name in MODE_NEEDS.get(mode, ()) if active[name])
 _ACTION_OF_FS = {FS_ACTION_NONE: NONE, FS_ACTION_HOLD: HOLD, FS_ACTION_DISARM: DISARM}
 
 
@@ -59,6 +86,7 @@ class FailsafeMonitor:
         self.last_imu_s = t0_s
         self.last_compass_s = t0_s
         self.last_gps_s = t0_s
+        self.last_attitude_s = t0_s
         self.ekf_healthy = True
         self.active: dict[str, bool] = dict.fromkeys(NAMES, False)
         self.counts: dict[str, int] = dict.fromkeys(NAMES, 0)
@@ -80,7 +108,8 @@ class FailsafeMonitor:
         self.last_gcs_s = t_s
 
     def fault(self, t_s: float, name: str, detail: str) -> None:
-        """A fault found by the core (loop stall, NaN, task error); active for FAULT_HOLD_S."""
+        """A fault found by the core (loop stall, NaN, task error, motor write); active for
+        FAULT_HOLD_S after its last report."""
         self._faults[name] = (t_s, detail)
 
     def rc_present(self, now: float) -> bool:
@@ -127,6 +156,8 @@ class FailsafeMonitor:
             "loop" in faults and now - faults["loop"][0] < FAULT_HOLD_S,
             "nan" in faults and now - faults["nan"][0] < FAULT_HOLD_S,
             "task" in faults and now - faults["task"][0] < FAULT_HOLD_S,
+            "motors" in faults and now - faults["motors"][0] < FAULT_HOLD_S,
+            now - self.last_attitude_s > get("FS_IMU_TIMEOUT"),
         )
         if state == self._state:      # the usual case: nothing changed
             return []
@@ -137,10 +168,12 @@ class FailsafeMonitor:
         fs_action = _ACTION_OF_FS[p.get_int("FS_ACTION")]
         sensor_action = HOLD if p.get_bool("FS_EKF_ENABLE") else NONE
         actions = {"rc": fs_action, "gcs": fs_action, "ekf": sensor_action, "imu": sensor_action,
-                   "compass": sensor_action, "gps": NONE, "loop": HOLD, "nan": HOLD, "task": HOLD}
+                   "compass": sensor_action, "gps": NONE, "loop": HOLD, "nan": HOLD, "task": HOLD,
+                   "motors": HOLD, "ahrs": NONE}
         details = {"rc": "receiver failsafe" if self.rc_flag else "no valid RC frame",
                    "gcs": "no GCS heartbeat", "ekf": "EKF unhealthy", "imu": "IMU stale",
                    "compass": "compass stale", "gps": "GPS stale, dead reckoning",
+                   "ahrs": "no valid IMU attitude (MTi filter not valid), level assumed",
                    **{name: detail for name, (_, detail) in self._faults.items()}}
         transitions = []
         for name, is_active, was_active in zip(NAMES, state, self._state):

@@ -1,4 +1,4 @@
-"""Mode helpers: RC stick scaling, differential mixing, the mode switch and TEST manoeuvres.
+"""Mode helpers: differential mixing and the TEST manoeuvres (RC stick scaling: hal.sbus).
 
 The jets are forward-only with fixed nozzles, so MANUAL mixes a throttle stick (negative
 = idle, no reverse) and a steering stick into two jet commands: steering to starboard
@@ -8,19 +8,11 @@ throttle for a duration) and the modified zig-zag (port/stbd 100/0 % swapped eve
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from autopilot.control.signals import clamp
 
 TEST_ACCELERATION, TEST_ZIGZAG = 0, 1
-
-
-def dead_zone(x: float, zone: float) -> float:
-    """Stick value -1..1 with a dead zone around the centre (rescaled to keep full travel)."""
-    if abs(x) <= zone:
-        return 0.0
-    return math.copysign((abs(x) - zone) / (1.0 - zone), x)
 
 
 def mix_differential(throttle: float, steering: float, max_cmd: float = 1.0) -> tuple[float, float]:

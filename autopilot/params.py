@@ -10,6 +10,14 @@ The ``.parm`` text format is the one of MAVProxy's ``param save`` / ``param load
 separate name and value, values may be hex (``0x1F``).  ``save_parm`` writes atomically
 (temporary file in the same directory, flush, fsync, rename, fsync of the directory), so a
 crash at any moment leaves either the complete old file or the complete new one.
+
+Renamed parameters are migrated, not aliased: the single RC calibration of earlier versions
+(RC_MIN, RC_TRIM, RC_MAX, RC_DZ) became per-channel RCn_MIN / RCn_TRIM / RCn_MAX / RCn_DZ
+(ArduPilot's names).  A ``.parm`` file or a configuration that still has the old names
+loads: each old value goes to every channel that the file does not set itself (RC_DZ, a
+fraction of half travel, becomes counts: RC_DZ x (RCn_MAX - RCn_TRIM)); ``migrated`` says
+what was translated, and the next save writes the new names only.  Over MAVLink only the
+new names exist.
 """
 from __future__ import annotations
 
@@ -80,6 +88,7 @@ class ParamRegistry:
         self._listeners: list[Callable[[str, float], None]] = []
         self._validators: list[Callable[[str, float], None]] = []
         self._foreign: dict[str, float] = {}    # kept from a loaded file, not used here
+        self.migrated: list[str] = []           # legacy names translated on load
         for spec in specs:
             self.register(spec)
 
@@ -177,7 +186,7 @@ class ParamRegistry:
         """
         with open(path, encoding="ascii", errors="replace") as stream:
             text = stream.read()
-        values, foreign = {}, {}
+        values, foreign, legacy = {}, {}, {}
         for line_no, raw in enumerate(text.splitlines(), start=1):
             where = f"{os.fspath(path)}:{line_no}"
             fields = raw.split("#")[0].replace(",", " ").split()
@@ -186,6 +195,12 @@ class ParamRegistry:
             if len(fields) != 2:
                 raise ParameterError(f"{where}: expected 'NAME VALUE', got {raw.strip()!r}")
             name, text_value = fields
+            if name in LEGACY_RC and f"RC1_{LEGACY_RC[name][0]}" in self._specs:
+                try:
+                    legacy[name] = _check_legacy(name, parse_parm_value(text_value))
+                except ParameterError as exc:
+                    raise ParameterError(f"{where}: {exc}") from None
+                continue
             if name not in self._specs:
                 if keep_unknown is True or (callable(keep_unknown) and keep_unknown(name)):
                     foreign[name] = parse_parm_value(text_value)
@@ -196,9 +211,45 @@ class ParamRegistry:
                 values[name] = self._specs[name].check(value)
             except ParameterError as exc:
                 raise ParameterError(f"{where}: {exc}") from None
+        values, notes = migrate_legacy({**legacy, **values})
         self.set_many(values)
         self._foreign.update(foreign)
+        self.migrated += [f"{os.fspath(path)}: {note}" for note in notes]
         return len(values)
+
+
+# --------------------------------------------------------------------------- legacy names
+RC_CHANNELS = 16
+LEGACY_RC = {"RC_MIN": ("MIN", 0.0, 2047.0), "RC_TRIM": ("TRIM", 0.0, 2047.0),
+             "RC_MAX": ("MAX", 0.0, 2047.0), "RC_DZ": ("DZ", 0.0, 0.5)}
+
+
+def _check_legacy(name: str, value: float) -> float:
+    _, lo, hi = LEGACY_RC[name]
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ParameterError(f"parameter {name}: {value:g} outside {lo:g}..{hi:g}")
+    return value
+
+
+def migrate_legacy(values: dict[str, float]) -> tuple[dict[str, float], list[str]]:
+    """``values`` with the legacy RC names translated (module docstring), and what was done."""
+    if not any(name in values for name in LEGACY_RC):
+        return values, []
+    out = {name: value for name, value in values.items() if name not in LEGACY_RC}
+    notes = []
+    for old in ("RC_MIN", "RC_TRIM", "RC_MAX"):
+        if old in values:
+            suffix = LEGACY_RC[old][0]
+            for ch in range(1, RC_CHANNELS + 1):
+                out.setdefault(f"RC{ch}_{suffix}", float(round(_check_legacy(old, values[old]))))
+            notes.append(f"{old} {values[old]:g} -> RC1..{RC_CHANNELS}_{suffix}")
+    if "RC_DZ" in values:
+        fraction = _check_legacy("RC_DZ", values["RC_DZ"])
+        for ch in range(1, RC_CHANNELS + 1):
+            half = out.get(f"RC{ch}_MAX", RC_DEFAULTS["MAX"]) - out.get(f"RC{ch}_TRIM", RC_DEFAULTS["TRIM"])
+            out.setdefault(f"RC{ch}_DZ", float(max(0, round(fraction * half))))
+        notes.append(f"RC_DZ {fraction:g} (fraction of half travel) -> RC1..{RC_CHANNELS}_DZ (counts)")
+    return out, notes
 
 
 def parse_parm_value(text: str) -> float:
@@ -240,6 +291,9 @@ def _p(name, default, lo, hi, kind="float", units="", description="", choices=()
 
 # Documented defaults.  Failsafe names and meanings follow ArduPilot Rover.
 FS_ACTION_NONE, FS_ACTION_HOLD, FS_ACTION_DISARM = 0, 2, 5
+# RC calibration defaults: a FrSky receiver (172..1811, 992 centre), dead zone 40 counts
+# (25 us, about 5 % of half travel)
+RC_DEFAULTS = {"MIN": 172, "TRIM": 992, "MAX": 1811, "DZ": 40}
 
 VEHICLE_PARAMS: tuple[ParamSpec, ...] = (
     _p("LOOP_RATE_HZ", 50, 1, 200, "int", "Hz", "control loop rate", reboot=True),
@@ -267,10 +321,12 @@ VEHICLE_PARAMS: tuple[ParamSpec, ...] = (
     _p("RCMAP_THROTTLE", 3, 1, 16, "int", description="RC channel of throttle"),
     _p("RCMAP_STEER", 1, 1, 16, "int", description="RC channel of steering"),
     _p("MODE_CH", 5, 1, 16, "int", description="RC channel of the MANUAL/AUTO switch"),
-    _p("RC_MIN", 172, 0, 2047, "int", description="SBUS value at stick minimum"),
-    _p("RC_TRIM", 992, 0, 2047, "int", description="SBUS value at stick centre"),
-    _p("RC_MAX", 1811, 0, 2047, "int", description="SBUS value at stick maximum"),
-    _p("RC_DZ", 0.05, 0.0, 0.5, description="stick dead zone, fraction of half travel"),
+    *(_p(f"RC{ch}_{suffix}", RC_DEFAULTS[suffix], 0, 2047, "int", "SBUS",
+         f"channel {ch}: {text} (`usv-gcs rc calibrate`)")
+      for ch in range(1, RC_CHANNELS + 1)
+      for suffix, text in (("MIN", "value at the low end"), ("TRIM", "value at centre"),
+                           ("MAX", "value at the high end"),
+                           ("DZ", "dead zone about TRIM"))),
     _p("MAN_THR_MAX", 1.0, 0.0, 1.0, description="largest jet command in MANUAL"),
     _p("TEST_TYPE", 0, 0, 1, "int", description="TEST manoeuvre: 0 acceleration, 1 zig-zag",
        choices=(0, 1)),

@@ -49,6 +49,7 @@ class SensorHealth:
     compass: bool
     rc: bool
     motors: bool
+    ahrs: bool = True        # the IMU's own attitude is valid (its filter converged)
 
 
 # MISSION_CURRENT.mission_state values (MAVLink MISSION_STATE)

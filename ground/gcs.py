@@ -16,6 +16,10 @@ Commands (``--cmd "mode AUTO; speed 1.0; heading 150"`` runs them and exits; wit
     heading DEG                  heading setpoint, true (CONDITION_YAW, absolute)
     param get NAME | param set NAME VALUE | param show [PREFIX]
     param save FILE | param load FILE      (.parm, as MAVProxy: "NAME VALUE" lines)
+    rc calibrate [S]             RC calibration: move every stick and switch to both ends
+                                 within S seconds (default 20), then centre the sticks
+                                 (throttle where it rests); sets RCn_MIN/TRIM/MAX of the
+                                 channels that moved (the vehicle persists them)
     drive                        keyboard manual drive (MANUAL_CONTROL at 10 Hz):
                                  w/s throttle +/-, a/d steering -/+, space centre, q quit
     wait S                       keep the link alive for S seconds
@@ -43,6 +47,10 @@ COMMAND_TIMEOUT_S = 1.0
 PARAM_TIMEOUT_S = 2.0
 DRIVE_RATE_HZ = 10.0
 DRIVE_STEP = 0.1
+RC_CALIBRATE_S = 20.0
+RC_CALIBRATE_HZ = 10.0
+RC_MIN_TRAVEL = 200      # SBUS counts a channel must move to be calibrated (full travel ~1300)
+RC_NO_VALUE = 65535      # RC_CHANNELS: channel not sent
 
 
 class GcsError(Exception):
@@ -227,6 +235,52 @@ class GroundStation:
             count += 1
         return count
 
+    # ------------------------------------------------------------------ RC calibration
+    def rc_calibrate(self, duration_s: float = RC_CALIBRATE_S,
+                     min_travel: int = RC_MIN_TRAVEL) -> dict[int, tuple[int, int, int]]:
+        """Record every RC channel's extremes for ``duration_s`` while the operator moves the
+        sticks and switches to both ends; the last values are the trims (sticks centred).
+        Sets RCn_MIN, RCn_TRIM, RCn_MAX of each channel that moved ``min_travel`` counts or
+        more (others are left alone: not connected or not moved) and returns them."""
+        if not (math.isfinite(duration_s) and duration_s > 0):
+            raise ValueError(f"rc calibrate: duration {duration_s!r} s must be positive")
+        self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_RC_CHANNELS,
+                     1e6 / RC_CALIBRATE_HZ)
+        print(f"rc calibrate: move every stick and switch to both ends, then centre the sticks "
+              f"(throttle where it rests); recording {duration_s:g} s", file=self.out, flush=True)
+        lows: dict[int, int] = {}
+        highs: dict[int, int] = {}
+        last: dict[int, int] = {}
+        deadline = time.monotonic() + duration_s
+        try:
+            while time.monotonic() < deadline:
+                for msg in self.pump(min(0.05, max(0.0, deadline - time.monotonic()))):
+                    if msg.get_type() != "RC_CHANNELS":
+                        continue
+                    for ch in range(1, min(msg.chancount, 18) + 1):
+                        value = getattr(msg, f"chan{ch}_raw")
+                        if value == RC_NO_VALUE:
+                            continue
+                        lows[ch], highs[ch] = min(lows.get(ch, value), value), max(highs.get(ch, value), value)
+                        last[ch] = value
+        finally:
+            self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_RC_CHANNELS, 0.0)
+        if not last:
+            raise GcsError("rc calibrate: no RC_CHANNELS from the vehicle (is the receiver on?)")
+        result = {ch: (lows[ch], min(max(last[ch], lows[ch]), highs[ch]), highs[ch])
+                  for ch in sorted(last) if ch <= 16 and highs[ch] - lows[ch] >= min_travel}
+        if not result:
+            raise GcsError(f"rc calibrate: no channel moved {min_travel} counts; nothing saved")
+        for ch, values in result.items():
+            for suffix, value in zip(("MIN", "TRIM", "MAX"), values):
+                self.param_set(f"RC{ch}_{suffix}", float(value))
+            print(f"RC{ch}: min {values[0]} trim {values[1]} max {values[2]}", file=self.out)
+        skipped = sorted(ch for ch in last if ch <= 16 and ch not in result)
+        print(f"rc calibrate: saved {len(result)} channels"
+              + (f"; not moved: {', '.join(map(str, skipped))}" if skipped else ""),
+              file=self.out, flush=True)
+        return result
+
     # ------------------------------------------------------------------ display
     def status_line(self) -> str:
         hb, hud, sys_status = (self.last.get(k) for k in ("HEARTBEAT", "VFR_HUD", "SYS_STATUS"))
@@ -310,6 +364,8 @@ def run_command(gcs: GroundStation, line: str) -> None:
         gcs.drive()
     elif verb == "param" and args:
         run_param(gcs, args)
+    elif verb == "rc" and args[:1] == ["calibrate"] and len(args) <= 2:
+        gcs.rc_calibrate(float(args[1]) if len(args) == 2 else RC_CALIBRATE_S)
     else:
         raise ValueError(f"unknown command {line.strip()!r} (see usv-gcs --help)")
 

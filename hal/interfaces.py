@@ -7,13 +7,23 @@ from true north, yaw rate positive turning to starboard).
 
 Backends poll without blocking: ``poll()`` returns whatever complete frames arrived
 since the last call (possibly none).  A backend never raises for bad input on its
-stream; it skips and counts bad frames (see ``stats``).
+stream; it skips and counts bad frames (see ``stats``), and it only returns values whose
+``valid`` holds: finite, in range, and within the physical limits below (a value beyond
+them is a corrupt frame, not a measurement).  Consumers check ``valid`` again: another
+backend may be less careful.
 """
 from __future__ import annotations
 
 import abc
 import math
 from dataclasses import dataclass, field
+
+GYRO_LIMIT_RAD_S = math.radians(2000.0)   # the widest MEMS gyro range (MTi-G: 300..1000 deg/s)
+ACCEL_LIMIT_M_S2 = 200.0                  # about 20 g (MTi 600/700 series: 16..20 g)
+ALTITUDE_LIMIT_M = 50_000.0               # a GNSS altitude beyond this is corrupt
+SPEED_LIMIT_M_S = 1000.0 * 1852.0 / 3600.0   # the receivers' COCOM limit, 1000 kn
+_TWO_PI = 2.0 * math.pi
+_HALF_PI = 0.5 * math.pi
 
 
 # --------------------------------------------------------------------------- values
@@ -33,6 +43,21 @@ class ImuSample:
     accel_z_m_s2: float
     packet_counter: int = 0
     sample_time_fine: int = 0  # 10 kHz ticks of the device clock
+    orientation_ok: bool = True   # False: the MTi's filter is not valid; roll/pitch/yaw are NaN
+
+    @property
+    def valid(self) -> bool:
+        """Finite and within the physical limits (NaN fails every comparison); the
+        orientation is checked only when the device says it is valid."""
+        g, a = GYRO_LIMIT_RAD_S, ACCEL_LIMIT_M_S2
+        if not (-g <= self.gyro_x_rad_s <= g and -g <= self.gyro_y_rad_s <= g
+                and -g <= self.gyro_z_rad_s <= g and -a <= self.accel_x_m_s2 <= a
+                and -a <= self.accel_y_m_s2 <= a and -a <= self.accel_z_m_s2 <= a
+                and math.isfinite(self.t_s)):
+            return False
+        return not self.orientation_ok or (
+            -math.pi <= self.roll_rad <= math.pi and -_HALF_PI <= self.pitch_rad <= _HALF_PI
+            and -_TWO_PI <= self.yaw_rad <= _TWO_PI)
 
 
 @dataclass(frozen=True, slots=True)
@@ -49,6 +74,17 @@ class GpsFix:
     num_sats: int = 0
     hacc_m: float = 2.0       # horizontal accuracy reported or assumed
     source: str = "xsens"     # "xsens" | "nmea"
+    vel_ok: bool = True       # False: the receiver gave no velocity; vel_* are NaN
+
+    @property
+    def valid(self) -> bool:
+        """A fix whose position (and velocity, when given) can be used: finite and in range."""
+        if not (self.fix_ok and -90.0 <= self.lat_deg <= 90.0 and -180.0 <= self.lon_deg <= 180.0
+                and -ALTITUDE_LIMIT_M <= self.alt_m <= ALTITUDE_LIMIT_M and 0.0 < self.hacc_m < math.inf
+                and math.isfinite(self.t_s)):
+            return False
+        v = SPEED_LIMIT_M_S
+        return not self.vel_ok or (-v <= self.vel_north_m_s <= v and -v <= self.vel_east_m_s <= v)
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +93,10 @@ class CompassHeading:
 
     t_s: float
     heading_rad: float
+
+    @property
+    def valid(self) -> bool:
+        return -_TWO_PI <= self.heading_rad <= _TWO_PI and math.isfinite(self.t_s)
 
 
 @dataclass(frozen=True, slots=True)
@@ -89,20 +129,38 @@ MOTORS_OFF = MotorCommand(0.0, 0.0)
 
 @dataclass(slots=True)
 class StreamStats:
-    """Frame accounting of one reader: what was good, what was skipped."""
+    """Frame accounting of one reader: what was good, what was skipped.
+
+    ``by_type`` counts good frames per kind; it holds at most ``MAX_KINDS`` kinds (a stream
+    of ever new sentence ids counts the rest under ``"other"``), so it stays bounded.
+    """
+
+    MAX_KINDS = 32
 
     frames_ok: int = 0
     frames_bad: int = 0        # checksum errors, malformed or truncated frames
     bytes_skipped: int = 0     # garbage between frames
+    samples_rejected: int = 0  # good frames whose values the driver refused (NaN, range, status)
     last_error: str = ""
     by_type: dict[str, int] = field(default_factory=dict)
 
     def count_ok(self, kind: str) -> None:
         self.frames_ok += 1
-        self.by_type[kind] = self.by_type.get(kind, 0) + 1
+        by_type = self.by_type
+        if kind in by_type:
+            by_type[kind] += 1
+        elif len(by_type) < self.MAX_KINDS:
+            by_type[kind] = 1
+        else:
+            by_type["other"] = by_type.get("other", 0) + 1
 
     def count_bad(self, reason: str) -> None:
         self.frames_bad += 1
+        self.last_error = reason
+
+    def reject(self, reason: str) -> None:
+        """A good frame whose values the driver refused."""
+        self.samples_rejected += 1
         self.last_error = reason
 
 
@@ -153,10 +211,17 @@ class RcInput(abc.ABC):
         """New RC frames, oldest first."""
 
 
+class MotorOutputError(OSError):
+    """The motor command did not reach the hardware (write failed, port lost)."""
+
+
 class MotorOutput(abc.ABC):
     @abc.abstractmethod
     def write(self, cmd: MotorCommand, armed: bool) -> None:
-        """Drive the jets.  ``armed=False`` must put every output at its off pulse."""
+        """Drive the jets.  ``armed=False`` must put every output at its off pulse.
+
+        Raises MotorOutputError when the command could not be delivered, so the autopilot
+        can tell the jets are no longer driven."""
 
 
 @dataclass(slots=True)

@@ -15,12 +15,17 @@ ESCs calibrated to a 1100-1900 us throttle range, forward only):
 * ``max_us`` = 1900: command 1.0 (full throttle, T_max per jet).
 
 Commands map linearly: pulse = idle + cmd * (max - idle), cmd clipped to 0..1.
+
+The Maestro is write-only for us, so a lost board (USB unplugged) shows only as failed
+writes: ``write`` raises :class:`~hal.interfaces.MotorOutputError` and reports no pulses
+(``last_pulses_us`` = (0, 0): nothing reaches the ESCs as far as we know), so the autopilot
+turns it into its motor-output failsafe.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hal.interfaces import MotorCommand, MotorOutput
+from hal.interfaces import MotorCommand, MotorOutput, MotorOutputError
 from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
 
 SET_TARGET = 0x84
@@ -120,7 +125,13 @@ class MaestroMotorOutput(MotorOutput):
         data = (encode_set_target(self.channels[0], pulses[0])
                 + encode_set_target(self.channels[1], pulses[1]))
         try:
-            self.stream.write(data)
-        except OSError:
-            self.write_errors += 1   # the next tick writes again; health sees the count
+            written = self.stream.write(data)
+        except OSError as err:
+            self.write_errors += 1   # the next tick writes again (a reconnecting port reopens)
+            self.last_pulses_us = (0, 0)
+            raise MotorOutputError(f"Maestro write failed: {err}") from None
+        if written is not None and written < len(data):
+            self.write_errors += 1
+            self.last_pulses_us = (0, 0)
+            raise MotorOutputError(f"Maestro write: {written} of {len(data)} bytes sent")
         self.last_pulses_us = (int(round(pulses[0])), int(round(pulses[1])))

@@ -11,7 +11,10 @@ are accepted).  SBUS has no checksum, so a frame is accepted only if header, fla
 footer are valid; a candidate not followed by a header is rejected as truncated when
 a valid candidate followed by a header starts inside it.
 
-Channel values run 172..1811 for 1000..2000 us on FrSky/Futaba (992 centre).
+Channel values: FrSky receivers send 172..1811 with 992 at centre (1000..2000 us), Futaba
+receivers about 352..1696 with 1024 at centre; each channel of each transmitter differs a
+little, so every channel has its own calibration (:class:`RcCalibration`: ArduPilot's
+RCn_MIN / RCn_TRIM / RCn_MAX / RCn_DZ, in SBUS counts here, 1 count ~ 0.625 us).
 """
 from __future__ import annotations
 
@@ -106,15 +109,63 @@ class SbusReader(FrameReader):
 
 
 @dataclass(frozen=True, slots=True)
+class RcCalibration:
+    """One channel's end points, centre and dead zone (SBUS counts), as ArduPilot's
+    RCn_MIN, RCn_TRIM, RCn_MAX and RCn_DZ.  A throttle stick that does not centre is
+    calibrated with its trim at the bottom (TRIM = MIN): then it reads 0..1."""
+
+    min: int = SBUS_MIN
+    trim: int = SBUS_CENTRE
+    max: int = SBUS_MAX
+    dz: int = 0
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.min <= self.trim <= self.max <= 2047 and self.min < self.max):
+            raise ValueError(f"need 0 <= MIN <= TRIM <= MAX <= 2047 and MIN < MAX, got "
+                             f"MIN {self.min}, TRIM {self.trim}, MAX {self.max}")
+        if not 0 <= 2 * self.dz < self.max - self.min:
+            raise ValueError(f"dead zone {self.dz} must be >= 0 and under half of MAX - MIN")
+
+    def normalised(self, value: int) -> float:
+        """-1..1 about the trim; 0 inside trim +- dz, the rest rescaled to full travel
+        (ArduPilot's RC_Channel::pwm_to_angle_dz)."""
+        upper, lower = self.trim + self.dz, self.trim - self.dz
+        if value > upper:
+            span = self.max - upper
+            return min(1.0, (value - upper) / span) if span > 0 else 1.0
+        if value < lower:
+            span = lower - self.min
+            return max(-1.0, (value - lower) / span) if span > 0 else -1.0
+        return 0.0
+
+    def raw(self, x: float) -> int:
+        """The channel value of a stick at ``x`` (-1..1): inverse of ``normalised`` outside
+        the dead zone (used by the SITL's transmitter)."""
+        x = max(-1.0, min(1.0, x))
+        if x > 0.0:
+            return int(round(self.trim + self.dz + x * (self.max - self.trim - self.dz)))
+        if x < 0.0:
+            return int(round(self.trim - self.dz + x * (self.trim - self.dz - self.min)))
+        return self.trim
+
+    def is_high(self, value: int) -> bool:
+        """A switch above the middle of its travel (not its trim, which a switch has not)."""
+        return 2 * value > self.min + self.max
+
+
+FRSKY = RcCalibration(172, 992, 1811)
+FUTABA = RcCalibration(352, 1024, 1696)    # Futaba R7008SB (public capture): 1024 centre
+
+
+@dataclass(frozen=True, slots=True)
 class RcChannelMap:
-    """Which SBUS channel (1-based, as printed on the transmitter) does what."""
+    """Which SBUS channel (1-based, as printed on the transmitter) does what, and the
+    calibration of every channel (``calibration[n - 1]`` for channel n)."""
 
     throttle: int = 3
     steering: int = 1
-    mode_switch: int = 5       # high (> centre) = AUTO, low = RC/manual
-    low: int = SBUS_MIN
-    centre: int = SBUS_CENTRE
-    high: int = SBUS_MAX
+    mode_switch: int = 5       # high half of its travel = AUTO, low = RC/manual
+    calibration: tuple[RcCalibration, ...] = (FRSKY,) * 16
 
     def __post_init__(self) -> None:
         for name in ("throttle", "steering", "mode_switch"):
@@ -122,35 +173,28 @@ class RcChannelMap:
                 raise ValueError(f"RcChannelMap.{name}={getattr(self, name)} outside 1..16")
         if len({self.throttle, self.steering, self.mode_switch}) != 3:
             raise ValueError("RcChannelMap: throttle, steering and mode switch need distinct channels")
-        if not self.low < self.centre < self.high:
-            raise ValueError(f"RcChannelMap: need low < centre < high, got {self.low}, {self.centre}, {self.high}")
-
-    def _normalised(self, value: int) -> float:
-        span = (self.high - self.centre) if value >= self.centre else (self.centre - self.low)
-        return max(-1.0, min(1.0, (value - self.centre) / span))
+        if len(self.calibration) != 16 or not all(isinstance(c, RcCalibration) for c in self.calibration):
+            raise ValueError("RcChannelMap: calibration needs 16 RcCalibration values")
 
     def throttle_of(self, frame: RcFrame) -> float:
-        """Throttle stick -1..1 (centre 0)."""
-        return self._normalised(frame.channels[self.throttle - 1])
+        """Throttle stick -1..1 (0 at its trim)."""
+        return self.calibration[self.throttle - 1].normalised(frame.channels[self.throttle - 1])
 
     def steering_of(self, frame: RcFrame) -> float:
         """Steering stick -1..1, positive to starboard."""
-        return self._normalised(frame.channels[self.steering - 1])
+        return self.calibration[self.steering - 1].normalised(frame.channels[self.steering - 1])
 
     def auto_selected(self, frame: RcFrame) -> bool:
-        return frame.channels[self.mode_switch - 1] > self.centre
+        return self.calibration[self.mode_switch - 1].is_high(frame.channels[self.mode_switch - 1])
 
     def channels_for(self, throttle: float, steering: float, auto: bool) -> list[int]:
         """16 raw channel values for the given sticks and switch (used by the SITL)."""
-        channels = [self.centre] * 16
-
-        def raw(x: float) -> int:
-            x = max(-1.0, min(1.0, x))
-            return int(round(self.centre + x * ((self.high - self.centre) if x >= 0 else (self.centre - self.low))))
-
-        channels[self.throttle - 1] = raw(throttle)
-        channels[self.steering - 1] = raw(steering)
-        channels[self.mode_switch - 1] = self.high if auto else self.low
+        cal = self.calibration
+        channels = [c.trim for c in cal]
+        channels[self.throttle - 1] = cal[self.throttle - 1].raw(throttle)
+        channels[self.steering - 1] = cal[self.steering - 1].raw(steering)
+        switch = cal[self.mode_switch - 1]
+        channels[self.mode_switch - 1] = switch.max if auto else switch.min
         return channels
 
 

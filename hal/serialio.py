@@ -13,23 +13,30 @@ Accounting (``StreamStats``):
 * ``frames_ok`` - frames that parsed;
 * ``frames_bad`` - failed candidates (bad checksum, bad header, truncated) that do not
   start inside the declared extent of an already-counted bad candidate, so one corrupt
-  frame counts once even if its body happens to contain sync bytes;
+  frame counts once even if its body happens to contain sync bytes; a frame whose framing
+  and checksum hold but whose content is refused (``bad_frame(..., whole=True)``) is
+  skipped whole, so nothing inside it is read as a frame;
 * ``bytes_skipped`` - every byte discarded outside a good frame (garbage and bad frames).
+
+:class:`ReconnectingPort` keeps a driver's serial device usable across a USB adapter
+that vanishes and comes back; :func:`open_serial_port` opens a real port.
 """
 from __future__ import annotations
 
 import abc
+import errno
 import fcntl
+import math
 import os
 import termios
 import time
 import tty
 from collections.abc import Iterator
-from typing import Any, Protocol
+from typing import Any, Callable, Protocol
 
 import serial
 
-from hal.interfaces import StreamStats
+from hal.interfaces import Clock, StreamStats
 
 
 class FrameError(ValueError):
@@ -119,10 +126,11 @@ class FrameReader(abc.ABC):
                 frame = bytes(buf[start:start + length])
                 message = parse(frame)
             except FrameError as err:
+                extent = max(1, getattr(err, "extent", 1))
                 if start >= self._bad_until:
                     stats.count_bad(str(err))
-                    self._bad_until = start + max(1, getattr(err, "extent", 1))
-                pos = start + 1
+                    self._bad_until = start + extent
+                pos = start + (extent if getattr(err, "whole", False) else 1)
                 continue
             skipped += start - good_end
             out.append((frame, message))
@@ -156,10 +164,14 @@ class FrameReader(abc.ABC):
         return None
 
 
-def bad_frame(error_class: type[FrameError], reason: str, extent: int = 1) -> FrameError:
-    """A FrameError that tells the reader how many bytes the bad frame claims."""
+def bad_frame(error_class: type[FrameError], reason: str, extent: int = 1,
+              whole: bool = False) -> FrameError:
+    """A FrameError that tells the reader how many bytes the bad frame claims; ``whole``:
+    the frame's framing and checksum hold (only its content is refused), so the reader
+    resumes after it."""
     err = error_class(reason)
     err.extent = extent
+    err.whole = whole
     return err
 
 
@@ -174,9 +186,13 @@ class PipeEnd:
 
     @property
     def in_waiting(self) -> int:
+        if self.closed:
+            raise OSError(errno.EIO, "read from a closed pipe")
         return len(self._rx)
 
     def read(self, size: int = 1) -> bytes:
+        if self.closed:
+            raise OSError(errno.EIO, "read from a closed pipe")
         rx = self._rx
         if size >= len(rx):        # the usual case: a driver reads everything waiting
             data = bytes(rx)
@@ -188,7 +204,7 @@ class PipeEnd:
 
     def write(self, data: bytes) -> int:
         if self.closed:
-            raise OSError("write to a closed pipe")
+            raise OSError(errno.EIO, "write to a closed pipe")
         self._tx += data
         self.bytes_written += len(data)
         return len(data)
@@ -297,6 +313,156 @@ class PtyLink:
         self.device.close()
 
 
+# --------------------------------------------------------------------------- real ports
+BY_ID_DIR = "/dev/serial/by-id"   # udev's stable names of USB serial adapters
+STANDARD_BAUD = 115200
+WRITE_TIMEOUT_S = 0.1
+
+
 def open_serial_port(device: str, baudrate: int, **kwargs: Any) -> serial.Serial:
-    """A real serial port opened for non-blocking polling (timeout=0)."""
-    return serial.Serial(device, baudrate=baudrate, timeout=0, write_timeout=0.1, **kwargs)
+    """A real serial port opened for non-blocking polling (timeout=0); OSError if it cannot be.
+
+    A port that last ran at a non-standard rate (SBUS: 100000 baud, 8E2) can refuse to be
+    opened at it again: pyserial's first ``tcsetattr`` still carries the old custom input
+    speed and the kernel answers EINVAL, raised as ``termios.error`` (seen on
+    pseudo-terminals).  Then the port is opened at a standard rate and switched, which
+    clears those bits.  Every failure is an OSError (``serial.SerialException``) naming the
+    device.
+    """
+    options = dict(timeout=0, write_timeout=WRITE_TIMEOUT_S, **kwargs)
+    try:
+        try:
+            return serial.Serial(device, baudrate=baudrate, **options)
+        except termios.error:
+            port = serial.Serial(device, baudrate=STANDARD_BAUD, **options)
+            try:
+                port.baudrate = baudrate
+            except BaseException:
+                port.close()
+                raise
+            return port
+    except (termios.error, ValueError) as exc:
+        raise serial.SerialException(f"{device}: cannot set {baudrate} baud {kwargs or ''}: "
+                                     f"{exc}".replace(" :", ":")) from None
+
+
+def stable_name(device: str, by_id_dir: str | None = None) -> str:
+    """The ``/dev/serial/by-id`` name of ``device``, if udev made one, else ``device``.
+
+    A USB adapter that re-enumerates may come back as another ``ttyUSBn`` (and another
+    adapter may take its old name); its by-id link names the same hardware again.
+    """
+    by_id_dir = BY_ID_DIR if by_id_dir is None else by_id_dir
+    if os.path.dirname(os.path.abspath(device)) == os.path.abspath(by_id_dir):
+        return device
+    try:
+        real = os.path.realpath(device)
+        for entry in sorted(os.listdir(by_id_dir)):
+            link = os.path.join(by_id_dir, entry)
+            if os.path.realpath(link) == real:
+                return link
+    except OSError:
+        pass
+    return device
+
+
+class PortClosedError(serial.SerialException):
+    """A write to a :class:`ReconnectingPort` whose device is gone (an OSError)."""
+
+
+_PORT_ERRORS = (OSError, termios.error, ValueError)   # what a vanished device raises
+
+
+class ReconnectingPort:
+    """A byte stream over a device that survives its USB adapter vanishing and returning.
+
+    ``opener()`` opens the device (for a real port: :func:`open_serial_port` on the
+    :func:`stable_name` of the configured path).  An I/O error closes the port (pyserial
+    raises ``SerialException``/EIO when the adapter is unplugged).  While it is closed,
+    ``in_waiting`` is 0, ``read`` returns ``b""`` and ``write`` raises
+    :class:`PortClosedError`, so the drivers see "no data" and a motor output sees the
+    failure; each of these calls also tries to reopen the device once the backoff has
+    passed (on the HAL clock: ``backoff_min_s`` after the loss, doubling up to
+    ``backoff_max_s`` while the device stays away, reset by a successful open).  Bytes
+    already buffered by the driver's reader are kept; a frame cut by the loss counts bad.
+    """
+
+    def __init__(self, opener: Callable[[], ByteStream], clock: Clock, name: str,
+                 port: ByteStream | None = None, backoff_min_s: float = 0.25,
+                 backoff_max_s: float = 2.0) -> None:
+        if not 0.0 < backoff_min_s <= backoff_max_s:
+            raise ValueError(f"backoff {backoff_min_s}..{backoff_max_s} s: need 0 < min <= max")
+        self.opener, self.clock, self.name = opener, clock, name
+        self.port = port                 # None: closed (opened on the first call)
+        self.backoff_min_s, self.backoff_max_s = backoff_min_s, backoff_max_s
+        self.losses = 0                  # times the device went away
+        self.reopens = 0                 # times it was opened again
+        self.last_error = ""
+        self._backoff_s = backoff_min_s
+        self._next_try_s = -math.inf
+
+    @property
+    def is_open(self) -> bool:
+        return self.port is not None
+
+    @property
+    def in_waiting(self) -> int:
+        port = self.port if self.port is not None else self._reopen()
+        if port is None:
+            return 0
+        try:
+            return port.in_waiting
+        except _PORT_ERRORS as err:
+            self._lost(err)
+            return 0
+
+    def read(self, size: int = 1) -> bytes:
+        port = self.port if self.port is not None else self._reopen()
+        if port is None:
+            return b""
+        try:
+            return port.read(size)
+        except _PORT_ERRORS as err:
+            self._lost(err)
+            return b""
+
+    def write(self, data: bytes) -> int | None:
+        port = self.port if self.port is not None else self._reopen()
+        if port is None:
+            raise PortClosedError(f"{self.name}: not connected ({self.last_error})")
+        try:
+            return port.write(data)
+        except _PORT_ERRORS as err:
+            self._lost(err)
+            raise PortClosedError(f"{self.name}: write failed: {err}") from None
+
+    def close(self) -> None:
+        port, self.port = self.port, None
+        if port is not None:
+            port.close()
+
+    def _lost(self, err: BaseException) -> None:
+        self.losses += 1
+        self.last_error = f"lost: {err}"
+        port, self.port = self.port, None
+        try:
+            port.close()
+        except _PORT_ERRORS:
+            pass
+        self._backoff_s = self.backoff_min_s
+        self._next_try_s = self.clock.now() + self._backoff_s
+
+    def _reopen(self) -> ByteStream | None:
+        now = self.clock.now()
+        if now < self._next_try_s:
+            return None
+        try:
+            self.port = self.opener()
+        except _PORT_ERRORS as err:
+            self.last_error = f"reopen failed: {err}"
+            self._backoff_s = min(2.0 * self._backoff_s, self.backoff_max_s)
+            self._next_try_s = now + self._backoff_s
+            return None
+        self.reopens += 1
+        self._backoff_s = self.backoff_min_s
+        return self.port

@@ -18,20 +18,30 @@ Transports: ``"pipe"`` (in-process byte pipes; fast, deterministic) or ``"pty"``
 pseudo-terminals; drivers hold pyserial ports on the slaves; every lockstep round
 waits until the kernel has delivered all bytes, so results match the pipe transport).
 
-The sensor error models are in ``hal.sitl_sensors``; ``faults`` inject gps-loss (no
-GNSS fields, status word without fix, NMEA fix invalid), gps-glitch (a 20 m jump),
-compass-freeze (heading sentences repeat the last value) and imu-stale (no inertial
-MTData2; GNSS still arrives in GNSS-only frames).  Fault starts and ends are recorded
-in ``events`` as ``{"t": .., "kind": "fault", "detail": ..}``.
+The sensor error models are in ``hal.sitl_sensors``; ``faults`` inject (kinds and their
+effects listed there): sensor faults (gps-loss, gps-glitch, compass-freeze, imu-stale),
+bad values on a good link (nan-imu: inertial frames with a NaN rate of turn and a good
+checksum; nmea-empty: NMEA sentences with the empty fields real receivers send), and USB
+adapters that vanish and come back (imu-, compass-, gps-, rc-, motors-unplug): the link's
+device goes away (the driver's port fails as a real unplugged adapter's does: EIO on the
+pty, an OSError on the pipe; reopening fails) and returns at the fault's end, when the
+driver's :class:`~hal.serialio.ReconnectingPort` opens it again.  An ESC whose Maestro is
+unplugged loses its signal and stops its jet.  Fault starts and ends are recorded in
+``events`` as ``{"t": .., "kind": "fault", "detail": ..}``.
+
+``record_dir`` (usv-sitl ``--record-sensors DIR``) writes every byte the simulated
+sensors send to ``DIR/<link>.log`` (xsens, compass, rc, gps): byte logs to replay.
 """
 from __future__ import annotations
 
 import datetime
+import errno
 import math
+import os
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -40,8 +50,8 @@ from hal.interfaces import Clock, HalBundle
 from hal.maestro import MaestroDecoder, MaestroMotorOutput, PulseLimits
 from hal.nmea import NmeaCompass, NmeaGps, encode_gps_epoch, encode_hdt
 from hal.sbus import SERIAL_SETTINGS, RcChannelMap, SbusRcInput, encode_sbus
-from hal.serialio import PtyLink, pipe_pair
-from hal.sitl_sensors import Fault, SensorErrors, SensorModel, parse_fault
+from hal.serialio import PtyLink, ReconnectingPort, pipe_pair
+from hal.sitl_sensors import UNPLUG_FAULTS, Fault, SensorErrors, SensorModel, parse_fault
 from hal.xsens import (FLOAT64, STATUS_FILTER_VALID, STATUS_GNSS_FIX, DataId, XbusDevice,
                        XsensImuGps, encode_mtdata2, encode_mtdata2_elements)
 from sim.simulator import Simulator, TrueState
@@ -54,25 +64,96 @@ TRANSPORTS = ("pipe", "pty")
 LINK_BAUD = {"xsens": 115200, "compass": 4800, "gps": 9600, "motors": 115200}
 
 
-@dataclass(slots=True)
+class _Nowhere:
+    """The device end of an unplugged line: what the sensor sends goes nowhere."""
+
+    in_waiting = 0
+
+    def read(self, size: int = 1) -> bytes:
+        return b""
+
+    def write(self, data: bytes) -> int:
+        return len(data)
+
+
+class _Tee:
+    """A device end that also writes what the sensor sends to a log file."""
+
+    def __init__(self, end: Any, log: BinaryIO) -> None:
+        self.end, self.log = end, log
+
+    @property
+    def in_waiting(self) -> int:
+        return self.end.in_waiting
+
+    def read(self, size: int = 1) -> bytes:
+        return self.end.read(size)
+
+    def write(self, data: bytes) -> int:
+        self.log.write(data)
+        return self.end.write(data)
+
+
 class Link:
-    """One serial line: ``driver`` is what the autopilot's driver holds, ``device`` the
-    simulated sensor's end; ``pty`` is set for the pseudo-terminal transport."""
+    """One serial line and its USB adapter.
 
-    driver: Any
-    device: Any
-    pty: PtyLink | None = None
+    ``device`` is the simulated sensor's end, ``driver`` the :class:`ReconnectingPort` the
+    autopilot's driver holds; ``pty`` is set for the pseudo-terminal transport.
+    ``unplug()`` takes the adapter away (the driver's end fails as a real one does, the
+    device's bytes go nowhere, reopening fails); ``replug()`` brings a new one (a new pty
+    or pipe), whose bytes reach the driver once it has opened it again (until then they
+    are lost, as on a port nobody has open).  ``on_device(link)`` is called whenever
+    ``device`` changes."""
 
+    def __init__(self, transport: str, name: str, clock: Clock, log: BinaryIO | None = None,
+                 on_device=None) -> None:
+        self.transport, self.name, self.log, self.on_device = transport, name, log, on_device
+        self.plugged = True
+        self.pty: PtyLink | None = None
+        self.device: Any = _Nowhere()
+        self._fresh = self._plug_in()
+        self.driver = ReconnectingPort(self._open_driver_end, clock, f"sitl {name}",
+                                       port=self._open_driver_end())
 
-def make_link(transport: str, name: str) -> Link:
-    if transport == "pipe":
-        driver, device = pipe_pair()
-        return Link(driver, device)
-    if name == "rc":
-        pty = PtyLink(**SERIAL_SETTINGS)
-    else:
-        pty = PtyLink(baudrate=LINK_BAUD[name])
-    return Link(pty.port, pty.device, pty)
+    def _plug_in(self) -> tuple[Any, Any, PtyLink | None]:
+        if self.transport == "pipe":
+            driver_end, device = pipe_pair()
+            return driver_end, device, None
+        settings = SERIAL_SETTINGS if self.name == "rc" else {"baudrate": LINK_BAUD[self.name]}
+        pty = PtyLink(**settings)
+        return pty.port, pty.device, pty
+
+    def _open_driver_end(self) -> Any:
+        if not self.plugged or self._fresh is None:
+            raise FileNotFoundError(errno.ENOENT, f"no {self.name} device (unplugged)")
+        (self._driver_end, device, self.pty), self._fresh = self._fresh, None
+        self._set_device(device if self.log is None else _Tee(device, self.log))
+        return self._driver_end
+
+    def _set_device(self, device: Any) -> None:
+        self.device = device
+        if self.on_device is not None:
+            self.on_device(self)
+
+    def unplug(self) -> None:
+        self.plugged = False
+        if self.pty is not None:
+            self.pty.device.close()      # the driver's port now fails with EIO, as a real one
+            self.pty = None
+        else:
+            self._driver_end.close()
+        self._set_device(_Nowhere())
+
+    def replug(self) -> None:
+        self.plugged = True
+        self._fresh = self._plug_in()
+
+    def close(self) -> None:
+        self.driver.close()
+        for pty in (self.pty, self._fresh[2] if self._fresh else None):
+            if pty is not None:
+                pty.close()
+        self.pty = self._fresh = None
 
 
 @dataclass(slots=True)
@@ -125,12 +206,15 @@ class SitlHal:
     def __init__(self, simulator: Simulator, seed: int = 0, transport: str = "pipe",
                  faults: Sequence[Fault | str] = (), origin: tuple[float, float] = ORIGIN_DANIA_BEACH,
                  sensors: SensorModel | None = None, nmea_gps: bool = False,
-                 rc_map: RcChannelMap | None = None, motor_limits: PulseLimits | None = None) -> None:
+                 rc_map: RcChannelMap | None = None, motor_limits: PulseLimits | None = None,
+                 record_dir: str | None = None) -> None:
         if transport not in TRANSPORTS:
             raise ValueError(f"transport {transport!r} unknown; use one of {', '.join(TRANSPORTS)}")
         self.sim = simulator
         self.transport = transport
         self.faults = [parse_fault(f) if isinstance(f, str) else f for f in faults]
+        if not nmea_gps and any(f.kind in ("gps-unplug",) for f in self.faults):
+            raise ValueError("fault gps-unplug needs the NMEA GPS (nmea_gps=True, usv-sitl --nmea-gps)")
         self.frame = LocalFrame(*origin)
         self.model = sensors or SensorModel()
         self.errors = SensorErrors(self.model, np.random.default_rng(seed))
@@ -140,12 +224,20 @@ class SitlHal:
         self.frames_sent = {"xsens": 0, "compass": 0, "rc": 0, "gps": 0}
         self.pty_sync_timeouts = 0
         self._t = simulator.t_s
+        self.clock = SimClock(self)
         names = ("xsens", "compass", "rc", "motors") + (("gps",) if nmea_gps else ())
-        self.links = {name: make_link(transport, name) for name in names}
-        self._ptys = tuple(link.pty for link in self.links.values() if link.pty is not None)
+        self._logs = {}
+        if record_dir is not None:
+            os.makedirs(record_dir, exist_ok=True)
+            self._logs = {name: open(os.path.join(record_dir, f"{name}.log"), "wb")
+                          for name in names if name != "motors"}
+        self.links = {name: Link(transport, name, self.clock, self._logs.get(name)) for name in names}
         self.xsens_device = XbusDevice(self.links["xsens"].device)
         self._motor_decoder = MaestroDecoder(self.links["motors"].device)
-        self.clock = SimClock(self)
+        for link in self.links.values():
+            link.on_device = self._device_changed
+        self._ptys = tuple(link.pty for link in self.links.values() if link.pty is not None)
+        self._nmea_epochs = 0
         m = self.model
         self._imu, self._gps = _Schedule(m.imu_rate_hz), _Schedule(m.gps_rate_hz)
         self._compass, self._rc = _Schedule(m.compass_rate_hz), _Schedule(m.rc_rate_hz)
@@ -212,8 +304,9 @@ class SitlHal:
 
     def close(self) -> None:
         for link in self.links.values():
-            if link.pty is not None:
-                link.pty.close()
+            link.close()
+        for log in self._logs.values():
+            log.close()
 
     # ----------------------------------------------------------------- internals
     def _sync(self) -> None:
@@ -233,15 +326,38 @@ class SitlHal:
         return kind in self._active_kinds
 
     def _update_faults(self, t_s: float) -> None:
+        changed = False
         for f, was in self._active.items():
             now = f.active(t_s)
             if now != was:
+                changed = True
                 self._active[f] = now
                 self._active_kinds = {g.kind for g, on in self._active.items() if on}
                 self.events.append({"t": round(t_s, 6), "kind": "fault",
                                     "detail": f"{f.kind} {'started' if now else 'ended'} ({f})"})
                 if f.kind == "compass-freeze":
                     self._frozen_heading_deg = self._last_heading_deg if now else None
+        if changed:
+            for kind, name in UNPLUG_FAULTS.items():
+                link = self.links.get(name)
+                if link is not None and link.plugged == (kind in self._active_kinds):
+                    self._set_plugged(link, not link.plugged)
+
+    def _set_plugged(self, link: Link, plugged: bool) -> None:
+        if plugged:
+            link.replug()
+        else:
+            link.unplug()
+            if link.name == "motors":
+                self.sim.set_command(0.0, 0.0)       # the ESCs lose their signal and stop
+
+    def _device_changed(self, link: Link) -> None:
+        """A line's device end went away or (the driver having reopened it) came back."""
+        self._ptys = tuple(k.pty for k in self.links.values() if k.pty is not None)
+        if link.name == "xsens":
+            self.xsens_device.attach(link.device)    # powered again: measures with its stored setup
+        elif link.name == "motors":
+            self._motor_decoder.stream = link.device
 
     def _emit(self, t_s: float) -> None:
         if self._active:
@@ -283,7 +399,11 @@ class SitlHal:
         self._pending_gnss = (lat, lon, alt, v_n, v_e) if fix else None
         if "gps" in self.links:
             utc = UTC_START + datetime.timedelta(seconds=round(t_s, 2))
-            self.links["gps"].device.write(encode_gps_epoch(utc, lat, lon, alt, v_n, v_e, fix=fix))
+            empty = self._fault("nmea-empty")
+            self._nmea_epochs += 1
+            self.links["gps"].device.write(encode_gps_epoch(
+                utc, lat, lon, alt, v_n, v_e, fix=fix, empty_course=empty,
+                empty_sats=empty and self._nmea_epochs % 4 == 0))
             self.frames_sent["gps"] += 1
 
     def _imu_frame(self, t_s: float, s: Kinematics) -> None:
@@ -312,6 +432,8 @@ class SitlHal:
                                  s.v_dot_m_s2 + s.r_rad_s * s.u_m_s, -G_M_S2)
             roll, pitch, heading = e.attitude_deg(0.0, 0.0, math.degrees(s.psi_rad))
             euler_enu = (roll, -pitch, (90.0 - heading + 180.0) % 360.0 - 180.0)
+            if self._fault("nan-imu"):
+                r = math.nan
             frame = encode_mtdata2(self._packet_counter, stf, euler_enu, (p, -q, -r), (fx, -fy, -fz),
                                    status, None if gnss is None else gnss[:2],
                                    0.0 if gnss is None else gnss[2],
@@ -324,5 +446,7 @@ class SitlHal:
             heading = self._frozen_heading_deg
         else:
             heading = self._last_heading_deg = self.errors.compass_deg(psi_rad)
+        if self._fault("nmea-empty") and self.frames_sent["compass"] % 2:
+            heading = None                       # an empty heading field
         self.links["compass"].device.write(encode_hdt(heading))
         self.frames_sent["compass"] += 1

@@ -15,6 +15,10 @@ resolution 0.1 deg") and an MTi-G class IMU:
   constant bias drawn in +-0.02 m/s^2 per axis.  MTi's own roll/pitch: 0.1 deg noise;
   its yaw: noise 0.3 deg and a constant offset drawn in +-1 deg (its magnetometer).
   100 Hz.
+
+Faults (``FAULT_EFFECTS``, ``KIND@T[:DURATION_S]`` on the command lines): gps-loss,
+gps-glitch, compass-freeze, imu-stale, nan-imu, nmea-empty, and imu-, compass-, gps-, rc-
+and motors-unplug.
 """
 from __future__ import annotations
 
@@ -23,7 +27,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FAULT_KINDS = ("gps-loss", "gps-glitch", "compass-freeze", "imu-stale")
+FAULT_KINDS = ("gps-loss", "gps-glitch", "compass-freeze", "imu-stale", "nan-imu", "nmea-empty",
+               "imu-unplug", "compass-unplug", "gps-unplug", "rc-unplug", "motors-unplug")
+FAULT_EFFECTS = {
+    "gps-loss": "no GNSS fields, status word without fix, NMEA fix invalid",
+    "gps-glitch": f"the GPS position jumps by {20.0:g} m",
+    "compass-freeze": "heading sentences repeat the last value",
+    "imu-stale": "no inertial MTData2 (GNSS still arrives in GNSS-only frames)",
+    "nan-imu": "inertial MTData2 frames carry a NaN rate of turn (good checksum)",
+    "nmea-empty": "every second HDT has an empty heading; RMC/VTG an empty course; every "
+                  "fourth GGA an empty satellite count",
+    "imu-unplug": "the XSENS adapter vanishes (its port fails, reopening fails) and returns",
+    "compass-unplug": "the compass adapter vanishes and returns",
+    "gps-unplug": "the NMEA GPS adapter vanishes and returns (needs the NMEA GPS)",
+    "rc-unplug": "the SBUS adapter vanishes and returns",
+    "motors-unplug": "the Maestro vanishes and returns (the ESCs lose their signal: jets stop)",
+}
+UNPLUG_FAULTS = {"imu-unplug": "xsens", "compass-unplug": "compass", "gps-unplug": "gps",
+                 "rc-unplug": "rc", "motors-unplug": "motors"}   # fault -> SITL link
 GLITCH_JUMP_M = 20.0
 
 

@@ -22,10 +22,22 @@ Manual section 4.2.3) and how we convert them to our NED / body-FRD frames:
   (nose-up positive); roll unchanged.  In NWU: heading = -yaw.  In NED: unchanged.
 * VelocityXYZ in ENU: (v_east, v_north, v_up); in NED (v_north, v_east, v_down);
   in NWU (v_north, v_west, v_up).
-* StatusWord (0xE020, u32): bit 0 self-test, bit 1 filter valid, bit 2 GNSS fix.
+* StatusWord (0xE020, u32): bit 0 self-test, bit 1 filter valid, bit 2 GNSS fix;
+  StatusByte (0xE010, u8) is its low byte, with the same bits.
+
+What becomes a sample (``XsensImuGps``): the calibrated rate of turn and acceleration of
+every frame that has them; the orientation (roll, pitch, yaw) only while the status says
+the MTi's filter is valid (an unconverged filter's heading is not used: the sample has
+``orientation_ok`` False and NaN angles), a quaternion only if it is a unit quaternion
+(within 1 %, then normalised).  A frame with a non-finite value anywhere is refused by the
+parser (counted once in ``frames_bad``, skipped whole); a frame whose values are finite but
+impossible (beyond the physical limits of ``hal.interfaces``, angles out of range, a
+non-unit quaternion, a latitude beyond 90 deg) is refused by the driver
+(``stats.samples_rejected``) and changes nothing.
 """
 from __future__ import annotations
 
+import collections
 import enum
 import math
 import operator
@@ -40,6 +52,8 @@ from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
 PREAMBLE = 0xFA
 BUS_ID = 0xFF
 MAX_DATA_LEN = 2048
+MAX_REPLIES = 32           # configuration replies kept while measuring (bounded)
+QUATERNION_NORM_TOLERANCE = 0.01
 
 
 class Mid(enum.IntEnum):
@@ -67,6 +81,7 @@ class DataId(enum.IntEnum):
     LAT_LON = 0x5040
     RATE_OF_TURN = 0x8020
     VELOCITY_XYZ = 0xD010
+    STATUS_BYTE = 0xE010
     STATUS_WORD = 0xE020
 
 
@@ -147,7 +162,10 @@ def _parse_framed(frame: bytes) -> XbusMessage | MtData2:
         raise bad_frame(XbusParseError, "XBus checksum mismatch", extent=len(frame))
     data = frame[6:-1] if frame[3] == 0xFF else frame[4:-1]
     if frame[2] == _MID_MTDATA2:
-        return MtData2.decode(data)
+        try:
+            return MtData2.decode(data)
+        except XbusParseError as err:    # the frame is whole (checksum good): skip it whole
+            raise bad_frame(XbusParseError, str(err), len(frame), whole=True) from None
     return XbusMessage(frame[2], bytes(data), frame[1])
 
 
@@ -177,12 +195,24 @@ class MtData2:
     altitude_m: float | None = None
     velocity_m_s: tuple[float, float, float] | None = None
     status_word: int | None = None
+    status_byte: int | None = None
     orientation_frame: int = COORD_ENU   # coordinate bits of the orientation output
     velocity_frame: int = COORD_ENU
 
     @property
+    def status(self) -> int | None:
+        """Status bits from the StatusWord, else the StatusByte (its low byte)."""
+        return self.status_word if self.status_word is not None else self.status_byte
+
+    @property
     def gnss_fix(self) -> bool:
-        return self.status_word is not None and bool(self.status_word & STATUS_GNSS_FIX)
+        status = self.status
+        return status is not None and bool(status & STATUS_GNSS_FIX)
+
+    @property
+    def filter_valid(self) -> bool:
+        status = self.status
+        return status is not None and bool(status & STATUS_FILTER_VALID)
 
     @staticmethod
     def decode(data: bytes) -> MtData2:
@@ -220,6 +250,7 @@ _ELEMENTS: dict[int, tuple[str, int | struct.Struct, str | None]] = {
     DataId.PACKET_COUNTER: ("packet_counter", struct.Struct(">H"), None),
     DataId.SAMPLE_TIME_FINE: ("sample_time_fine", struct.Struct(">I"), None),
     DataId.STATUS_WORD: ("status_word", struct.Struct(">I"), None),
+    DataId.STATUS_BYTE: ("status_byte", struct.Struct(">B"), None),
     DataId.EULER_ANGLES: ("euler_deg", 3, "orientation_frame"),
     DataId.QUATERNION: ("quaternion", 4, "orientation_frame"),
     DataId.RATE_OF_TURN: ("rate_of_turn_rad_s", 3, None),
@@ -394,8 +425,14 @@ def euler_to_ned(euler_deg: tuple[float, float, float], frame: int) -> tuple[flo
 
 
 def quaternion_to_euler_deg(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
-    """Unit quaternion (w, x, y, z) -> aerospace Z-Y'-X'' roll, pitch, yaw in degrees."""
-    w, x, y, z = q
+    """Unit quaternion (w, x, y, z) -> aerospace Z-Y'-X'' roll, pitch, yaw in degrees.
+
+    ValueError unless the norm is within ``QUATERNION_NORM_TOLERANCE`` of 1 (float32
+    rounding is far inside it); the quaternion is normalised first."""
+    norm = math.sqrt(sum(v * v for v in q))
+    if not abs(norm - 1.0) <= QUATERNION_NORM_TOLERANCE:
+        raise ValueError(f"quaternion of norm {norm:g} is not a unit quaternion")
+    w, x, y, z = (v / norm for v in q)
     roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
     yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
@@ -414,8 +451,9 @@ def velocity_to_ned(v: tuple[float, float, float], frame: int) -> tuple[float, f
 # --------------------------------------------------------------------------- backend
 class XsensImuGps(ImuGps):
     """ImuGps backend for the MTi-G: ``ImuSample`` per MTData2 frame with inertial data,
-    ``GpsFix`` once per new GNSS sample (LatLon present, status word says fix, and
-    position or velocity changed since the last fix)."""
+    ``GpsFix`` once per new GNSS sample (LatLon present, status says fix, and position or
+    velocity changed since the last fix; without a velocity output ``vel_ok`` is False).
+    Configuration replies are kept (at most ``MAX_REPLIES``) for ``request``."""
 
     def __init__(self, stream: ByteStream, clock: Clock, hacc_m: float = 2.0) -> None:
         self.stream = stream
@@ -424,7 +462,7 @@ class XsensImuGps(ImuGps):
         self._reader = XbusReader(stream)
         self.stats = self._reader.stats
         self._last_gnss: tuple | None = None
-        self._replies: list[XbusMessage] = []
+        self._replies: collections.deque[XbusMessage] = collections.deque(maxlen=MAX_REPLIES)
 
     def poll(self) -> tuple[list[ImuSample], list[GpsFix]]:
         imu: list[ImuSample] = []
@@ -442,31 +480,46 @@ class XsensImuGps(ImuGps):
                 fixes.append(fix)
         return imu, fixes
 
-    @staticmethod
-    def _imu_sample(t_s: float, m: MtData2) -> ImuSample | None:
+    def _imu_sample(self, t_s: float, m: MtData2) -> ImuSample | None:
+        """The inertial sample of a frame (orientation only from a valid filter), or None."""
         if m.rate_of_turn_rad_s is None or m.acceleration_m_s2 is None:
             return None
-        euler = m.euler_deg
-        if euler is None and m.quaternion is not None:
-            euler = quaternion_to_euler_deg(m.quaternion)
-        if euler is None:
-            return None
-        roll, pitch, heading = euler_to_ned(euler, m.orientation_frame)
+        roll = pitch = heading = math.nan
+        orientation_ok = m.filter_valid and (m.euler_deg is not None or m.quaternion is not None)
+        if orientation_ok:
+            try:
+                euler = m.euler_deg if m.euler_deg is not None else quaternion_to_euler_deg(m.quaternion)
+                if not (-180.0 <= euler[0] <= 180.0 and -90.0 <= euler[1] <= 90.0
+                        and -180.0 <= euler[2] <= 360.0):
+                    raise ValueError(f"Euler angles {euler} deg out of range")
+            except ValueError as err:
+                self.stats.reject(f"MTData2 orientation: {err}")
+                return None
+            roll, pitch, heading = euler_to_ned(euler, m.orientation_frame)
         gx, gy, gz = m.rate_of_turn_rad_s
         ax, ay, az = m.acceleration_m_s2
-        return ImuSample(t_s, roll, pitch, heading, gx, -gy, -gz, ax, -ay, -az,
-                         m.packet_counter or 0, m.sample_time_fine or 0)
+        sample = ImuSample(t_s, roll, pitch, heading, gx, -gy, -gz, ax, -ay, -az,
+                           m.packet_counter or 0, m.sample_time_fine or 0, orientation_ok)
+        if not sample.valid:
+            self.stats.reject("MTData2 inertial data beyond the sensor's physical range")
+            return None
+        return sample
 
     def _gps_fix(self, t_s: float, m: MtData2) -> GpsFix | None:
         if m.lat_lon_deg is None or not m.gnss_fix:
             return None
-        v_n, v_e = velocity_to_ned(m.velocity_m_s, m.velocity_frame) if m.velocity_m_s else (0.0, 0.0)
-        key = (m.lat_lon_deg, v_n, v_e)
+        key = (m.lat_lon_deg, m.velocity_m_s)
         if key == self._last_gnss:
             return None
+        has_velocity = m.velocity_m_s is not None        # no velocity output is not "at rest"
+        v_n, v_e = velocity_to_ned(m.velocity_m_s, m.velocity_frame) if has_velocity else (math.nan, math.nan)
+        fix = GpsFix(t_s, m.lat_lon_deg[0], m.lat_lon_deg[1], m.altitude_m or 0.0, v_n, v_e,
+                     fix_ok=True, hacc_m=self.hacc_m, source="xsens", vel_ok=has_velocity)
+        if not fix.valid:
+            self.stats.reject(f"MTData2 GNSS position/velocity out of range: {key}")
+            return None
         self._last_gnss = key
-        return GpsFix(t_s, m.lat_lon_deg[0], m.lat_lon_deg[1], m.altitude_m or 0.0, v_n, v_e,
-                      fix_ok=True, hacc_m=self.hacc_m, source="xsens")
+        return fix
 
     # ------------------------------------------------------------- configuration
     def configure(self, outputs: Sequence[tuple[int, int]] = DEFAULT_OUTPUTS,
@@ -523,6 +576,11 @@ class XbusDevice:
         self._reader = XbusReader(stream)
         self.stats = self._reader.stats
         self.mute = False   # fault injection: ignore the host entirely
+
+    def attach(self, stream: ByteStream) -> None:
+        """Talk over another stream (the SITL's line after a replug); the configuration and
+        the mode are kept, as the MTi keeps them in its non-volatile memory."""
+        self.stream = self._reader.stream = stream
 
     def service(self) -> None:
         for _raw, msg in self._reader.poll():

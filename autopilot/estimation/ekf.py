@@ -55,8 +55,11 @@ def kinematic_acceleration(imu: ImuSample) -> tuple[float, float]:
     """Body-axis acceleration (a_x, a_y) from the specific force the accelerometer measures.
 
     f = a - g_b with g_b = g [-sin(theta), cos(theta) sin(phi), cos(theta) cos(phi)] in body
-    axes (z down), so a_x = f_x - g sin(theta), a_y = f_y + g cos(theta) sin(phi).
+    axes (z down), so a_x = f_x - g sin(theta), a_y = f_y + g cos(theta) sin(phi).  Without a
+    valid attitude from the IMU (its filter not converged) the boat is taken as level.
     """
+    if not imu.orientation_ok:
+        return imu.accel_x_m_s2, imu.accel_y_m_s2
     g = GRAVITY_M_S2
     return (imu.accel_x_m_s2 - g * math.sin(imu.pitch_rad),
             imu.accel_y_m_s2 + g * math.cos(imu.pitch_rad) * math.sin(imu.roll_rad))
@@ -153,6 +156,8 @@ class EkfCounters:
     predicts: int = 0
     stale_predicts: int = 0     # steps without a fresh IMU sample
     gps_no_fix: int = 0         # fixes flagged invalid by the receiver
+    gps_no_velocity: int = 0    # fixes without a velocity (position fused alone)
+    imu_no_attitude: int = 0    # IMU samples without a valid attitude (level assumed)
     bad_inputs: int = 0         # non-finite or malformed measurements, ignored
     last_error: str = ""
 
@@ -282,10 +287,12 @@ class NavigationEkf:
         ``counters`` and ignored.
         """
         if imu is not None:
-            if not _imu_finite(imu):
-                self._bad_input(f"IMU sample at t={imu.t_s} has a non-finite value")
+            if not imu.valid:
+                self._bad_input(f"IMU sample at t={imu.t_s} has a non-finite or impossible value")
             elif imu.t_s >= self._last_imu_t_s:
                 self._imu, self._last_imu_t_s = imu, imu.t_s
+                if not imu.orientation_ok:
+                    self.counters.imu_no_attitude += 1
         if not math.isfinite(t_s):
             self._bad_input(f"predict: t_s={t_s!r} is not finite")
             return
@@ -368,20 +375,22 @@ class NavigationEkf:
         """Fuse a GPS fix; True if its position was accepted (False: no fix, bad or gated out).
 
         Position and velocity are gated separately, so a position glitch does not throw away
-        a good velocity.  Velocity is used only once the heading is initialised.
+        a good velocity.  Velocity is used only once the heading is initialised, and only
+        when the receiver gave one (``fix.vel_ok``).
         """
         if not fix.fix_ok:
             self.counters.gps_no_fix += 1
             return False
-        values = (fix.t_s, fix.lat_deg, fix.lon_deg, fix.alt_m, fix.vel_north_m_s, fix.vel_east_m_s, fix.hacc_m)
-        if not (all(math.isfinite(x) for x in values) and -90.0 <= fix.lat_deg <= 90.0
-                and -180.0 <= fix.lon_deg <= 180.0):
+        if not fix.valid:
             self._bad_input(f"GPS fix at t={fix.t_s} has a non-finite or out-of-range value")
             return False
+        if not fix.vel_ok:
+            self.counters.gps_no_velocity += 1
         north_m, east_m, _ = self.frame.to_ned(fix.lat_deg, fix.lon_deg, fix.alt_m)
         sigma_m = max(fix.hacc_m, self.params.gps_pos_sigma_floor_m)
         pos_ok = self._gate_position(fix.t_s, north_m, east_m, sigma_m)
-        vel_ok = self.compass_gate.initialised and self._gate_velocity(fix.t_s, fix.vel_north_m_s, fix.vel_east_m_s)
+        vel_ok = (fix.vel_ok and self.compass_gate.initialised
+                  and self._gate_velocity(fix.t_s, fix.vel_north_m_s, fix.vel_east_m_s))
         if pos_ok or vel_ok:
             rows = slice(0 if pos_ok else 2, 4 if vel_ok else 2)
             z = np.array([north_m, east_m, fix.vel_north_m_s, fix.vel_east_m_s])[rows].reshape(-1, 1)
@@ -473,12 +482,6 @@ def _nis2(y0: float, y1: float, s00: float, s01: float, s11: float) -> float:
     """Mahalanobis distance squared y' S^-1 y of a 2-vector (S symmetric 2x2)."""
     det = s00 * s11 - s01 * s01
     return (y0 * y0 * s11 - 2.0 * y0 * y1 * s01 + y1 * y1 * s00) / det
-
-
-def _imu_finite(imu: ImuSample) -> bool:
-    """All values the filter uses are finite (a NaN or inf anywhere makes the sum non-finite)."""
-    return math.isfinite(imu.t_s + imu.roll_rad + imu.pitch_rad + imu.gyro_z_rad_s
-                         + imu.accel_x_m_s2 + imu.accel_y_m_s2)
 
 
 def _checked_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:

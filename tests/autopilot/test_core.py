@@ -34,7 +34,7 @@ def test_invalid_rc_parameters_block_arming(vehicle):
     ap = stack.autopilot
     stack.run(1.0)
     stack.params.set("MODE_CH", 3)                       # same channel as the throttle
-    assert ap.arm() == (False, "RC parameters invalid (RCMAP_*, MODE_CH, RC_MIN/TRIM/MAX)")
+    assert ap.arm() == (False, "RC parameters invalid (RCMAP_*, MODE_CH, RCn_MIN/TRIM/MAX/DZ)")
     assert any(e.kind == "param" and "RC parameters rejected" in e.detail for e in ap.events)
     stack.params.set("MODE_CH", 5)
     assert ap.arm() == (True, "armed")
@@ -114,8 +114,10 @@ def test_manual_rc_mixing_reaches_the_jets(vehicle):
     stack.run(2.0)
     assert ap.mode == Mode.MANUAL
     port, stbd = sitl.sim.cmd
-    throttle = (0.5 - 0.05) / 0.95                               # RC_DZ dead zone
-    steering = (0.25 - 0.05) / 0.95
+    trim, high, dz = 992, 1811, 40                           # RC3/RC1 defaults: FrSky, 40 dead
+    sent = lambda x: round(trim + x * (high - trim))         # the SITL transmitter (no dead zone)
+    throttle = (sent(0.5) - trim - dz) / (high - trim - dz)
+    steering = (sent(0.25) - trim - dz) / (high - trim - dz)
     assert port == pytest.approx(throttle + steering, abs=0.01)
     assert stbd == pytest.approx(throttle - steering, abs=0.01)
 

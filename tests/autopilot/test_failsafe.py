@@ -24,6 +24,7 @@ def run(monitor, t0, t1, feed=None):
 def fresh_sensors(monitor):
     def feed(t):
         monitor.last_imu_s = monitor.last_compass_s = monitor.last_gps_s = t
+        monitor.last_attitude_s = t
     return feed
 
 

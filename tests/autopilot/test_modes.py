@@ -1,9 +1,9 @@
-"""Mode helpers: differential mixing, dead zone, TEST manoeuvres of the paper (Section IV)."""
+"""Mode helpers: differential mixing, TEST manoeuvres of the paper (Section IV)."""
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.modes import TEST_ACCELERATION, TEST_ZIGZAG, OpenLoopManoeuvre, dead_zone, mix_differential
+from autopilot.modes import TEST_ACCELERATION, TEST_ZIGZAG, OpenLoopManoeuvre, mix_differential
 
 
 def test_mixing_straight_turn_and_no_reverse():
@@ -19,12 +19,6 @@ def test_mixing_straight_turn_and_no_reverse():
 def test_mixing_always_within_limits(throttle, steering, max_cmd):
     port, stbd = mix_differential(throttle, steering, max_cmd)
     assert 0.0 <= port <= max_cmd and 0.0 <= stbd <= max_cmd
-
-
-def test_dead_zone():
-    assert dead_zone(0.04, 0.05) == 0.0
-    assert dead_zone(1.0, 0.05) == 1.0 and dead_zone(-1.0, 0.05) == -1.0
-    assert dead_zone(0.525, 0.05) == pytest.approx(0.5)
 
 
 def test_acceleration_test():

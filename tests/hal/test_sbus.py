@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from hal.interfaces import RcFrame
-from hal.sbus import (RcChannelMap, SbusParseError, SbusRcInput, SbusReader, encode_sbus,
+from hal.sbus import (RcCalibration, RcChannelMap, SbusParseError, SbusRcInput, SbusReader, encode_sbus,
                       parse_sbus)
 from hal.serialio import pipe_pair
 
@@ -58,10 +58,17 @@ def test_rc_input_backend_and_channel_map(clock):
 
 
 @pytest.mark.parametrize("kwargs", [dict(throttle=0), dict(steering=17), dict(throttle=1, steering=1),
-                                    dict(low=1000, centre=900)])
+                                    dict(calibration=(RcCalibration(),) * 15)])
 def test_bad_channel_map(kwargs):
     with pytest.raises(ValueError):
         RcChannelMap(**kwargs)
+
+
+@pytest.mark.parametrize("values", [(1000, 900, 1811, 0), (172, 992, 172, 0), (172, 992, 2048, 0),
+                                    (172, 992, 1811, -1), (172, 992, 1811, 820)])
+def test_bad_calibration(values):
+    with pytest.raises(ValueError):
+        RcCalibration(*values)
 
 
 def test_captured_log_resynchronises():
