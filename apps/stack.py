@@ -199,8 +199,8 @@ def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistr
     loop = FixedRateLoop(hal.clock, params.get_int("LOOP_RATE_HZ"),
                          on_error=autopilot.on_task_error, cost_timer=cost_timer)
     autopilot.loop_stats = loop.stats
-    stack = Stack(config, params, hal, autopilot, loop, log)
-    params.on_change(lambda name, value: setattr(stack, "_params_dirty", True))
+    stack = Stack(config, params, hal, autopilot, loop, log, _params_dirty=bool(params.migrated))
+    params.on_change(lambda name, value: setattr(stack, "_params_dirty", True))   # migrated: rewrite
     loop.add_task(loop.rate_hz, autopilot.tick, "autopilot")
     if log is not None:
         log_hz = min(config.log.rate_hz or loop.rate_hz, loop.rate_hz)

@@ -81,8 +81,8 @@ def sensor_health_bits(status: VehicleStatus) -> int:
     for bit, name in SENSOR_BITS.items():
         if getattr(status.health, name):
             bits |= bit
-    if status.estimate is not None and status.estimate.healthy:
-        bits |= mav.MAV_SYS_STATUS_AHRS
+    if status.estimate is not None and status.estimate.healthy and status.health.ahrs:
+        bits |= mav.MAV_SYS_STATUS_AHRS      # not while the IMU's own attitude is invalid
     return bits
 
 

@@ -320,6 +320,14 @@ class NmeaGps(Gps):
 
 
 # --------------------------------------------------------------------------- generators
+def with_checksum(body: str) -> bytes:
+    """``$BODY*CS\r\n``: any sentence text framed with its checksum (tests, fuzzing)."""
+    checksum = 0
+    for byte in body.encode("latin-1"):
+        checksum ^= byte
+    return f"${body}*{checksum:02X}\r\n".encode("latin-1")
+
+
 @functools.lru_cache(maxsize=1024)
 def encode_hdt(heading_deg: float | None, talker: str = "HE") -> bytes:
     """HDT sentence, heading rounded to the compass's 0.1 deg (cached: the values repeat);

@@ -71,7 +71,8 @@ class StackPilot:
         shifted = [_shift_fault(f, offset_s) for f in faults]
         self._fault_names = {str(f): text for f, text in zip(shifted, faults)}   # sim time -> scenario time
         self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim, faults=shifted,
-                                                 feedback=feedback)
+                                                 feedback=feedback,   # gps-unplug: the NMEA GPS
+                                                 nmea_gps=any(f.kind == "gps-unplug" for f in shifted))
         self.ap = self.stack.autopilot
         self.closed_loop = manoeuvre is None
         self._setpoint = (math.nan, math.nan)

@@ -15,9 +15,8 @@ from autopilot.status import Mode
 from hal import null
 from hal.interfaces import Clock, CompassHeading, GpsFix, HalBundle, ImuGps, ImuSample
 from hal.maestro import MaestroMotorOutput
-from hal.nmea import NmeaGps
+from hal.nmea import NmeaGps, with_checksum as sentence
 from hal.serialio import PtyLink, pipe_pair
-from tests.hal.test_nmea_fields import sentence
 
 NAN = math.nan
 TICK = 0.02

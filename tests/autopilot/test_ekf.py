@@ -395,3 +395,26 @@ def test_gps_velocity_jacobian_matches_the_measurement_model():
     ekf_mod.gps_velocity_jacobian(H, STATE[PSI], STATE[U], STATE[V])
     model = lambda x: ekf_mod.gps_velocity(x[PSI], x[U], x[V])
     np.testing.assert_allclose(H, _numeric_jacobian(model, STATE), atol=1e-8)
+
+
+def test_imu_without_a_valid_attitude_predicts_level_and_fixes_without_velocity_fuse_position(frame):
+    """The MTi's filter not valid: its rates and accelerations are used, the boat taken as
+    level (not the NaN attitude); a fix without velocity updates the position only."""
+    runs = []
+    for orientation_ok in (True, False):
+        ekf = NavigationEkf(frame, EkfParams())
+        ekf.predict(0.0, None)
+        ekf.update_compass(CompassHeading(0.0, 0.0))
+        angle = 0.0 if orientation_ok else math.nan
+        for k in range(1, 51):
+            ekf.predict(k * 0.02, ImuSample(k * 0.02, angle, angle, angle, 0.0, 0.0, 0.0,
+                                            0.5, 0.0, -G_M_S2, orientation_ok=orientation_ok))
+        runs.append(ekf)
+    level, no_attitude = runs
+    assert no_attitude.counters.bad_inputs == 0 and no_attitude.counters.imu_no_attitude == 50
+    assert no_attitude.x[U] == pytest.approx(level.x[U]) and no_attitude.x[U] > 0.3
+    ekf = no_attitude
+    fix = GpsFix(1.0, *frame.to_geodetic(3.0, 0.0, 0.0)[:2], 0.0, math.nan, math.nan, True,
+                 vel_ok=False)
+    assert ekf.update_gps(fix) and ekf.counters.gps_no_velocity == 1
+    assert np.all(np.isfinite(ekf.x)) and ekf.x[0] > 0.5

@@ -7,18 +7,13 @@ import math
 
 import pytest
 
-from hal.nmea import KNOT_M_S, NmeaCompass, NmeaGps, encode_gps_epoch, encode_hdt
+from hal.nmea import KNOT_M_S, NmeaCompass, NmeaGps, encode_gps_epoch, encode_hdt, with_checksum
 from hal.serialio import pipe_pair
 
 UTC = datetime.datetime(2013, 6, 1, 14, 0, 0)
 
 
-def sentence(body: str) -> bytes:
-    """``$BODY*CS\\r\\n`` with a good checksum."""
-    checksum = 0
-    for byte in body.encode():
-        checksum ^= byte
-    return f"${body}*{checksum:02X}\r\n".encode()
+sentence = with_checksum
 
 
 def gga(time="140000.00", lat="2603.51000", ns="N", lon="08006.84000", ew="W", quality="1",
