@@ -50,14 +50,14 @@ class ImuSample:
         """Finite and within the physical limits (NaN fails every comparison); the
         orientation is checked only when the device says it is valid."""
         g, a = GYRO_LIMIT_RAD_S, ACCEL_LIMIT_M_S2
-        if not (-g <= self.gyro_x_rad_s <= g and -g <= self.gyro_y_rad_s <= g
-                and -g <= self.gyro_z_rad_s <= g and -a <= self.accel_x_m_s2 <= a
-                and -a <= self.accel_y_m_s2 <= a and -a <= self.accel_z_m_s2 <= a
+        if not (abs(self.gyro_x_rad_s) <= g and abs(self.gyro_y_rad_s) <= g
+                and abs(self.gyro_z_rad_s) <= g and abs(self.accel_x_m_s2) <= a
+                and abs(self.accel_y_m_s2) <= a and abs(self.accel_z_m_s2) <= a
                 and math.isfinite(self.t_s)):
             return False
-        return not self.orientation_ok or (
-            -math.pi <= self.roll_rad <= math.pi and -_HALF_PI <= self.pitch_rad <= _HALF_PI
-            and -_TWO_PI <= self.yaw_rad <= _TWO_PI)
+        return not self.orientation_ok or (abs(self.roll_rad) <= math.pi
+                                           and abs(self.pitch_rad) <= _HALF_PI
+                                           and abs(self.yaw_rad) <= _TWO_PI)
 
 
 @dataclass(frozen=True, slots=True)

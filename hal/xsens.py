@@ -211,7 +211,7 @@ class MtData2:
 
     @property
     def filter_valid(self) -> bool:
-        status = self.status
+        status = self.status_word if self.status_word is not None else self.status_byte
         return status is not None and bool(status & STATUS_FILTER_VALID)
 
     @staticmethod
@@ -485,12 +485,13 @@ class XsensImuGps(ImuGps):
         if m.rate_of_turn_rad_s is None or m.acceleration_m_s2 is None:
             return None
         roll = pitch = heading = math.nan
-        orientation_ok = m.filter_valid and (m.euler_deg is not None or m.quaternion is not None)
+        euler = m.euler_deg
+        orientation_ok = m.filter_valid and (euler is not None or m.quaternion is not None)
         if orientation_ok:
             try:
-                euler = m.euler_deg if m.euler_deg is not None else quaternion_to_euler_deg(m.quaternion)
-                if not (-180.0 <= euler[0] <= 180.0 and -90.0 <= euler[1] <= 90.0
-                        and -180.0 <= euler[2] <= 360.0):
+                if euler is None:
+                    euler = quaternion_to_euler_deg(m.quaternion)
+                if not (abs(euler[0]) <= 180.0 and abs(euler[1]) <= 90.0 and -180.0 <= euler[2] <= 360.0):
                     raise ValueError(f"Euler angles {euler} deg out of range")
             except ValueError as err:
                 self.stats.reject(f"MTData2 orientation: {err}")

@@ -287,8 +287,8 @@ class NavigationEkf:
         ``counters`` and ignored.
         """
         if imu is not None:
-            if not imu.valid:
-                self._bad_input(f"IMU sample at t={imu.t_s} has a non-finite or impossible value")
+            if not _imu_finite(imu):
+                self._bad_input(f"IMU sample at t={imu.t_s} has a non-finite value")
             elif imu.t_s >= self._last_imu_t_s:
                 self._imu, self._last_imu_t_s = imu, imu.t_s
                 if not imu.orientation_ok:
@@ -482,6 +482,15 @@ def _nis2(y0: float, y1: float, s00: float, s01: float, s11: float) -> float:
     """Mahalanobis distance squared y' S^-1 y of a 2-vector (S symmetric 2x2)."""
     det = s00 * s11 - s01 * s01
     return (y0 * y0 * s11 - 2.0 * y0 * y1 * s01 + y1 * y1 * s00) / det
+
+
+def _imu_finite(imu: ImuSample) -> bool:
+    """All values the filter uses are finite (a NaN or inf anywhere makes the sum non-finite);
+    the attitude only when the IMU says it is valid (the range checks are the HAL's)."""
+    total = imu.t_s + imu.gyro_z_rad_s + imu.accel_x_m_s2 + imu.accel_y_m_s2
+    if imu.orientation_ok:
+        total += imu.roll_rad + imu.pitch_rad
+    return math.isfinite(total)
 
 
 def _checked_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:

@@ -4,7 +4,6 @@ that is gone, and modes asked for while a sensor's failsafe is active (issue 10,
 from __future__ import annotations
 
 import math
-import os
 
 import pytest
 
@@ -13,24 +12,14 @@ from autopilot.config import AutopilotConfig
 from autopilot.core import Autopilot
 from autopilot.status import Mode
 from hal import null
-from hal.interfaces import Clock, CompassHeading, GpsFix, HalBundle, ImuGps, ImuSample
+from hal.interfaces import CompassHeading, GpsFix, HalBundle, ImuGps, ImuSample
 from hal.maestro import MaestroMotorOutput
 from hal.nmea import NmeaGps, with_checksum as sentence
 from hal.serialio import PtyLink, pipe_pair
+from tests.hal.conftest import ManualClock
 
 NAN = math.nan
 TICK = 0.02
-
-
-class StepClock(Clock):
-    def __init__(self) -> None:
-        self.t_s = 0.0
-
-    def now(self) -> float:
-        return self.t_s
-
-    def sleep_until(self, t_s: float) -> None:
-        self.t_s = max(self.t_s, t_s)
 
 
 class ScriptedImuGps(ImuGps):
@@ -54,7 +43,7 @@ class ScriptedCompass(null.NullCompass):
 
 
 def vehicle(imu_gps=None, compass=None, gps=None, motors=None):
-    clock = StepClock()
+    clock = ManualClock()
     hal = HalBundle(clock, imu_gps(clock) if imu_gps else null.NullImuGps(),
                     compass(clock) if compass else null.NullCompass(),
                     motors or null.NullMotorOutput(), null.NullRcInput(),
