@@ -271,15 +271,23 @@ class GroundStation:
                   for ch in sorted(last) if ch <= 16 and highs[ch] - lows[ch] >= min_travel}
         if not result:
             raise GcsError(f"rc calibrate: no channel moved {min_travel} counts; nothing saved")
-        for ch, values in result.items():
-            for suffix, value in zip(("MIN", "TRIM", "MAX"), values):
-                self.param_set(f"RC{ch}_{suffix}", float(value))
-            print(f"RC{ch}: min {values[0]} trim {values[1]} max {values[2]}", file=self.out)
+        for ch, (low, trim, high) in result.items():
+            self._set_rc_range(ch, low, trim, high)
+            print(f"RC{ch}: min {low} trim {trim} max {high}", file=self.out)
         skipped = sorted(ch for ch in last if ch <= 16 and ch not in result)
         print(f"rc calibrate: saved {len(result)} channels"
               + (f"; not moved: {', '.join(map(str, skipped))}" if skipped else ""),
               file=self.out, flush=True)
         return result
+
+    def _set_rc_range(self, ch: int, low: int, trim: int, high: int) -> None:
+        """RCn_MIN/TRIM/MAX in an order the vehicle accepts at every step (it refuses a MIN
+        above the TRIM in force, ...): widen the range, set the trim, narrow it."""
+        name = {s: f"RC{ch}_{s}" for s in ("MIN", "TRIM", "MAX")}
+        old_low, old_high = self.param_get(name["MIN"]), self.param_get(name["MAX"])
+        for suffix, value in (("MIN", min(low, old_low)), ("MAX", max(high, old_high)),
+                              ("TRIM", trim), ("MIN", low), ("MAX", high)):
+            self.param_set(name[suffix], float(value))
 
     # ------------------------------------------------------------------ display
     def status_line(self) -> str:

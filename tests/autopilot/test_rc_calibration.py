@@ -9,6 +9,7 @@ import pytest
 from apps.sitl_main import build_sitl_stack
 from apps.stack import build_params
 from autopilot.config import AutopilotConfig, LogConfig, ParamsConfig, parse_config
+from autopilot.errors import ParameterError
 from autopilot.status import Mode
 from hal.sbus import FRSKY, FUTABA, RcCalibration, RcChannelMap
 
@@ -48,11 +49,13 @@ def test_a_futaba_receiver_gets_full_throttle_once_its_channels_are_calibrated()
             stack.params.set_many({f"RC{ch}_MIN": 352, f"RC{ch}_TRIM": 1024, f"RC{ch}_MAX": 1696})
         mode, cmd = manual_full_throttle(stack, sitl)              # main: no RC3_MIN parameter
         assert cmd == pytest.approx((1.0, 1.0), abs=1e-6)
-        stack.params.set("RC3_TRIM", 1700)                         # TRIM above MAX: refused map
+        with pytest.raises(ParameterError, match="RC3_TRIM 1700 must lie within RC3_MIN 352 .. RC3_MAX 1696"):
+            stack.params.set("RC3_TRIM", 1700)
+        with pytest.raises(ParameterError, match="RC3_DZ 700 must be under half"):
+            stack.params.set("RC3_DZ", 700)
+        stack.params.set("RC3_TRIM", 352)                          # a throttle resting at the bottom
         stack.run(ap.status.t_s + 0.1)
-        assert ap.prearm_failure() == "RC parameters invalid (RCMAP_*, MODE_CH, RCn_MIN/TRIM/MAX/DZ)"
-        assert any("RC parameters rejected" in e.detail and "TRIM 1700" in e.detail for e in ap.events)
-        assert ap.rc_map().calibration[2] == RcCalibration(352, 1024, 1696, 40)   # the last good one
+        assert ap.prearm_failure() == "" and ap.rc_map().calibration[2] == RcCalibration(352, 352, 1696, 40)
     finally:
         stack.close()
 
