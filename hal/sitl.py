@@ -19,7 +19,8 @@ pseudo-terminals; drivers hold pyserial ports on the slaves; every lockstep roun
 waits until the kernel has delivered all bytes, so results match the pipe transport).
 
 The sensor error models are in ``hal.sitl_sensors``; ``faults`` inject (kinds and their
-effects listed there): sensor faults (gps-loss, gps-glitch, compass-freeze, imu-stale),
+effects listed there): sensor faults (gps-loss, gps-glitch, compass-freeze, imu-stale,
+imu-filter-invalid),
 bad values on a good link (nan-imu: inertial frames with a NaN rate of turn and a good
 checksum; nmea-empty: NMEA sentences with the empty fields real receivers send), and USB
 adapters that vanish and come back (imu-, compass-, gps-, rc-, motors-unplug): the link's
@@ -105,9 +106,9 @@ class Link:
     are lost, as on a port nobody has open).  ``on_device(link)`` is called whenever
     ``device`` changes."""
 
-    def __init__(self, transport: str, name: str, clock: Clock, log: BinaryIO | None = None,
-                 on_device=None) -> None:
-        self.transport, self.name, self.log, self.on_device = transport, name, log, on_device
+    def __init__(self, transport: str, name: str, clock: Clock, log: BinaryIO | None = None) -> None:
+        self.transport, self.name, self.log = transport, name, log
+        self.on_device = None
         self.plugged = True
         self.pty: PtyLink | None = None
         self.device: Any = _Nowhere()
@@ -213,7 +214,7 @@ class SitlHal:
         self.sim = simulator
         self.transport = transport
         self.faults = [parse_fault(f) if isinstance(f, str) else f for f in faults]
-        if not nmea_gps and any(f.kind in ("gps-unplug",) for f in self.faults):
+        if not nmea_gps and any(f.kind == "gps-unplug" for f in self.faults):
             raise ValueError("fault gps-unplug needs the NMEA GPS (nmea_gps=True, usv-sitl --nmea-gps)")
         self.frame = LocalFrame(*origin)
         self.model = sensors or SensorModel()
@@ -410,7 +411,7 @@ class SitlHal:
         if not self.xsens_device.measuring:
             return
         self._packet_counter += 1
-        status = STATUS_SELFTEST | STATUS_FILTER_VALID
+        status = STATUS_SELFTEST if self._fault("imu-filter-invalid") else STATUS_SELFTEST | STATUS_FILTER_VALID
         if not self._fault("gps-loss"):
             status |= STATUS_GNSS_FIX
         gnss, self._pending_gnss = self._pending_gnss, None

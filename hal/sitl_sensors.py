@@ -17,8 +17,8 @@ resolution 0.1 deg") and an MTi-G class IMU:
   100 Hz.
 
 Faults (``FAULT_EFFECTS``, ``KIND@T[:DURATION_S]`` on the command lines): gps-loss,
-gps-glitch, compass-freeze, imu-stale, nan-imu, nmea-empty, and imu-, compass-, gps-, rc-
-and motors-unplug.
+gps-glitch, compass-freeze, imu-stale, imu-filter-invalid, nan-imu, nmea-empty, and imu-,
+compass-, gps-, rc- and motors-unplug.
 """
 from __future__ import annotations
 
@@ -27,13 +27,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-FAULT_KINDS = ("gps-loss", "gps-glitch", "compass-freeze", "imu-stale", "nan-imu", "nmea-empty",
+FAULT_KINDS = ("gps-loss", "gps-glitch", "compass-freeze", "imu-stale", "imu-filter-invalid",
+               "nan-imu", "nmea-empty",
                "imu-unplug", "compass-unplug", "gps-unplug", "rc-unplug", "motors-unplug")
 FAULT_EFFECTS = {
     "gps-loss": "no GNSS fields, status word without fix, NMEA fix invalid",
     "gps-glitch": f"the GPS position jumps by {20.0:g} m",
     "compass-freeze": "heading sentences repeat the last value",
     "imu-stale": "no inertial MTData2 (GNSS still arrives in GNSS-only frames)",
+    "imu-filter-invalid": "the MTi's status says its filter is not valid (orientation unusable)",
     "nan-imu": "inertial MTData2 frames carry a NaN rate of turn (good checksum)",
     "nmea-empty": "every second HDT has an empty heading; RMC/VTG an empty course; every "
                   "fourth GGA an empty satellite count",

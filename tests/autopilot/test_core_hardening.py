@@ -167,3 +167,30 @@ def test_a_mode_that_needs_a_sensor_is_refused_while_its_failsafe_is_active(faul
         assert ap.set_mode(Mode.HOLD)[0]
     finally:
         stack.close()
+
+
+# ------------------------------------------------------------------ item 7, end to end
+def test_an_unconverged_mti_filter_is_shown_and_its_heading_not_used():
+    from ground.telemetry import sensor_health_bits
+    from ground.dialect import mavlink2 as mav
+    stack, sitl = build_sitl_stack(faults=["imu-filter-invalid@5:10"])
+    ap = stack.autopilot
+    try:
+        stack.run(1.0)
+        assert ap.arm()[0] and ap.set_mode(Mode.GUIDED)[0]
+        ap.set_speed(1.0)
+        ap.set_heading(math.radians(45.0))
+        stack.run(5.0)
+        assert sensor_health_bits(ap.status) & mav.MAV_SYS_STATUS_AHRS
+        stack.run(14.0)
+        status = ap.status
+        assert not status.health.ahrs and "ahrs" in status.failsafes
+        assert not sensor_health_bits(status) & mav.MAV_SYS_STATUS_AHRS
+        assert ap.mode == Mode.GUIDED and ap.ekf.counters.imu_no_attitude > 400   # rates still used
+        assert ap.prearm_failure() == "failsafe ahrs active"
+        heading_error = math.degrees(math.remainder(sitl.truth.psi_rad - math.radians(45.0), math.tau))
+        assert abs(heading_error) < 5.0
+        stack.run(16.0)
+        assert ap.status.health.ahrs and sensor_health_bits(ap.status) & mav.MAV_SYS_STATUS_AHRS
+    finally:
+        stack.close()
