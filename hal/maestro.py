@@ -19,12 +19,17 @@ Commands map linearly: pulse = idle + cmd * (max - idle), cmd clipped to 0..1.
 The Maestro's other channels are the payload outputs (``MaestroAuxOutput``, on the same serial
 stream): DO_SET_SERVO servo n is Maestro channel n - 1 (ArduPilot numbers servos from 1), the
 two jet channels are refused; a relay is a channel driven to its off or on pulse.
+
+The Maestro is write-only for us, so a lost board (USB unplugged) shows only as failed
+writes: ``write`` raises :class:`~hal.interfaces.MotorOutputError` and reports no pulses
+(``last_pulses_us`` = (0, 0): nothing reaches the ESCs as far as we know), so the autopilot
+turns it into its motor-output failsafe.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hal.interfaces import AuxOutput, MotorCommand, MotorOutput
+from hal.interfaces import AuxOutput, MotorCommand, MotorOutput, MotorOutputError
 from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
 
 SET_TARGET = 0x84
@@ -124,9 +129,15 @@ class MaestroMotorOutput(MotorOutput):
         data = (encode_set_target(self.channels[0], pulses[0])
                 + encode_set_target(self.channels[1], pulses[1]))
         try:
-            self.stream.write(data)
-        except OSError:
-            self.write_errors += 1   # the next tick writes again; health sees the count
+            written = self.stream.write(data)
+        except OSError as err:
+            self.write_errors += 1   # the next tick writes again (a reconnecting port reopens)
+            self.last_pulses_us = (0, 0)
+            raise MotorOutputError(f"Maestro write failed: {err}") from None
+        if written is not None and written < len(data):
+            self.write_errors += 1
+            self.last_pulses_us = (0, 0)
+            raise MotorOutputError(f"Maestro write: {written} of {len(data)} bytes sent")
         self.last_pulses_us = (int(round(pulses[0])), int(round(pulses[1])))
 
 
