@@ -1,11 +1,11 @@
 """The navigation scenarios of shared/SCENARIOS.md: survey, transit, launch, loiter, rtl, fence.
 
 Each scenario is an operator's session with the whole autopilot (``trials.stack.StackPilot``):
-it sets the parameters the operator would, uploads its mission (and fence) through the
-autopilot's mission upload (the entry the MAVLink mission protocol hands complete missions
-to), arms, selects the mode (AUTO for missions) and lets the autopilot fly until it reports the
-mission complete -- or, where the plan ends at home, until it is home and stopped -- or the
-duration ends.  Geometry is in the local north-east frame of home (the simulator's origin).
+it sets the parameters the operator would, uploads its mission (and fence) through the MAVLink
+mission protocol (``trials.uplink``: MISSION_COUNT / MISSION_ITEM_INT to the link's
+MissionServer, in process), arms, selects the mode (AUTO for missions) and lets the autopilot
+fly until it reports the mission complete -- or, where the plan ends at home, until it is home
+and stopped -- or the duration ends.  Geometry is in the local north-east frame of home (the simulator's origin).
 
 Metrics, all from the simulator's true state (``nav_`` fields from the autopilot's estimate):
 
@@ -48,6 +48,7 @@ from sim.simulator import Simulator
 from trials.missions import Step, lawnmower, mission_items, polygon_fence
 from trials.scenarios import RunOptions
 from trials.stack import StackPilot, preroll_s, shifted_environment
+from trials.uplink import upload
 
 TURN_REGION_M = 15.0
 LOITER_WINDOW_FROM_S = 30.0
@@ -222,9 +223,10 @@ def run(name: str, opt: RunOptions) -> tuple[dict, NavTrace, Plan]:
     def before_arm(pilot: StackPilot) -> None:
         the_plan.append(plan(sc, opt, pilot.sitl.frame))
         if sc.name == "fence":      # arming must be refused while outside the inclusion fence
+            pilot.ap.params.set_many({"FENCE_ENABLE": 1, "FENCE_ACTION": 1})
             far = polygon_fence(pilot.sitl.frame, [(200.0, 200.0), (300.0, 200.0), (300.0, 300.0),
                                                    (200.0, 300.0)])
-            pilot.ap.upload_fence(far)
+            upload(pilot.ap, far, it.MISSION_TYPE_FENCE)
             while pilot.ap.prearm_failure() == "EKF not converged" and pilot.ap.status.t_s < 0.7:
                 pilot.stack.loop.run(pilot.ap.status.t_s + 0.1)
             pilot.stack.loop.run(pilot.ap.status.t_s + 0.02)      # one fence check
@@ -232,16 +234,15 @@ def run(name: str, opt: RunOptions) -> tuple[dict, NavTrace, Plan]:
             checks["arming_refused_outside_fence"] = not ok
             checks["arming_refusal"] = reason
         p = the_plan[0]
-        pilot.ap.upload_fence(p.fence)
+        if p.fence:                          # the plan's fence is meant to act (RTL on a breach)
+            pilot.ap.params.set_many({"FENCE_ENABLE": 1, "FENCE_ACTION": 1})
+        upload(pilot.ap, p.fence, it.MISSION_TYPE_FENCE)
         if p.mission:
-            ok, reason = pilot.ap.upload_mission(p.mission)
-            if not ok:
-                raise ValueError(f"mission refused by the autopilot: {reason}")
+            upload(pilot.ap, p.mission, it.MISSION_TYPE_MISSION)
 
-    params = {"FENCE_ENABLE": 1, "FENCE_ACTION": 1} if sc.name == "fence" or opt.mission_file else {}
     pilot = StackPilot(sim, offset, controller=controller, gains=opt.gains, feedback=opt.feedback,
                        faults=opt.faults, seed=opt.seed, under_way=sc.under_way,
-                       rate_hz=opt.control_rate_hz, params=params, before_arm=before_arm,
+                       rate_hz=opt.control_rate_hz, before_arm=before_arm,
                        setpoint=(sc.speed_m_s, math.radians(sc.start_heading_deg))
                        if sc.under_way else None)
     ap = pilot.ap

@@ -60,6 +60,24 @@ def test_cli_runs_a_navigation_scenario_and_writes_the_track_plot(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
 
 
+def test_mission_file_is_flown_instead_of_the_plan(tmp_path):
+    from ground.mission_file import write_wpl
+    from hal.geodesy import LocalFrame
+    from hal.sitl import ORIGIN_DANIA_BEACH
+    from trials.missions import waypoints
+    path = tmp_path / "two.waypoints"
+    path.write_text(write_wpl(waypoints(LocalFrame(*ORIGIN_DANIA_BEACH), [(30.0, 0.0), (30.0, 20.0)], 1.5)))
+    p = usv_sim("run", "transit", "--mission", str(path), "--feedback", "truth", "--json", "-")
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert doc["plan"]["waypoints_ne"] == [[0.0, 0.0], [30.0, 0.0], [30.0, 20.0]]
+    assert doc["metrics"]["mission_complete"] is True and doc["metrics"]["waypoints_reached"] == 2
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t0\t6\t16\t0\t0\t0\t0\t95.0\t0\t0\t1\n")
+    p = usv_sim("run", "transit", "--mission", str(bad))
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "bad.waypoints" in p.stderr
+
+
 @pytest.mark.parametrize("args,needle", [
     (["run", "setpoint", "--legs", "2"], "only for the navigation scenarios"),
     (["run", "transit", "--legs", "2"], "only for survey"),
