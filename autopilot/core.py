@@ -322,8 +322,7 @@ class Autopilot:
 
     def go_to(self, lat_deg: float, lon_deg: float, speed_m_s: float | None = None) -> tuple[bool, str]:
         """GUIDED position target: go there on the path-following guidance, then keep station."""
-        if not (math.isfinite(lat_deg) and math.isfinite(lon_deg)
-                and -90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0):
+        if not _is_lat_lon(lat_deg, lon_deg):
             return False, f"target ({lat_deg!r}, {lon_deg!r}) is not a latitude/longitude"
         limit = self.params.get("SPEED_MAX")
         if speed_m_s is not None and not (math.isfinite(speed_m_s) and 0.0 <= speed_m_s <= limit):
@@ -351,8 +350,7 @@ class Autopilot:
             if not self._nav_state_ok:
                 return False, "no position yet"
             lat_deg, lon_deg = self.nav.to_deg(*self._nav_state[1:3])
-        elif not (math.isfinite(lat_deg) and math.isfinite(lon_deg)
-                  and -90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0):
+        elif not _is_lat_lon(lat_deg, lon_deg):
             return False, f"home ({lat_deg!r}, {lon_deg!r}) is not a latitude/longitude"
         self.nav.set_home_deg(lat_deg, lon_deg, locked=True)
         self._event("mission", f"home set to {lat_deg:.7f}, {lon_deg:.7f}")
@@ -360,24 +358,22 @@ class Autopilot:
 
     def set_servo(self, servo: int, pulse_us: int) -> tuple[bool, str]:
         """MAV_CMD_DO_SET_SERVO (also the mission item): an aux output of the HAL."""
-        aux = self.hal.aux
-        if aux is None:
-            return False, "no aux outputs on this vehicle"
-        try:
-            aux.set_servo(int(servo), int(pulse_us))
-        except (ValueError, TypeError, OSError) as exc:
-            return False, str(exc)
-        return True, f"servo {servo} at {pulse_us} us"
+        return self._aux(lambda aux: aux.set_servo(int(servo), int(pulse_us)),
+                         f"servo {servo} at {pulse_us} us")
 
     def set_relay(self, relay: int, on: bool) -> tuple[bool, str]:
-        aux = self.hal.aux
-        if aux is None:
+        """MAV_CMD_DO_SET_RELAY (also the mission item)."""
+        return self._aux(lambda aux: aux.set_relay(int(relay), bool(on)),
+                         f"relay {relay} {'on' if on else 'off'}")
+
+    def _aux(self, write: Callable, done: str) -> tuple[bool, str]:
+        if self.hal.aux is None:
             return False, "no aux outputs on this vehicle"
         try:
-            aux.set_relay(int(relay), bool(on))
+            write(self.hal.aux)
         except (ValueError, TypeError, OSError) as exc:
             return False, str(exc)
-        return True, f"relay {relay} {'on' if on else 'off'}"
+        return True, done
 
     def manual_input(self, throttle: float, steering: float, source: str = "gcs") -> tuple[bool, str]:
         """Ground-station sticks (-1..1); RC sticks, when present, take precedence."""
@@ -724,6 +720,11 @@ def _latest_valid(samples: list):
         if sample.valid:
             return sample
     return None
+
+
+def _is_lat_lon(lat_deg: float, lon_deg: float) -> bool:
+    return (math.isfinite(lat_deg) and math.isfinite(lon_deg)
+            and -90.0 <= lat_deg <= 90.0 and -180.0 <= lon_deg <= 180.0)
 
 
 def _finite_estimate(e: Estimate) -> bool:

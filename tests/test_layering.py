@@ -25,8 +25,8 @@ ALLOWED = {        # package -> project packages it may import (besides itself)
 EXCEPTIONS = {("hal/sitl.py", "sim")}
 
 
-def project_imports(path: Path) -> set[str]:
-    """Top-level project packages imported anywhere in ``path`` (lazy imports included)."""
+def all_imports(path: Path) -> set[str]:
+    """Top-level packages imported anywhere in ``path`` (lazy imports included)."""
     tree = ast.parse(path.read_text(), str(path))
     names = set()
     for node in ast.walk(tree):
@@ -34,7 +34,12 @@ def project_imports(path: Path) -> set[str]:
             names.update(alias.name.split(".")[0] for alias in node.names)
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             names.add(node.module.split(".")[0])
-    return names & set(PROJECT)
+    return names
+
+
+def project_imports(path: Path) -> set[str]:
+    """The project packages among them."""
+    return all_imports(path) & set(PROJECT)
 
 
 def sources():
@@ -56,17 +61,6 @@ def test_the_rule_catches_an_upward_import(tmp_path):
     bad = tmp_path / "bad.py"
     bad.write_text("def f():\n    from trials.scenarios import run\n    import apps.stack\n")
     assert project_imports(bad) == {"trials", "apps"}
-
-
-def all_imports(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text(), str(path))
-    names = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            names.update(alias.name.split(".")[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split(".")[0])
-    return names
 
 
 def test_the_autopilot_speaks_no_mavlink():

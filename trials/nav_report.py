@@ -41,9 +41,8 @@ def run_text(doc: dict) -> str:
         e = doc["estimation"]
         lines.append(f"  estimate: position RMS {e['position_rms_m']:.2f} m (max {e['position_max_m']:.2f} m), "
                      f"heading RMS {e['heading_rms_deg']:.2f} deg")
-    for ev in doc["events"]:
-        lines.append(f"  t={ev['t']:7.2f} s  {ev['kind']:<9} {ev['detail']}")
-    return "\n".join(lines)
+    from trials.report import event_lines
+    return "\n".join(lines + event_lines(doc))
 
 
 def compare_text(doc: dict) -> str:

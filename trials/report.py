@@ -55,9 +55,12 @@ def run_text(doc: dict) -> str:
         e = doc["estimation"]
         lines.append(f"  estimate: heading RMS {e['heading_rms_deg']:.2f} deg, speed RMS {e['speed_rms_mps']:.3f} m/s, "
                      f"position RMS {e['position_rms_m']:.2f} m (max {e['position_max_m']:.2f} m)")
-    for ev in doc["events"]:
-        lines.append(f"  t={ev['t']:7.2f} s  {ev['kind']:<9} {ev['detail']}")
+    lines += event_lines(doc)
     return "\n".join(lines)
+
+
+def event_lines(doc: dict) -> list[str]:
+    return [f"  t={ev['t']:7.2f} s  {ev['kind']:<9} {ev['detail']}" for ev in doc["events"]]
 
 
 def compare_text(doc: dict) -> str:

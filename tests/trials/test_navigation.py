@@ -100,3 +100,13 @@ def test_list_names_the_navigation_scenarios(capsys):
     out = capsys.readouterr().out
     for name in NAV_SCENARIOS:
         assert f"  {name} " in out
+
+
+def test_compare_of_guidance_laws_document():
+    p = usv_sim("compare", "survey", "--guidances", "alos,los", "--seeds", "1", "--legs", "1",
+                "--leg-length", "40", "--feedback", "truth", "--json", "-")
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    assert doc["scenario"] == "survey" and doc["seeds"] == 1 and set(doc["results"]) == {"alos", "los"}
+    alos, los = doc["results"]["alos"]["xtrack_rms_m"], doc["results"]["los"]["xtrack_rms_m"]
+    assert doc["xtrack_rms_reduction_percent"]["alos_vs_los"] == pytest.approx((los - alos) / los * 100, abs=0.1)
