@@ -103,9 +103,9 @@ DRIFT_MAX_YAW_RATE_RAD_S = math.radians(2.0)   # the drift estimate learns on st
 @dataclass(frozen=True, slots=True)
 class GuidanceParams:
     law: str = DEFAULT_LAW
-    lookahead_m: float = 12.9         # Delta at DESIGN_SPEED_M_S (in proportion to U, >= min)
+    lookahead_m: float = 5.148        # Delta at DESIGN_SPEED_M_S (in proportion to U, >= min): 1.2 boat lengths
     lookahead_min_m: float = 4.29     # one boat length
-    gamma_w: float = 2.0e-3           # ALOS drift adaptation gain, 1/s^2
+    gamma_w: float = 1.0e-3           # ALOS drift adaptation gain, 1/s^2
     sigma: float = 0.5                # ILOS integral weight
     w_max_m_s: float = 1.0            # projection bound of the drift estimate
     drift_gain_1_s: float = 0.05      # drift estimate from the sway over ground: the gain it settles at
@@ -113,7 +113,7 @@ class GuidanceParams:
     turn_rate_rad_s: float = math.radians(8.0)   # NAV_TURN_RATE: a heading step turns this fast
     turn_lag_s: float = 6.7                      # NAV_TURN_LAG: the heading loop's lag to a ramp
     turn_speed_m_s: float = 0.6                  # NAV_TURN_SPEED
-    lead_s: float = 3.3                          # lead of the LOS rate: half NAV_TURN_LAG
+    lead_s: float = 3.35                         # lead of the LOS rate: half NAV_TURN_LAG
     speed_min_m_s: float = 0.3
     brake_tc_s: float = 10.0          # NAV_BRAKE_TC: the boat slows as u' = -u / this, jets idle
     arrive_speed_m_s: float = 0.5     # speed at a waypoint where the boat stops

@@ -8,7 +8,7 @@ current and the wind (in the trials' wind and a 0.2 m/s current, 0.24 m/s toward
 What a coxswain does instead is to find which way the boat drifts, lie bow into it, and use
 the throttle alone to hold the position along that line, steering a few degrees to one side
 to ferry-glide across it.  So the keeper treats the loiter point P as a waypoint approached
-from downstream at low speed, in three phases:
+from downstream at low speed, in phases:
 
 * ``sense`` -- first, jets idle: the boat slows down (arriving under way) and, once slow, its
   velocity over ground (the EKF's) is the drift -- the jets push nothing -- so
@@ -46,7 +46,21 @@ in one direction, slowly (a heading 40 deg ahead of the bow, u_d = 0): with forw
 a slow turn is a tight one.  psi_up learns only while the boat holds its heading (in a turn
 the hull's own sway is not drift).
 
-In calm water nothing pushes the boat: ``keep`` with u_d = 0 and the jets near idle.
+Where the drift does not bring the boat back (``drift`` for DRIFT_PATIENCE_S without getting
+0.3 m nearer P: the drift has changed, or was misread), the keeper senses again.
+
+* ``calm`` -- no drift to speak of (slower than DRIFT_MIN_M_S): nothing pushes the boat, and
+  nothing would bring it back either.  The jets idle while the boat is within LOIT_RADIUS of P
+  (Rover's loiter); beyond it, P is approached as a waypoint: turned to (the slow committed
+  turn, u_d = 0), then crept to at u_d = min(LOIT_SPEED, k_a d, d / NAV_BRAKE_TC), the last the
+  coasting law's speed that stops the idling boat at P (it slows as u' = -u / NAV_BRAKE_TC,
+  so its stopping distance is u NAV_BRAKE_TC).  Turning takes a jet, so the boat turns on a
+  circle of R = NAV_TURN_SPEED / NAV_TURN_RATE (4.3 m) whatever u_d says; a P inside the circle
+  it would turn on (d < 2 R |sin(bearing off the bow)|) is circled for ever by pursuit, so the
+  boat first runs out straight until it is not, then turns (a teardrop).  A P that needs such
+  a loop (inside that circle, or behind the beam) and is nearer than R is not worth it: the boat
+  stays idle, so in calm water it keeps within max(LOIT_RADIUS, R) of P.  Within half the radius, or once P has passed
+  abeam after the boat pointed at it, the boat senses again (a wind may have risen).
 """
 from __future__ import annotations
 
@@ -56,7 +70,7 @@ from dataclasses import dataclass
 from autopilot.navigation.guidance import TurnCommit
 from hal.geodesy import wrap_pi
 
-SENSE, KEEP, DRIFT = "sense", "keep", "drift"
+SENSE, KEEP, DRIFT, CALM = "sense", "keep", "drift", "calm"
 SLOW_TURN = (math.radians(60.0), math.radians(30.0), math.radians(90.0))   # commit, release, carrot
 ADAPT_HEADING_ERR_RAD = math.radians(20.0)     # psi_up learns only while the boat holds its heading
 ADAPT_YAW_RATE_RAD_S = math.radians(3.0)
@@ -68,6 +82,12 @@ COAST_M_S = 0.35                # faster than this, the keeper does not turn the
 DRIFT_STEADY_FRACTION = 0.15    # the drift is measured once the speed falls less than this
 DRIFT_STEADY_M_S = 0.01
 DRIFT_MIN_M_S = 0.08            # a drift slower than this is none (calm water; the EKF velocity is noisy)
+DRIFT_PATIENCE_S = 20.0         # drifting back without getting DRIFT_PROGRESS_M nearer this long: sense again
+DRIFT_PROGRESS_M = 0.3
+CALM_AIMED_RAD = math.radians(30.0)   # calm approach: the boat points at P once within this
+CALM_REACH = 2.2                # P closer than this x turn radius x |sin(bearing off the bow)| is
+                                # inside the circle the boat turns on (2: exactly; margin for speed)
+CALM_RUN_M_S = 0.4              # ... and the boat runs out at this speed until it is not
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,6 +101,8 @@ class LoiterParams:
     sense_time_s: float = 4.0        # the drift is averaged this long
     behind_m: float = 1.0            # P this far behind: drift back with the jets idle ...
     behind_exit_m: float = 0.2       # ... until it is no more than this behind
+    brake_tc_s: float = 10.0         # NAV_BRAKE_TC: the idling boat slows as u' = -u / this
+    turn_radius_m: float = 4.3       # its tightest turn: NAV_TURN_SPEED / NAV_TURN_RATE
 
 
 class StationKeeper:
@@ -99,6 +121,8 @@ class StationKeeper:
         self._sense_from: list | None = None     # t0, sums of v_n, v_e over both halves, count
         self._coasting = False
         self._steering = False
+        self._drift_ref = (0.0, 0.0)      # t, along: the last progress while drifting back
+        self._approach: list | None = None   # calm: approaching P ([aimed at it yet])
 
     def start(self, point: tuple[float, float], n: float, e: float, psi: float, u: float,
               drift_ne: tuple[float, float]) -> None:
@@ -106,6 +130,7 @@ class StationKeeper:
         self._coasting = False
         self.turn = TurnCommit(*SLOW_TURN)
         self._sense_from = None
+        self._approach = None
         self.psi_up = psi
         self.phase = SENSE
 
@@ -119,6 +144,9 @@ class StationKeeper:
             if self.phase == SENSE:
                 self.idle, self.psi_d, self.u_d = True, psi % (2.0 * math.pi), 0.0
                 return
+        if self.phase == CALM:
+            self._calm(n, e, psi, r, dn, de, dist)
+            return
         c, s = math.cos(self.psi_up), math.sin(self.psi_up)
         along = dn * c + de * s                  # P ahead of the boat along psi_up
         cross = dn * s - de * c                  # boat to starboard of the line through P
@@ -127,6 +155,13 @@ class StationKeeper:
         if along < -behind and abs(cross) <= p.radius_m:
             if self.phase != DRIFT:
                 self.phase, self._steering = DRIFT, False
+                self._drift_ref = (t, along)
+            elif along > self._drift_ref[1] + DRIFT_PROGRESS_M:
+                self._drift_ref = (t, along)
+            elif t - self._drift_ref[0] > DRIFT_PATIENCE_S:
+                self._resense()                  # the drift does not bring it back
+                self.idle, self.psi_d, self.u_d = True, psi % (2.0 * math.pi), 0.0
+                return
             # jets idle while the bow stays within DRIFT_STEER of psi_up; beyond, the heading is
             # steered back (u_d = 0) to within a few degrees, then idle again (idle for long, the
             # wind turns the boat beam-on, and a jet at full to turn it back runs it forward)
@@ -157,6 +192,38 @@ class StationKeeper:
             self.psi_up = wrap_pi(self.psi_up + dt * rate)
         self.psi_d = psi_cmd % (2.0 * math.pi)
 
+    def _resense(self) -> None:
+        self.phase, self._sense_from, self._approach = SENSE, None, None
+        self.turn.direction = 0
+
+    def _calm(self, n: float, e: float, psi: float, r: float, dn: float, de: float,
+              dist: float) -> None:
+        """No drift: idle within the radius, beyond it approach P as a waypoint, slowly."""
+        p = self.p
+        bearing = math.atan2(de, dn)
+        off = wrap_pi(bearing - psi)
+        self.along_m, self.cross_m = dist * math.cos(off), -dist * math.sin(off)
+        loop = dist < CALM_REACH * p.turn_radius_m * abs(math.sin(off)) or abs(off) > 0.5 * math.pi
+        if not self._approach:
+            if dist <= (max(p.radius_m, p.turn_radius_m) if loop else p.radius_m):
+                self.idle, self.psi_d, self.u_d = True, psi % (2.0 * math.pi), 0.0
+                return
+            self._approach = [False, psi]        # aimed at P yet, heading to run out on
+        aimed = self._approach[0] = self._approach[0] or abs(off) < CALM_AIMED_RAD
+        if dist < 0.5 * p.radius_m or (aimed and not self.turn.direction and abs(off) > 0.5 * math.pi):
+            self._resense()                      # there (or passed it): sense the drift again
+            self.idle, self.psi_d, self.u_d = True, psi % (2.0 * math.pi), 0.0
+            return
+        self.idle = False
+        if not aimed and not self.turn.direction and dist < CALM_REACH * p.turn_radius_m * abs(math.sin(off)):
+            # P inside the circle the boat turns on: turning now would circle it -- run out first
+            self.psi_d, self.u_d = self._approach[1] % (2.0 * math.pi), min(p.speed_max_m_s, CALM_RUN_M_S)
+            return
+        psi_cmd = self.turn.heading(bearing, psi, r)
+        self.u_d = 0.0 if self.turn.direction else min(
+            p.speed_max_m_s, p.along_gain_1_s * dist, dist / p.brake_tc_s)
+        self.psi_d = psi_cmd % (2.0 * math.pi)
+
     def _sense(self, t: float, n: float, e: float, u: float, v: float, psi: float) -> None:
         """Measure the drift: the velocity over ground of the idle boat, once it is steady (a
         boat still gliding on its own way slows down, u' = -u / NAV_BRAKE_TC; a drift does not)."""
@@ -181,8 +248,9 @@ class StationKeeper:
             self._sense_from = [t, 0.0, 0.0, 0.0, 0.0, 0]     # still slowing down: measure again
             return
         mean = (0.5 * (first[0] + second[0]), 0.5 * (first[1] + second[1]))
-        if math.hypot(*mean) >= DRIFT_MIN_M_S:
-            self.psi_up = math.atan2(-mean[1], -mean[0])      # into the drift
-        else:
-            self.psi_up = psi                                  # no drift to speak of: as it lies
+        self.psi_up = psi
+        if math.hypot(*mean) < DRIFT_MIN_M_S:
+            self.phase = CALM                                  # no drift to speak of
+            return
+        self.psi_up = math.atan2(-mean[1], -mean[0])          # into the drift
         self.phase = KEEP

@@ -53,7 +53,9 @@ def guidance_params(p: ParamRegistry, boat_length_m: float, law: str | None = No
 
 
 def loiter_params(p: ParamRegistry) -> LoiterParams:
-    return LoiterParams(radius_m=p.get("LOIT_RADIUS"), speed_max_m_s=p.get("LOIT_SPEED"))
+    return LoiterParams(radius_m=p.get("LOIT_RADIUS"), speed_max_m_s=p.get("LOIT_SPEED"),
+                        brake_tc_s=p.get("NAV_BRAKE_TC"),
+                        turn_radius_m=p.get("NAV_TURN_SPEED") / math.radians(p.get("NAV_TURN_RATE")))
 
 
 class Navigator:

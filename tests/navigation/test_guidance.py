@@ -137,3 +137,15 @@ def test_turn_commit_never_dithers_through_a_reversal():
     psi = side * math.radians(100.0)          # most of the way round: released
     assert turn.heading(psi_target, psi, 0.0) == pytest.approx(psi_target)
     assert turn.direction == 0
+
+
+def test_the_dataclass_defaults_are_the_parameters_defaults_for_the_wamv():
+    import dataclasses
+
+    import vessel
+    from autopilot.navigation.navigator import guidance_params
+    from autopilot.params import default_registry
+    length = vessel.load_vehicle().L_oa_m
+    from_params = guidance_params(default_registry(), length)
+    for field in dataclasses.fields(GuidanceParams):
+        assert getattr(from_params, field.name) == pytest.approx(getattr(P, field.name)), field.name

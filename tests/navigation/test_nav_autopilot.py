@@ -129,7 +129,7 @@ def test_go_to_then_keep_station_and_set_home(boat):
     stack.add_task(50, lambda: far.append(max(far.pop(), math.hypot(sitl.truth.north_m - 40.0,
                                                                        sitl.truth.east_m + 30.0))), "w")
     stack.run(90.0)
-    assert far[0] < 8.0                                      # keeps station there
+    assert far[0] < 1.0                                      # keeps station there (calm water)
     assert ap.set_heading(1.0)[0] and ap.status.nav is not None        # a heading replaces it
     stack.run(91.0)
     assert math.isnan(ap.status.nav.wp_dist_m)
