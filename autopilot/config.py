@@ -205,7 +205,8 @@ _PORT_OPTIONS = {   # device-specific extras, passed to the HAL backend as they 
     "maestro": {"port_channel": _Field(int, _within(0, 23)),
                 "stbd_channel": _Field(int, _within(0, 23)),
                 **{key: _Field(int, _within(500, 2500))
-                   for key in ("off_us", "min_us", "idle_us", "max_us")}},
+                   for key in ("off_us", "min_us", "idle_us", "max_us")},
+                "crc": _Field(bool)},
 }
 
 

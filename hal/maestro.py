@@ -4,6 +4,11 @@ Compact protocol, Set Target: ``0x84, channel, target & 0x7F, (target >> 7) & 0x
 target in quarter-microseconds (1500 us -> 6000).  Command bytes have the high bit
 set, data bytes never do, which is what the decoder resynchronises on.
 
+CRC (``crc=True``, the Maestro's "Enable CRC" serial setting, which must be set to match):
+each command is followed by its CRC-7 byte (:func:`crc7`); the Maestro ignores a command
+whose CRC is wrong.  Without it a byte garbled on the line becomes a wrong pulse at the ESC:
+1 % line noise put 39 jet pulses outside 1000-1900 us (some above 4000 us) in 60 s of SITL.
+
 Pulse widths (per motor, :class:`PulseLimits`; defaults chosen for hobby brushless
 ESCs calibrated to a 1100-1900 us throttle range, forward only):
 
@@ -30,6 +35,29 @@ from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
 
 SET_TARGET = 0x84
 MAX_CHANNEL = 23          # Mini Maestro 24
+CRC7_POLY = 0x91          # Pololu's CRC-7, computed least significant bit first
+
+
+def _crc7_table() -> bytes:
+    table = []
+    for byte in range(256):
+        crc = byte
+        for _ in range(8):
+            crc = (crc ^ CRC7_POLY if crc & 1 else crc) >> 1
+        table.append(crc)
+    return bytes(table)
+
+
+_CRC7 = _crc7_table()
+
+
+def crc7(data: bytes) -> int:
+    """The CRC byte the Maestro expects after ``data`` when CRC is enabled (user's guide
+    5.d: e.g. 0x17 after 0x83 0x01)."""
+    crc = 0
+    for byte in data:
+        crc = _CRC7[crc ^ byte]
+    return crc
 
 
 class MaestroParseError(FrameError):
@@ -70,33 +98,45 @@ class SetTarget:
         return self.target_qus / 4.0
 
 
-def encode_set_target(channel: int, pulse_us: float) -> bytes:
+def encode_set_target(channel: int, pulse_us: float, crc: bool = False) -> bytes:
     if not 0 <= channel <= MAX_CHANNEL:
         raise ValueError(f"Maestro channel {channel} outside 0..{MAX_CHANNEL}")
     target = int(round(pulse_us * 4.0))
     if not 0 <= target < 1 << 14:
         raise ValueError(f"pulse {pulse_us} us outside the Maestro's 14-bit target range")
-    return bytes((SET_TARGET, channel, target & 0x7F, (target >> 7) & 0x7F))
+    command = bytes((SET_TARGET, channel, target & 0x7F, (target >> 7) & 0x7F))
+    return command + bytes((crc7(command),)) if crc else command
 
 
-def parse_set_target(frame: bytes) -> SetTarget:
-    if len(frame) != 4 or frame[0] != SET_TARGET:
-        raise bad_frame(MaestroParseError, f"not a 4-byte Set Target command: {frame.hex()}")
+def parse_set_target(frame: bytes, crc: bool = False) -> SetTarget:
+    size = 5 if crc else 4
+    if len(frame) != size or frame[0] != SET_TARGET:
+        raise bad_frame(MaestroParseError, f"not a {size}-byte Set Target command: {frame.hex()}")
     if (frame[1] | frame[2] | frame[3]) & 0x80:
         raise bad_frame(MaestroParseError, "Set Target data byte with the high bit set")
+    if crc and frame[4] != crc7(frame[:4]):
+        raise bad_frame(MaestroParseError, f"Set Target CRC 0x{frame[4]:02X}, expected "
+                        f"0x{crc7(frame[:4]):02X}")
     if frame[1] > MAX_CHANNEL:
         raise bad_frame(MaestroParseError, f"Set Target channel {frame[1]} > {MAX_CHANNEL}", 4)
     return SetTarget(frame[1], frame[2] | (frame[3] << 7))
 
 
 class MaestroDecoder(FrameReader):
-    """Device-side decoder (SITL): Set Target commands out of the bytes the driver wrote."""
+    """Device-side decoder (SITL): Set Target commands out of the bytes the driver wrote;
+    with ``crc`` as a Maestro with CRC enabled (a command with a wrong CRC is ignored)."""
 
     SYNC = SET_TARGET
     parse = staticmethod(parse_set_target)
 
+    def __init__(self, stream: ByteStream | None = None, crc: bool = False) -> None:
+        super().__init__(stream)
+        self._length = 5 if crc else 4
+        if crc:
+            self.parse = lambda frame: parse_set_target(frame, crc=True)
+
     def frame_length(self, buf: bytearray, start: int) -> int | None:
-        return 4
+        return self._length
 
 
 class MaestroMotorOutput(MotorOutput):
@@ -104,7 +144,7 @@ class MaestroMotorOutput(MotorOutput):
 
     def __init__(self, stream: ByteStream, port_channel: int = 0, stbd_channel: int = 1,
                  min_us: int = 1100, idle_us: int = 1100, max_us: int = 1900, off_us: int = 1000,
-                 stbd_limits: PulseLimits | None = None) -> None:
+                 stbd_limits: PulseLimits | None = None, crc: bool = False) -> None:
         if port_channel == stbd_channel:
             raise ValueError(f"port and starboard jets on the same Maestro channel {port_channel}")
         for ch in (port_channel, stbd_channel):
@@ -112,6 +152,7 @@ class MaestroMotorOutput(MotorOutput):
                 raise ValueError(f"Maestro channel {ch} outside 0..{MAX_CHANNEL}")
         self.stream = stream
         self.channels = (port_channel, stbd_channel)
+        self.crc = crc
         port_limits = PulseLimits(off_us, min_us, idle_us, max_us)
         self.limits = (port_limits, stbd_limits or port_limits)
         self.last_pulses_us: tuple[int, int] = (port_limits.off_us, self.limits[1].off_us)
@@ -122,8 +163,8 @@ class MaestroMotorOutput(MotorOutput):
             pulses = (self.limits[0].pulse_us(cmd.port), self.limits[1].pulse_us(cmd.stbd))
         else:
             pulses = (self.limits[0].off_us, self.limits[1].off_us)
-        data = (encode_set_target(self.channels[0], pulses[0])
-                + encode_set_target(self.channels[1], pulses[1]))
+        data = (encode_set_target(self.channels[0], pulses[0], self.crc)
+                + encode_set_target(self.channels[1], pulses[1], self.crc))
         try:
             written = self.stream.write(data)
         except OSError as err:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from hal.interfaces import MotorCommand
-from hal.maestro import (MaestroDecoder, MaestroMotorOutput, MaestroParseError, PulseLimits,
+from hal.maestro import (MaestroDecoder, MaestroMotorOutput, MaestroParseError, PulseLimits, crc7,
                          encode_set_target, parse_set_target)
 from hal.serialio import pipe_pair
 
@@ -70,3 +70,33 @@ def test_decoder_skips_bad_bytes_and_counts_bad_commands():
     assert decoder.stats.frames_bad == 3            # high bit in data, channel 48, truncated
     with pytest.raises(MaestroParseError):
         parse_set_target(b"\x84\x00\x80\x00")
+
+
+def test_crc7_is_pololus_and_follows_every_command_when_enabled():
+    assert crc7(bytes((0x83, 0x01))) == 0x17                # the Maestro user's guide, 5.d
+    command = encode_set_target(1, 1500, crc=True)
+    assert command[:4] == encode_set_target(1, 1500) and command[4] == crc7(command[:4])
+    host, dev = pipe_pair()
+    MaestroMotorOutput(host, crc=True).write(MotorCommand(0.5, 1.0), armed=True)
+    targets = [t for _, t in MaestroDecoder(dev, crc=True).poll()]
+    assert [(t.channel, t.pulse_us) for t in targets] == [(0, 1500.0), (1, 1900.0)]
+
+
+def test_with_crc_a_garbled_command_is_ignored_without_it_it_reaches_the_esc():
+    """1 % line noise on the Maestro link: without CRC some garbled Set Targets decode to
+    pulses far outside the ESC's range; with CRC every one of them is refused."""
+    from hal.sitl_sensors import LineNoise
+    import numpy as np
+
+    limits = PulseLimits()
+    for crc, expect_bad in ((False, True), (True, False)):
+        noise = LineNoise(0.01, np.random.default_rng(4))
+        noise.active = True
+        sent = b"".join(encode_set_target(k % 2, 1100 + (k * 7) % 800, crc) for k in range(20000))
+        decoder = MaestroDecoder(crc=crc)
+        pulses = [t.pulse_us for _, t in decoder.feed(noise.apply(sent))]
+        out_of_range = sum(not limits.off_us <= p <= limits.max_us for p in pulses)
+        assert (out_of_range > 0) == expect_bad
+        wrong = set(pulses) - {float(1100 + (k * 7) % 800) for k in range(20000)}
+        assert bool(wrong) == expect_bad                  # with CRC: only pulses that were sent
+        assert decoder.stats.frames_bad > 100 and len(pulses) > 18000
