@@ -257,12 +257,16 @@ class NavigationEkf:
 
     @property
     def healthy(self) -> bool:
-        """Converged, IMU fresh, and position and heading sigmas inside their limits."""
+        """Converged, and position and heading sigmas inside their limits.
+
+        A stale IMU is not unhealthy by itself: the filter dead-reckons on constant rates
+        while its covariance grows (so a long gap ends here); the autopilot's IMU failsafe
+        (FS_IMU_TIMEOUT) judges the IMU.  ``imu_ok`` says whether it is fresh."""
         return self._healthy(self.pos_sigma_m, self.psi_sigma_rad)
 
     def _healthy(self, pos_sigma_m: float, psi_sigma_rad: float) -> bool:
         p = self.params
-        return (self.converged and self.imu_ok and pos_sigma_m <= p.max_pos_sigma_m
+        return (self.converged and pos_sigma_m <= p.max_pos_sigma_m
                 and psi_sigma_rad <= p.max_psi_sigma_rad)
 
     def estimate(self, t_s: float | None = None) -> Estimate:

@@ -243,15 +243,17 @@ def test_gps_loss_flags_within_one_second_and_covariance_grows(frame):
     assert np.max(err["pos"][(err["t"] > 30.0) & (err["t"] < 50.0)]) < 6.0   # dead reckoning 20 s
 
 
-def test_stale_imu_propagates_constant_rates_and_flags_unhealthy(frame):
+def test_stale_imu_propagates_constant_rates_and_stays_healthy_on_compass_and_gps(frame):
+    """A stale IMU is the IMU failsafe's to judge (FS_IMU_TIMEOUT): the filter dead-reckons
+    on constant rates, and with compass and GPS its covariance, so its health, holds (before,
+    any IMU gap over 0.1 s made it unhealthy: the "ekf" failsafe sent the boat to HOLD
+    before FS_IMU_TIMEOUT, e.g. under 1 % byte corruption on the XSENS line)."""
     truth = straight_truth(duration_s=40.0)
     sensors = make_sensors(truth, frame, 8)
     run = run_filter(truth, sensors, frame, imu_stale=(30.0, 32.0))
     t = run.t_s
     healthy = np.array([e.healthy for e in run.est])
-    assert healthy[(t > 20.0) & (t < 30.0)].all()
-    assert not healthy[(t > 30.2) & (t < 32.0)].any()
-    assert healthy[t > 32.5].all()
+    assert healthy[t > 20.0].all()
     assert run.ekf.counters.stale_predicts >= 95
     err = errors(run, truth)
     assert np.max(np.abs(err["u"][(err["t"] > 30.0) & (err["t"] < 33.0)])) < 0.1
