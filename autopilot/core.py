@@ -32,6 +32,7 @@ from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, RcFrame
 from hal.sbus import RcCalibration, RcChannelMap
 
 GCS_STICK_TIMEOUT_S = 1.0    # ground-station sticks older than this count as centred
+RC_SWITCH_DEBOUNCE_S = 0.2   # a new mode-switch position counts once held this long (Rover's)
 MAX_EVENTS = 10_000          # events kept in memory (all go to the control log)
 LOG_FIELDS = (
     "t_s", "mode", "armed", "failsafes",
@@ -100,6 +101,7 @@ class Autopilot:
         self._gcs_sticks = (0.0, 0.0, -math.inf)     # throttle, steering, t_s
         self._rc_frame: RcFrame | None = None        # latest valid frame
         self._rc_switch: Mode | None = None
+        self._rc_switch_moved: tuple[Mode, float] | None = None   # new position, since t_s
         self._rc_map: RcChannelMap | None = None
         self._rc_map_good = RcChannelMap()
         self._rc_params_ok = True
@@ -326,11 +328,20 @@ class Autopilot:
             self._rc_map = None
 
     def _follow_rc_switch(self) -> None:
-        """The RC/auto switch selects MANUAL or AUTO when it moves (and at the first frame)."""
-        if self._rc_frame is None or not self.monitor.rc_present(self.hal.clock.now()):
+        """The RC/auto switch selects MANUAL or AUTO when it moves (and at the first frame),
+        once the new position has held for RC_SWITCH_DEBOUNCE_S: SBUS has no checksum, and
+        a channel value garbled in one frame must not change the mode."""
+        frame = self._rc_frame
+        if frame is None or not self.monitor.rc_present(self.hal.clock.now()):
             return
-        position = Mode.AUTO if self.rc_map().auto_selected(self._rc_frame) else Mode.MANUAL
-        if position != self._rc_switch:
+        position = Mode.AUTO if self.rc_map().auto_selected(frame) else Mode.MANUAL
+        if position == self._rc_switch:
+            self._rc_switch_moved = None
+            return
+        if self._rc_switch_moved is None or self._rc_switch_moved[0] != position:
+            self._rc_switch_moved = (position, frame.t_s)
+        if frame.t_s - self._rc_switch_moved[1] >= RC_SWITCH_DEBOUNCE_S - 1e-9:
+            self._rc_switch_moved = None
             first = self._rc_switch is None
             self._rc_switch = position
             if not first or position == Mode.MANUAL:
