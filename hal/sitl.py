@@ -27,8 +27,15 @@ adapters that vanish and come back (imu-, compass-, gps-, rc-, motors-unplug): t
 device goes away (the driver's port fails as a real unplugged adapter's does: EIO on the
 pty, an OSError on the pipe; reopening fails) and returns at the fault's end, when the
 driver's :class:`~hal.serialio.ReconnectingPort` opens it again.  An ESC whose Maestro is
-unplugged loses its signal and stops its jet.  Fault starts and ends are recorded in
-``events`` as ``{"t": .., "kind": "fault", "detail": ..}``.
+unplugged loses its signal and stops its jet.  rc-loss: the receiver sends failsafe frames.
+Line noise (corrupt-xsens, -compass, -rc, -gps, -motors): the bytes a sensor sends, or the
+Maestro receives, are corrupted at ``CORRUPT_BYTE_RATE``.  loop-stall: the wake-up of the
+loop's next tick comes DURATION_S late (the simulator and sensors go on meanwhile).  Fault
+starts and ends are recorded in ``events`` as ``{"t": .., "kind": "fault", "detail": ..}``.
+
+The simulated Maestro has CRC enabled (``hal.maestro``), as the README asks of the real one.
+``jet_pulses`` / ``jet_pulses_out_of_range`` count the jet pulses the simulated Maestro
+received, and those outside ``motor_limits`` off..max (what would reach the ESCs).
 
 ``record_dir`` (usv-sitl ``--record-sensors DIR``) writes every byte the simulated
 sensors send to ``DIR/<link>.log`` (xsens, compass, rc, gps): byte logs to replay.
@@ -52,7 +59,8 @@ from hal.maestro import MaestroDecoder, MaestroMotorOutput, PulseLimits
 from hal.nmea import NmeaCompass, NmeaGps, encode_gps_epoch, encode_hdt
 from hal.sbus import SERIAL_SETTINGS, RcChannelMap, SbusRcInput, encode_sbus
 from hal.serialio import PtyLink, ReconnectingPort, pipe_pair
-from hal.sitl_sensors import UNPLUG_FAULTS, Fault, SensorErrors, SensorModel, parse_fault
+from hal.sitl_sensors import (CORRUPT_BYTE_RATE, CORRUPT_FAULTS, UNPLUG_FAULTS, Fault, LineNoise,
+                               SensorErrors, SensorModel, parse_fault)
 from hal.xsens import (FLOAT64, STATUS_FILTER_VALID, STATUS_GNSS_FIX, DataId, XbusDevice,
                        XsensImuGps, encode_mtdata2, encode_mtdata2_elements)
 from sim.simulator import Simulator, TrueState
@@ -95,6 +103,25 @@ class _Tee:
         return self.end.write(data)
 
 
+class _Noisy:
+    """A device end on a noisy line: what the device sends (``sends``: a sensor) or
+    receives (the Maestro) passes through ``noise``."""
+
+    def __init__(self, end: Any, noise: LineNoise, sends: bool) -> None:
+        self.end, self.noise, self.sends = end, noise, sends
+
+    @property
+    def in_waiting(self) -> int:
+        return self.end.in_waiting
+
+    def read(self, size: int = 1) -> bytes:
+        data = self.end.read(size)
+        return data if self.sends else self.noise.apply(data)
+
+    def write(self, data: bytes) -> int:
+        return self.end.write(self.noise.apply(data) if self.sends else data)
+
+
 class Link:
     """One serial line and its USB adapter.
 
@@ -104,10 +131,11 @@ class Link:
     device's bytes go nowhere, reopening fails); ``replug()`` brings a new one (a new pty
     or pipe), whose bytes reach the driver once it has opened it again (until then they
     are lost, as on a port nobody has open).  ``on_device(link)`` is called whenever
-    ``device`` changes."""
+    ``device`` changes.  ``noise`` (if given) corrupts the line's bytes while active."""
 
-    def __init__(self, transport: str, name: str, clock: Clock, log: BinaryIO | None = None) -> None:
-        self.transport, self.name, self.log = transport, name, log
+    def __init__(self, transport: str, name: str, clock: Clock, log: BinaryIO | None = None,
+                 noise: LineNoise | None = None) -> None:
+        self.transport, self.name, self.log, self.noise = transport, name, log, noise
         self.on_device = None
         self.plugged = True
         self.pty: PtyLink | None = None
@@ -128,7 +156,11 @@ class Link:
         if not self.plugged or self._fresh is None:
             raise FileNotFoundError(errno.ENOENT, f"no {self.name} device (unplugged)")
         (self._driver_end, device, self.pty), self._fresh = self._fresh, None
-        self._set_device(device if self.log is None else _Tee(device, self.log))
+        if self.log is not None:
+            device = _Tee(device, self.log)
+        if self.noise is not None:
+            device = _Noisy(device, self.noise, sends=self.name != "motors")
+        self._set_device(device)
         return self._driver_end
 
     def _set_device(self, device: Any) -> None:
@@ -232,9 +264,20 @@ class SitlHal:
             os.makedirs(record_dir, exist_ok=True)
             self._logs = {name: open(os.path.join(record_dir, f"{name}.log"), "wb")
                           for name in names if name != "motors"}
-        self.links = {name: Link(transport, name, self.clock, self._logs.get(name)) for name in names}
+        self._noise = {}
+        for f in self.faults:
+            name = CORRUPT_FAULTS.get(f.kind)
+            if name is not None and name not in names:
+                raise ValueError(f"fault {f.kind} needs the NMEA GPS (nmea_gps=True, usv-sitl --nmea-gps)")
+            if name is not None and name not in self._noise:   # a generator per line, from the seed
+                self._noise[name] = LineNoise(CORRUPT_BYTE_RATE,
+                                              np.random.default_rng((seed, names.index(name))))
+        self._stalls = sorted((f for f in self.faults if f.kind == "loop-stall"), key=lambda f: f.t_s)
+        self.links = {name: Link(transport, name, self.clock, self._logs.get(name), self._noise.get(name))
+                      for name in names}
+        self.jet_pulses = self.jet_pulses_out_of_range = 0
         self.xsens_device = XbusDevice(self.links["xsens"].device)
-        self._motor_decoder = MaestroDecoder(self.links["motors"].device)
+        self._motor_decoder = MaestroDecoder(self.links["motors"].device, crc=True)
         for link in self.links.values():
             link.on_device = self._device_changed
         self._ptys = tuple(link.pty for link in self.links.values() if link.pty is not None)
@@ -275,7 +318,7 @@ class SitlHal:
                 imu_gps=XsensImuGps(L["xsens"].driver, self.clock),
                 compass=NmeaCompass(L["compass"].driver, self.clock),
                 motors=MaestroMotorOutput(L["motors"].driver, min_us=lim.min_us, idle_us=lim.idle_us,
-                                          max_us=lim.max_us, off_us=lim.off_us),
+                                          max_us=lim.max_us, off_us=lim.off_us, crc=True),
                 rc=SbusRcInput(L["rc"].driver, self.clock),
                 gps=NmeaGps(L["gps"].driver, self.clock) if "gps" in L else None)
         return self._bundle
@@ -293,7 +336,10 @@ class SitlHal:
         self.rc_signal = signal
 
     def advance_to(self, t_s: float) -> None:
-        """Lockstep: apply the motor bytes, then step the simulator to ``t_s``."""
+        """Lockstep: apply the motor bytes, then step the simulator to ``t_s`` (later by a
+        loop-stall's duration when one is due: the loop wakes that late)."""
+        if self._stalls and t_s + 1e-9 >= self._stalls[0].t_s:
+            t_s += self._stalls.pop(0).duration_s
         self._sync()
         self._apply_motor_bytes()
         sim = self.sim
@@ -318,9 +364,13 @@ class SitlHal:
     def _apply_motor_bytes(self) -> None:
         cmd = list(self.sim.cmd)
         channels = self.bundle.motors.channels
+        lim = self.motor_limits
         for _raw, target in self._motor_decoder.poll():
             if target.channel in channels:
-                cmd[channels.index(target.channel)] = self.motor_limits.command(target.pulse_us)
+                self.jet_pulses += 1
+                if not lim.off_us <= target.pulse_us <= lim.max_us:
+                    self.jet_pulses_out_of_range += 1
+                cmd[channels.index(target.channel)] = lim.command(target.pulse_us)
         self.sim.set_command(cmd[0], cmd[1])
 
     def _fault(self, kind: str) -> bool:
@@ -339,6 +389,9 @@ class SitlHal:
                 if f.kind == "compass-freeze":
                     self._frozen_heading_deg = self._last_heading_deg if now else None
         if changed:
+            for kind, name in CORRUPT_FAULTS.items():
+                if name in self._noise:
+                    self._noise[name].active = kind in self._active_kinds
             for kind, name in UNPLUG_FAULTS.items():
                 link = self.links.get(name)
                 if link is not None and link.plugged == (kind in self._active_kinds):
@@ -372,7 +425,8 @@ class SitlHal:
         if self._compass.due(t_s):
             self._compass_sentence(k.psi_rad)
         if self._rc.due(t_s) and self.rc_signal != "cut":
-            self.links["rc"].device.write(self._rc_frames[self.rc_signal])
+            signal = "failsafe" if self._fault("rc-loss") else self.rc_signal
+            self.links["rc"].device.write(self._rc_frames[signal])
             self.frames_sent["rc"] += 1
 
     def _kinematics(self, t_s: float) -> Kinematics:

@@ -17,8 +17,12 @@ resolution 0.1 deg") and an MTi-G class IMU:
   100 Hz.
 
 Faults (``FAULT_EFFECTS``, ``KIND@T[:DURATION_S]`` on the command lines): gps-loss,
-gps-glitch, compass-freeze, imu-stale, imu-filter-invalid, nan-imu, nmea-empty, and imu-,
-compass-, gps-, rc- and motors-unplug.
+gps-glitch, compass-freeze, imu-stale, imu-filter-invalid, nan-imu, nmea-empty, rc-loss;
+imu-, compass-, gps-, rc- and motors-unplug; corrupt-xsens, -compass, -rc, -gps and -motors
+(line noise: each byte on that link replaced by another value with probability
+``CORRUPT_BYTE_RATE``, drawn from a generator of the link's own seeded by the SITL's seed, so
+the other sensors' numbers do not change); loop-stall (the autopilot's loop is held up once for
+DURATION_S while the world goes on, as a process blocked or not scheduled).
 """
 from __future__ import annotations
 
@@ -27,9 +31,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+UNPLUG_FAULTS = {"imu-unplug": "xsens", "compass-unplug": "compass", "gps-unplug": "gps",
+                 "rc-unplug": "rc", "motors-unplug": "motors"}   # fault -> SITL link
+CORRUPT_FAULTS = {f"corrupt-{name}": name for name in ("xsens", "compass", "rc", "gps", "motors")}
+CORRUPT_BYTE_RATE = 0.01
 FAULT_KINDS = ("gps-loss", "gps-glitch", "compass-freeze", "imu-stale", "imu-filter-invalid",
-               "nan-imu", "nmea-empty",
-               "imu-unplug", "compass-unplug", "gps-unplug", "rc-unplug", "motors-unplug")
+               "nan-imu", "nmea-empty", "rc-loss", *UNPLUG_FAULTS, *CORRUPT_FAULTS, "loop-stall")
 FAULT_EFFECTS = {
     "gps-loss": "no GNSS fields, status word without fix, NMEA fix invalid",
     "gps-glitch": f"the GPS position jumps by {20.0:g} m",
@@ -44,9 +51,12 @@ FAULT_EFFECTS = {
     "gps-unplug": "the NMEA GPS adapter vanishes and returns (needs the NMEA GPS)",
     "rc-unplug": "the SBUS adapter vanishes and returns",
     "motors-unplug": "the Maestro vanishes and returns (the ESCs lose their signal: jets stop)",
+    "rc-loss": "the receiver loses the transmitter: SBUS frames flagged frame lost and failsafe",
+    **{kind: f"{CORRUPT_BYTE_RATE:.0%} of the bytes on the {name} line corrupted"
+       + (" (what the Maestro receives)" if name == "motors" else "")
+       for kind, name in CORRUPT_FAULTS.items()},
+    "loop-stall": "the autopilot loop is held up once for DURATION_S (needs one)",
 }
-UNPLUG_FAULTS = {"imu-unplug": "xsens", "compass-unplug": "compass", "gps-unplug": "gps",
-                 "rc-unplug": "rc", "motors-unplug": "motors"}   # fault -> SITL link
 GLITCH_JUMP_M = 20.0
 
 
@@ -96,6 +106,8 @@ class Fault:
             raise ValueError(f"fault {self.kind}: start time {self.t_s!r} must be >= 0 s")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0.0):
             raise ValueError(f"fault {self.kind}: duration {self.duration_s!r} must be > 0 s")
+        if self.kind == "loop-stall" and self.duration_s is None:
+            raise ValueError("fault loop-stall needs a duration, e.g. loop-stall@30:0.2")
 
     @property
     def end_s(self) -> float:
@@ -210,3 +222,35 @@ class SensorErrors:
         n0, n1, n2 = self.normal.take(3)
         return (roll_deg + m.attitude_noise_deg * n0, pitch_deg + m.attitude_noise_deg * n1,
                 heading_deg + self.mti_yaw_offset_deg + m.mti_yaw_noise_deg * n2)
+
+
+class LineNoise:
+    """Byte corruption on one serial line while ``active``: each byte is replaced by another
+    value (XOR with 1..255) with probability ``rate``; the gaps between corrupted bytes are
+    geometric draws from ``rng``, so the cost per clean byte is nil."""
+
+    def __init__(self, rate: float, rng: np.random.Generator) -> None:
+        if not 0.0 < rate <= 1.0:
+            raise ValueError(f"byte corruption rate {rate!r} outside (0, 1]")
+        self.rate, self.rng = rate, rng
+        self.active = False
+        self.bytes_corrupted = 0
+        self._clean = self._gap()          # clean bytes before the next corrupted one
+
+    def _gap(self) -> int:
+        return int(self.rng.geometric(self.rate)) - 1
+
+    def apply(self, data: bytes) -> bytes:
+        n = len(data)
+        if not self.active or self._clean >= n:
+            if self.active:
+                self._clean -= n
+            return data
+        out = bytearray(data)
+        i = self._clean
+        while i < n:
+            out[i] ^= int(self.rng.integers(1, 256))
+            self.bytes_corrupted += 1
+            i += 1 + self._gap()
+        self._clean = i - n
+        return bytes(out)
