@@ -47,6 +47,26 @@ BODY_FRAMES = frozenset({mav.MAV_FRAME_BODY_NED, mav.MAV_FRAME_BODY_OFFSET_NED,
                          mav.MAV_FRAME_BODY_FRD})
 POS_TARGET_IGNORE_VELOCITY = (mav.POSITION_TARGET_TYPEMASK_VX_IGNORE
                               | mav.POSITION_TARGET_TYPEMASK_VY_IGNORE)
+EVENT_SEVERITY = {               # autopilot event kind -> STATUSTEXT severity (see event_severity)
+    "failsafe": mav.MAV_SEVERITY_WARNING, "fence": mav.MAV_SEVERITY_WARNING,
+    "error": mav.MAV_SEVERITY_ERROR, "param": mav.MAV_SEVERITY_NOTICE,
+}
+
+
+def event_severity(kind: str, detail: str) -> int:
+    """The STATUSTEXT severity of an autopilot event, decided here only.
+
+    Failsafes and fence breaches are WARNING (ground stations announce WARNING and above),
+    loop-task errors ERROR; a health problem (``NAME: DETAIL -> ACTION``, e.g. GPS lost) is
+    WARNING, a refusal (arming, the RC switch) WARNING; a failsafe or health problem that
+    ended (``NAME cleared``) is NOTICE; mode changes, arming and the rest INFO."""
+    if detail.endswith(" cleared"):
+        return mav.MAV_SEVERITY_NOTICE
+    if kind in EVENT_SEVERITY:
+        return EVENT_SEVERITY[kind]
+    if (kind == "health" and " -> " in detail) or "refused" in detail:
+        return mav.MAV_SEVERITY_WARNING
+    return mav.MAV_SEVERITY_INFO
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,7 +272,7 @@ class MavlinkLink:
         self._last_event = events[-1]
         if self.options.forward_events:
             for event in reversed(fresh):
-                self.notify(f"{event.kind}: {event.detail}", mav.MAV_SEVERITY_INFO)
+                self.notify(f"{event.kind}: {event.detail}", event_severity(event.kind, event.detail))
 
     # ------------------------------------------------------------------ handlers
     def _on_heartbeat(self, channel, msg) -> None:
