@@ -172,11 +172,14 @@ class Operator:
 
 
 def status_line(stack: Stack, truth) -> str:
+    """One line of state; ``loop=`` is the median/p99 tick cost over the last 4096 ticks."""
     s = stack.autopilot.status
+    cost = stack.loop.stats.cost_s
     return (f"t={s.t_s:7.1f}s {s.mode.name:6} {'ARMED' if s.armed else 'disarmed':8} "
             f"u={truth.u_m_s:5.2f}m/s psi={math.degrees(truth.psi_rad) % 360:6.1f}deg "
             f"jets={s.motor_port:4.2f}/{s.motor_stbd:4.2f} "
-            f"failsafes={','.join(s.failsafes) or '-'}")
+            f"failsafes={','.join(s.failsafes) or '-'} "
+            f"loop={cost.percentile(50) * 1e6:.0f}/{cost.percentile(99) * 1e6:.0f}us")
 
 
 def main(argv: list[str] | None = None) -> int:
