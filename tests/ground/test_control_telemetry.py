@@ -17,9 +17,8 @@ from ground.dialect import GCS_COMPONENT_ID, GCS_SYSTEM_ID, mavlink2 as mav
 from ground.link import MavlinkLink
 from ground.telemetry import NAMED_VALUE_LEN, NAMED_VALUE_NAMES
 
-from conftest import WAIT_S
+from conftest import SITL_START, WAIT_S
 
-SITL_START = (26.058506, -80.114010)     # the simulator's start position
 IGNORE_ALL_BUT_VELOCITY = (mav.POSITION_TARGET_TYPEMASK_X_IGNORE
                            | mav.POSITION_TARGET_TYPEMASK_Y_IGNORE
                            | mav.POSITION_TARGET_TYPEMASK_Z_IGNORE
@@ -28,6 +27,8 @@ IGNORE_ALL_BUT_VELOCITY = (mav.POSITION_TARGET_TYPEMASK_X_IGNORE
                            | mav.POSITION_TARGET_TYPEMASK_AZ_IGNORE
                            | mav.POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE)
 YAW_IGNORE = mav.POSITION_TARGET_TYPEMASK_YAW_IGNORE
+
+GEOFENCE = mav.MAV_SYS_STATUS_GEOFENCE
 
 
 def position_target(vx, vy, yaw=0.0, mask=IGNORE_ALL_BUT_VELOCITY | YAW_IGNORE,
@@ -180,17 +181,18 @@ def test_sys_status_health_bits_follow_the_sensors(sitl_rig):
              | mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER | mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
              | mav.MAV_SYS_STATUS_AHRS)
     msg = sys_status(rig)
-    assert msg.onboard_control_sensors_present == every
-    assert msg.onboard_control_sensors_enabled == every
-    assert msg.onboard_control_sensors_health == every
+    assert msg.onboard_control_sensors_present & ~GEOFENCE == every    # the geofence bits:
+    assert msg.onboard_control_sensors_enabled & ~GEOFENCE == every    # test_nav_telemetry.py
+    assert msg.onboard_control_sensors_health & ~GEOFENCE == every
     assert msg.errors_comm == 0
     rig.sitl.set_rc_signal("cut")                   # the receiver goes silent
     fly(rig, 1.0)
     msg = sys_status(rig)
-    assert msg.onboard_control_sensors_health == every & ~mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
+    assert msg.onboard_control_sensors_health & ~GEOFENCE == \
+        every & ~mav.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
     rig.sitl.set_rc_signal("ok")
     fly(rig, 0.5)
-    assert sys_status(rig).onboard_control_sensors_health == every
+    assert sys_status(rig).onboard_control_sensors_health & ~GEOFENCE == every
     rig.gcs.transport.write(b"\xfd\x09garbage")      # a bad packet on this link
     assert sys_status(rig).errors_comm == 1
 
@@ -198,7 +200,8 @@ def test_sys_status_health_bits_follow_the_sensors(sitl_rig):
 def test_sys_status_without_sensors(rig):
     fly(rig, 1.0)
     msg = sys_status(rig)
-    assert msg.onboard_control_sensors_health == mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
+    assert msg.onboard_control_sensors_health & ~GEOFENCE == \
+        mav.MAV_SYS_STATUS_SENSOR_MOTOR_OUTPUTS
 
 
 def test_ekf_status_report_and_home_position(sitl_rig, rig):
@@ -234,7 +237,9 @@ def test_every_diagnostic_has_a_short_readable_name(controller):
 
 def test_named_value_float_sends_the_readable_names(sitl_rig):
     rig = sitl_rig
-    select_mode(rig, Mode.AUTO)
+    select_mode(rig, Mode.GUIDED)
+    rig.command(mav.MAV_CMD_DO_CHANGE_SPEED, 1, 1.1)
+    rig.step()
     rig.drain()
     rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT)
     got = {}
@@ -243,7 +248,7 @@ def test_named_value_float_sends_the_readable_names(sitl_rig):
     while set(got) != expected:
         msg = rig.wait_for("NAMED_VALUE_FLOAT")
         got[msg.name] = msg.value
-    assert got["SP_SPEED"] == pytest.approx(rig.autopilot.params.get("CRUISE_SPEED"))
+    assert got["SP_SPEED"] == pytest.approx(1.1)
 
 
 def test_the_link_over_a_serial_line(sitl_rig):
@@ -271,12 +276,12 @@ def test_the_link_over_a_serial_line(sitl_rig):
         assert position.lat / 1e7 == pytest.approx(SITL_START[0], abs=1e-3)
         command = mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_DO_SET_MODE, 0,
                                                    mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                                   Mode.AUTO, 0, 0, 0, 0, 0).pack(gcs)
+                                                   Mode.GUIDED, 0, 0, 0, 0, 0).pack(gcs)
         corrupted = bytearray(command)
         corrupted[-1] ^= 0xFF                      # a bad checksum: the whole frame dropped
         os.write(master, b"line noise\x00\x01" + bytes(corrupted) + command)
         ack = read_until("COMMAND_ACK", lambda m: m.command == mav.MAV_CMD_DO_SET_MODE)
-        assert ack.result == mav.MAV_RESULT_ACCEPTED and rig.autopilot.mode == Mode.AUTO
+        assert ack.result == mav.MAV_RESULT_ACCEPTED and rig.autopilot.mode == Mode.GUIDED
         assert link.channels[0].stats.frames_bad >= 1
     finally:
         link.close()
