@@ -172,9 +172,11 @@ def gps_raw_int(status: VehicleStatus, ctx: TelemetryContext):
 
 
 def servo_output_raw(status: VehicleStatus, ctx: TelemetryContext):
+    """time_usec is a uint32 of microseconds since boot: it wraps every 71.6 minutes, as
+    ArduPilot's (before, packing it raised after 71.6 min, every tick: the task failsafe)."""
     port_us, stbd_us = status.pwm_us
     return [mav.MAVLink_servo_output_raw_message(
-        ctx.time_boot_ms * 1000, 0, port_us, stbd_us, 0, 0, 0, 0, 0, 0)]
+        (ctx.time_boot_ms * 1000) & UINT32_MAX, 0, port_us, stbd_us, 0, 0, 0, 0, 0, 0)]
 
 
 def rc_channels(status: VehicleStatus, ctx: TelemetryContext):
