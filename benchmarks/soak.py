@@ -17,12 +17,15 @@ Measured: RSS (VmRSS of /proc/PID/status) every wall second against simulated ti
 vehicle's SYSTEM_TIME), loop cost from the status line (median / p99 tick, ``loop=``),
 overruns, commands acknowledged.  ``growth_mb_per_h`` is the least-squares slope of RSS over
 simulated time after the first ``--warmup-min`` (10) simulated minutes; the target is at
-most 1 MB per simulated hour.  Exit status 1 if the target is missed, the process failed or
-printed a traceback.
+most 1 MB per simulated hour, judged when at least 30 simulated minutes follow the warm-up
+(the quick check shows its slope, still warming up, without judging it).  Also counted: the vehicle's events by kind (its closing list,
+the last 10,000) and the distinct loop-task errors among them.  Exit status 1 if the target is
+missed, a loop task raised, the process failed or printed a traceback.
 """
 from __future__ import annotations
 
 import argparse
+import collections
 import os
 import re
 import subprocess
@@ -37,10 +40,12 @@ from run import write_json  # noqa: E402  (benchmarks/run.py)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GROWTH_TARGET_MB_PER_H = 1.0
+JUDGED_AFTER_WARMUP_S = 1800.0     # a shorter run (the quick check) shows its growth, unjudged
 FAULT_DURATION_S = 20.0
 ACTION_PERIOD_S = 120.0        # simulated seconds between the operator's actions
 GUIDED, HOLD, MANUAL = 15, 4, 0
 STATUS_RE = re.compile(r"t=\s*([\d.]+)s .* loop=(\d+)/(\d+)us")
+EVENT_RE = re.compile(r"\s+[\d.]+ \S+\s")
 
 
 def fault_schedule(hours: float, every_min: float) -> list[str]:
@@ -190,7 +195,7 @@ def soak(hours: float, speedup: float, every_min: float, warmup_min: float) -> d
     proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
     status: list[tuple[float, int, int, float]] = []   # (t_s, loop p50 us, p99 us, wall s)
-    tail: list[str] = []
+    lines: list[str] = []
     summary: list[str] = []
     errors: list[str] = []
 
@@ -203,8 +208,7 @@ def soak(hours: float, speedup: float, every_min: float, warmup_min: float) -> d
             elif line.startswith("usv-sitl:"):
                 summary.append(line)
             else:
-                tail.append(line.rstrip())
-                del tail[:-2000]
+                lines.append(line.rstrip())
 
     def read_stderr() -> None:
         errors.extend(line.rstrip() for line in proc.stderr)
@@ -227,8 +231,8 @@ def soak(hours: float, speedup: float, every_min: float, warmup_min: float) -> d
             if time.monotonic() >= next_sample:
                 next_sample += 1.0
                 value = rss_mb(proc.pid)
-                if value is not None and started:
-                    rss.append((client.sim_t_s, value))
+                if value is not None and started and (not rss or client.sim_t_s > rss[-1][0]):
+                    rss.append((client.sim_t_s, value))      # only while the vehicle runs
             time.sleep(0.002)
     finally:
         client.close()
@@ -238,6 +242,7 @@ def soak(hours: float, speedup: float, every_min: float, warmup_min: float) -> d
         for thread in threads:
             thread.join(timeout=10)
     wall_s = time.monotonic() - wall0
+    events = [line for line in lines if EVENT_RE.match(line)]   # usv-sitl's closing event list
     warm = [(t, v) for t, v in rss if t >= warmup_min * 60.0]
     growth = slope_per_hour(warm)
     marks = []
@@ -268,13 +273,16 @@ def soak(hours: float, speedup: float, every_min: float, warmup_min: float) -> d
         "loop_us_p99": [p[2] for p in status[:1] + status[-1:]],
         "acks": client.acks, "missions_uploaded": client.missions_uploaded,
         "params_read": client.params_read, "messages_received": client.messages,
-        "error_events": sum(" error " in f" {line} " for line in tail),
-        "tracebacks": sum("Traceback" in line for line in errors + tail),
+        "event_kinds": dict(collections.Counter(line.split()[1] for line in events)),
+        "errors": sorted({line.split(None, 2)[2] for line in events if line.split()[1] == "error"})[:5],
+        "tracebacks": sum("Traceback" in line for line in errors + lines),
         "stderr_tail": errors[-5:],
         "marks": marks,
     }
-    doc["ok"] = (proc.returncode == 0 and not doc["tracebacks"] and growth is not None
-                 and growth <= GROWTH_TARGET_MB_PER_H)
+    doc["growth_judged"] = duration_s - warmup_min * 60.0 >= JUDGED_AFTER_WARMUP_S
+    doc["ok"] = (proc.returncode == 0 and not doc["tracebacks"] and not doc["errors"]
+                 and (not doc["growth_judged"]
+                      or (growth is not None and growth <= GROWTH_TARGET_MB_PER_H)))
     return doc
 
 

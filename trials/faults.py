@@ -27,7 +27,14 @@ lasts ``Fault.duration_s``.  What is checked per cell:
   over [resume + ``SETTLE_S``, end] are within ``RECOVERY_TOLERANCE`` of the fault-free run's
   over the same window.
 
-Adding a closed-loop trial is one line of ``SCENARIO_FAULT_T_S``.
+Scenarios: a closed-loop trial of ``trials.scenarios`` is flown in GUIDED with its setpoints;
+a mission scenario of ``trials.navigation`` that ends with "Mission Complete" (survey,
+transit) uploads its mission, is flown in AUTO until complete, and after an interruption the
+operator selects AUTO again (the mission goes on from its current item); its errors are
+against the speed and heading the navigation commands, and the mission must complete.
+Errors are taken only where the commanded heading has been steady (within 2 deg over 5 s:
+on a leg, not in a turn).  Adding a scenario of either kind is one line of
+``SCENARIO_FAULT_T_S``.
 """
 from __future__ import annotations
 
@@ -47,10 +54,12 @@ from ground.transport import Channel, parse_endpoint
 from hal.geodesy import wrap_pi
 from hal.sitl_sensors import FAULT_KINDS
 from sim.simulator import Simulator
+from trials import navigation
 from trials.scenarios import SCENARIOS, RunOptions, resolve, setpoints
 from trials.stack import preroll_s, shifted_environment
 
-SCENARIO_FAULT_T_S = {"setpoint": 30.0, "tow": 25.0}   # scenario -> fault start (scenario s)
+SCENARIO_FAULT_T_S = {"setpoint": 30.0, "tow": 25.0,     # scenario -> fault start (scenario s)
+                      "survey": 100.0}                    # on its third leg
 LATENCY_MARGIN_S = 0.2
 OPERATOR_DELAY_S = 3.0         # the operator acts this long after the last failsafe cleared
 SETTLE_S = 15.0                # metrics window: from resume + SETTLE_S to the end
@@ -60,6 +69,7 @@ ARM_RETRY_S = 0.1
 FLOOD_RATE_HZ = 20000.0        # datagrams per simulated second
 FLOOD_SYSTEM_ID = 42
 SYNC_TIMEOUT_S = 5.0           # wall-clock bound of every wait on the loopback socket
+STEADY_HEADING = (5.0, 2.0)    # errors count where psi_d moved less than 2 deg in 5 s
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,16 +232,86 @@ class Flooder:
         self.channel.close()
 
 
+# ----------------------------------------------------------------------------- the tasks
+class GuidedTrial:
+    """A closed-loop trial: GUIDED with the scenario's speed and heading setpoints."""
+
+    mode = Mode.GUIDED
+
+    def __init__(self, name: str, seed: int) -> None:
+        self.sc, self.env = resolve(SCENARIOS[name], RunOptions(seed=seed))
+        self.duration_s, self.under_way = self.sc.duration_s, self.sc.under_way
+        self.condition, self.speed_m_s = self.sc.condition, self.sc.u_d_m_s
+        self.psi0 = self.start_heading_rad = math.radians(self.sc.psi_d_deg)
+        self.window_floor_s = self.sc.after[0]        # the trial's "after" window
+
+    def prepare(self, ap, sitl) -> None:
+        pass
+
+    def at_zero(self, sim) -> None:
+        if not self.under_way:
+            self.psi0 = sim.state.psi_rad                # VI.C: psi_d = psi(t = 0)
+
+    def setpoint(self, t: float) -> tuple[float, float] | None:
+        return setpoints(self.sc, self.psi0, max(t, 0.0))
+
+    def reference(self, ap, t: float) -> tuple[float, float]:
+        return self.setpoint(t)
+
+    def done(self, ap) -> bool:
+        return False
+
+
+class MissionTask:
+    """A mission scenario: its mission uploaded, AUTO until "Mission Complete"."""
+
+    mode = Mode.AUTO
+
+    def __init__(self, name: str, seed: int) -> None:
+        self.opt = RunOptions(seed=seed)
+        self.sc, self.env = navigation.resolve(name, self.opt)
+        self.duration_s, self.under_way = self.sc.duration_s, self.sc.under_way
+        self.condition, self.speed_m_s = self.sc.condition, self.sc.speed_m_s
+        self.start_heading_rad = math.radians(self.sc.start_heading_deg)
+        self.window_floor_s = 0.0
+
+    def prepare(self, ap, sitl) -> None:
+        ok, reason = ap.upload_mission(navigation.plan(self.sc, self.opt, sitl.frame).mission)
+        if not ok:
+            raise ValueError(f"mission refused by the autopilot: {reason}")
+
+    def at_zero(self, sim) -> None:
+        pass
+
+    def setpoint(self, t: float) -> None:
+        return None
+
+    def reference(self, ap, t: float) -> tuple[float, float]:
+        return ap.status.u_d_m_s, ap.status.psi_d_rad     # what the navigation commands
+
+    def done(self, ap) -> bool:
+        return ap.nav.executor.state == "complete"
+
+
+def task_of(scenario: str, seed: int):
+    return (GuidedTrial if scenario in SCENARIOS else MissionTask)(scenario, seed)
+
+
 # ----------------------------------------------------------------------------- one cell
 @dataclass
 class Trace:
     t: list[float] = field(default_factory=list)
     speed_err: list[float] = field(default_factory=list)     # |u - u_d|, m/s (truth)
     heading_err: list[float] = field(default_factory=list)   # |wrap(psi - psi_d)|, deg
+    psi_d: list[float] = field(default_factory=list)         # rad
 
 
 def window_errors(tr: Trace, t_from: float) -> tuple[float | None, float | None]:
-    sel = [i for i, t in enumerate(tr.t) if t >= t_from]
+    """Mean errors from ``t_from`` on, where the commanded heading was steady."""
+    lag = int(round(STEADY_HEADING[0] / (tr.t[1] - tr.t[0]))) if len(tr.t) > 1 else 0
+    steady = math.radians(STEADY_HEADING[1])
+    sel = [i for i, t in enumerate(tr.t) if t >= t_from and i >= lag
+           and abs(wrap_pi(tr.psi_d[i] - tr.psi_d[i - lag])) < steady]
     if len(sel) < 50:            # under a second of samples: no figure
         return None, None
     return (sum(tr.speed_err[i] for i in sel) / len(sel),
@@ -240,83 +320,51 @@ def window_errors(tr: Trace, t_from: float) -> tuple[float | None, float | None]
 
 def fly(scenario: str, fault: Fault | None, seed: int = 0, end_s: float | None = None) -> tuple[dict, Trace]:
     """Fly one cell; returns its record (see ``check``) and the error trace."""
-    sc, env = resolve(SCENARIOS[scenario], RunOptions(seed=seed))
-    end_s = sc.duration_s if end_s is None else end_s
-    offset = preroll_s(sc.under_way)
+    task = task_of(scenario, seed)
+    end_s = task.duration_s if end_s is None else end_s
+    offset = preroll_s(task.under_way)
     t_fault = SCENARIO_FAULT_T_S[scenario]
     t_end_fault = math.inf if fault is None or fault.duration_s is None else t_fault + fault.duration_s
     faults = []
     if fault is not None and fault.sitl_kind is not None:
         faults.append(f"{fault.sitl_kind}@{t_fault + offset:g}"
                       + ("" if fault.duration_s is None else f":{fault.duration_s:g}"))
-    sim = Simulator(condition=sc.condition, env=shifted_environment(env, offset), seed=seed,
-                    psi0_rad=math.radians(sc.psi_d_deg))
+    sim = Simulator(condition=task.condition, env=shifted_environment(task.env, offset), seed=seed,
+                    psi0_rad=task.start_heading_rad)
     stack, sitl = build_sitl_stack(AutopilotConfig(log=LogConfig(enabled=False)), seed=seed,
                                    simulator=sim, faults=faults, nmea_gps=True)
     stack.params.set("FS_GCS_ENABLE", 1)
     record = {"scenario": scenario, "fault": fault.name if fault else "none", "seed": seed,
               "fault_window_s": [t_fault, None if math.isinf(t_end_fault) else t_end_fault],
-              "crash": None}
+              "window_floor_s": task.window_floor_s, "crash": None}
     tr = Trace()
     link = ground_link.attach(stack, ["udpin:127.0.0.1:0"])
     gcs = GroundStation(link)
     flooder = Flooder(link.channels[0].transport.local_port, FLOOD_RATE_HZ, stack.loop.period_s) \
         if fault is not None and fault.name == "flood" else None
     ap = stack.autopilot
+    operator = Operator(gcs, ap, task, offset)
     lim = sitl.motor_limits
     pwm_bad = pwm_checked = 0
-    psi0 = math.radians(sc.psi_d_deg)
-    setpoint = None                       # last (u_d, psi_d) sent
-    engaged = False                       # the operator has started the task
-    on_task = False                       # GUIDED since then (until an interruption)
-    next_arm_s = ARM_RETRY_S - offset
-    resume_s = None                       # back in GUIDED after the last interruption
-    operator_at = None                    # when the operator acts next (interrupted task)
-    interruptions: list[dict] = []
     flood_next_s = t_fault
     period = stack.loop.period_s
-    k = 0
+    k, t = 0, -offset
     try:
+        task.prepare(ap, sitl)
         while True:
             t = k * period - offset                           # scenario time of this tick
-            if t > end_s + 1e-9:
+            if t > end_s + 1e-9 or (t > 0.0 and task.done(ap)):
                 break
-            if not sc.under_way and k == round(offset / period):
-                psi0 = sim.state.psi_rad                      # VI.C: psi_d = psi(t = 0)
-            task = setpoints(sc, psi0, max(t, 0.0))
+            if k == round(offset / period):
+                task.at_zero(sim)
             gcs.silent = fault is not None and fault.name == "gcs-loss" and t_fault <= t < t_end_fault
-            # ---- the operator
-            if not ap.armed and t >= next_arm_s and not gcs.queue and gcs.awaiting is None:
-                gcs.command("arm", mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
-                next_arm_s = t + ARM_RETRY_S
-            start = ap.armed and not engaged and (sc.under_way or t >= 0.0)
-            if start or (engaged and task != setpoint and ap.mode == Mode.GUIDED):
-                _send_task(gcs, task, select_mode=start)
-                setpoint, engaged = task, True
-            if on_task and ap.mode != Mode.GUIDED:
-                on_task, resume_s = False, None
-                interruptions.append({"t": round(t, 3), "mode": ap.mode.name,
-                                      "why": _last_mode_event(ap)})
-                operator_at = t + OPERATOR_DELAY_S
-            elif engaged and not on_task and ap.mode == Mode.GUIDED:
-                on_task, operator_at = True, None
-                if interruptions:
-                    resume_s = t
-            if operator_at is not None:
-                cleared = _last_clear_s(ap, offset)
-                if cleared is not None:
-                    operator_at = max(operator_at, cleared + OPERATOR_DELAY_S)
-                blocked = any(name not in HEALTH_ONLY for name in ap.status.failsafes)
-                if t >= operator_at and not blocked and not gcs.silent and not gcs.queue \
-                        and gcs.awaiting is None:
-                    _send_task(gcs, task, select_mode=True)
-                    setpoint = task
-                    operator_at = t + OPERATOR_DELAY_S     # again if refused
+            operator.step(t)
             if flooder is not None and t_fault <= t < t_end_fault:
                 flooder.burst()
                 if t >= flood_next_s:                       # a genuine command through it
                     flood_next_s += 1.0
-                    gcs.command("speed-in-flood", mav.MAV_CMD_DO_CHANGE_SPEED, 1.0, task[0], -1.0)
+                    gcs.command("speed-in-flood", mav.MAV_CMD_DO_CHANGE_SPEED, 1.0,
+                                task.speed_m_s, -1.0)
             # ---- one tick of the vehicle
             gcs.before_tick(t)
             ticks = stack.loop.stats.ticks
@@ -329,9 +377,11 @@ def fly(scenario: str, fault: Fault | None, seed: int = 0, end_s: float | None =
                     pwm_bad += 1
             if t >= 0.0:
                 s = sitl.truth
+                u_d, psi_d = task.reference(ap, t)
                 tr.t.append(t)
-                tr.speed_err.append(abs(s.u_m_s - task[0]))
-                tr.heading_err.append(abs(math.degrees(wrap_pi(s.psi_rad - task[1]))))
+                tr.speed_err.append(abs(s.u_m_s - u_d))
+                tr.heading_err.append(abs(math.degrees(wrap_pi(s.psi_rad - psi_d))))
+                tr.psi_d.append(psi_d)
             k += 1
     except Exception:                                          # noqa: BLE001 (what we count)
         record["crash"] = traceback.format_exc(limit=4)
@@ -345,9 +395,11 @@ def fly(scenario: str, fault: Fault | None, seed: int = 0, end_s: float | None =
         "pwm_out_of_bounds": pwm_bad + sitl.jet_pulses_out_of_range,
         "events": [{"t": round(e.t_s - offset, 3), "kind": e.kind, "detail": e.detail}
                    for e in ap.events if e.t_s >= offset - 1e-9],
-        "interruptions": interruptions,
-        "resume_s": None if resume_s is None else round(resume_s, 3),
+        "interruptions": operator.interruptions,
+        "resume_s": None if operator.resume_s is None else round(operator.resume_s, 3),
         "final_mode": ap.mode.name,
+        "end_s": round(min(t, end_s), 3),
+        "mission_complete": task.done(ap) if isinstance(task, MissionTask) else None,
         "final_jets": [round(c, 3) for c in sitl.sim.cmd],
         "acks": {"sent": len(gcs.acks), "accepted": sum(ok for _, ok in gcs.acks),
                  "denied": [name for name, ok in gcs.acks if not ok],
@@ -363,13 +415,66 @@ def fly(scenario: str, fault: Fault | None, seed: int = 0, end_s: float | None =
     return record, tr
 
 
-def _send_task(gcs: GroundStation, task: tuple[float, float], select_mode: bool) -> None:
-    """GUIDED if asked, then the setpoints (GUIDED starts from a stop, as Rover's)."""
+class Operator:
+    """The operator at the ground station: arms, starts the task, and when the boat has left
+    the task's mode acts again once no failsafe is active, OPERATOR_DELAY_S after the last
+    one cleared (and again as long as the vehicle refuses)."""
+
+    def __init__(self, gcs: GroundStation, ap, task, offset_s: float) -> None:
+        self.gcs, self.ap, self.task, self.offset_s = gcs, ap, task, offset_s
+        self.setpoint = None               # the last (u_d, psi_d) sent
+        self.engaged = False               # the task has been started
+        self.on_task = False               # in the task's mode since (until interrupted)
+        self.next_arm_s = ARM_RETRY_S - offset_s
+        self.act_at: float | None = None   # when to act next (task interrupted)
+        self.resume_s: float | None = None     # back in the task's mode after the last interruption
+        self.interruptions: list[dict] = []
+
+    def _idle(self) -> bool:
+        return not self.gcs.queue and self.gcs.awaiting is None
+
+    def step(self, t: float) -> None:
+        ap, task = self.ap, self.task
+        wanted = task.setpoint(t)
+        if not ap.armed and t >= self.next_arm_s and self._idle():
+            self.gcs.command("arm", mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0)
+            self.next_arm_s = t + ARM_RETRY_S
+        start = ap.armed and not self.engaged and (task.under_way or t >= 0.0)
+        if start or (self.engaged and wanted != self.setpoint and ap.mode == task.mode):
+            _send_task(self.gcs, task.mode, wanted, select_mode=start)
+            self.setpoint, self.engaged = wanted, True
+        if self.on_task and ap.mode != task.mode:
+            self.on_task, self.resume_s = False, None
+            self.interruptions.append({"t": round(t, 3), "mode": ap.mode.name,
+                                       "why": _last_mode_event(ap)})
+            self.act_at = t + OPERATOR_DELAY_S
+        elif self.engaged and not self.on_task and ap.mode == task.mode:
+            self.on_task, self.act_at = True, None
+            if self.interruptions:
+                self.resume_s = t
+        if self.act_at is None:
+            return
+        cleared = _last_clear_s(ap, self.offset_s)
+        if cleared is not None:
+            self.act_at = max(self.act_at, cleared + OPERATOR_DELAY_S)
+        blocked = any(name not in HEALTH_ONLY for name in ap.status.failsafes)
+        if t >= self.act_at and not blocked and not self.gcs.silent and self._idle():
+            _send_task(self.gcs, task.mode, wanted, select_mode=True)
+            self.setpoint = wanted
+            self.act_at = t + OPERATOR_DELAY_S          # again if refused
+
+
+def _send_task(gcs: GroundStation, mode: Mode, setpoint: tuple[float, float] | None,
+               select_mode: bool) -> None:
+    """The task's mode if asked, then the setpoints if it has any (GUIDED starts from a
+    stop, as Rover's)."""
     if select_mode:
         gcs.command("mode", mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                    float(Mode.GUIDED))
-    gcs.command("speed", mav.MAV_CMD_DO_CHANGE_SPEED, 1.0, task[0], -1.0)
-    gcs.command("heading", mav.MAV_CMD_CONDITION_YAW, math.degrees(task[1]) % 360.0, 0.0, 0.0, 0.0)
+                    float(mode))
+    if setpoint is not None:
+        gcs.command("speed", mav.MAV_CMD_DO_CHANGE_SPEED, 1.0, setpoint[0], -1.0)
+        gcs.command("heading", mav.MAV_CMD_CONDITION_YAW, math.degrees(setpoint[1]) % 360.0,
+                    0.0, 0.0, 0.0)
 
 
 def _last_mode_event(ap) -> str:
@@ -439,8 +544,9 @@ def check(record: dict, trace: Trace, baseline: Trace | None, fault: Fault | Non
         resume = record["resume_s"] if record["interruptions"] else (t1 if fault else 0.0)
         if record["interruptions"] and resume is None:
             problems.append("not resumed")
-        t_from = None if resume is None else max(resume + SETTLE_S,
-                                                 SCENARIOS[record["scenario"]].after[0])
+        if record["mission_complete"] is False:
+            problems.append("mission not complete")
+        t_from = None if resume is None else max(resume + SETTLE_S, record["window_floor_s"])
         verdict["window_from_s"] = None if t_from is None else round(t_from, 2)
         after = window_errors(trace, t_from) if t_from is not None else (None, None)
         base = window_errors(baseline, t_from) if baseline is not None and t_from is not None \
