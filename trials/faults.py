@@ -1,11 +1,11 @@
-"""The fault matrix: every fault kind on the closed-loop trials, the whole stack in lockstep SITL.
+"""The fault matrix: every fault kind on the scenarios, the whole stack in lockstep SITL.
 
-Each cell flies one scenario of ``trials.scenarios`` (its start, environment and setpoints)
-with the whole autopilot on the simulated clock: byte-level sensors plus the NMEA GPS, the
-EKF, the failsafes (FS_GCS_ENABLE on), the controller, the Maestro bytes, and the MAVLink link
-on a real UDP socket (``udpin`` on 127.0.0.1).  A scripted ground station in this process is
-the operator: a GCS HEARTBEAT every second, arming, the setpoints (DO_CHANGE_SPEED,
-CONDITION_YAW) and GUIDED (DO_SET_MODE), each command sent once and its COMMAND_ACK awaited.
+Each cell flies one scenario (its start, environment and task: see "Scenarios" below) with
+the whole autopilot on the simulated clock: byte-level sensors plus the NMEA GPS, the EKF, the
+failsafes (FS_GCS_ENABLE on), the controller, the Maestro bytes, and the MAVLink link on a
+real UDP socket (``udpin`` on 127.0.0.1).  A scripted ground station in this process is the
+operator: a GCS HEARTBEAT every second, arming, the mode (DO_SET_MODE) and the setpoints
+(DO_CHANGE_SPEED, CONDITION_YAW), each command sent once and its COMMAND_ACK awaited.
 It sends at most one datagram per tick, and every tick starts only once the vehicle's socket
 holds what it sent, so a cell is deterministic: same seed, same numbers, all times on the
 simulated clock.
@@ -20,12 +20,12 @@ lasts ``Fault.duration_s``.  What is checked per cell:
 * latency: the first event of the failsafe the fault must raise, after the fault's start,
   within the sum of its timeout parameters + ``LATENCY_MARGIN_S``;
 * recovery (a fault that ends): that failsafe clears; a fault that sends the boat to HOLD
-  needs the operator, who re-sends the setpoints and selects GUIDED once no failsafe is
-  active, ``OPERATOR_DELAY_S`` after the last one cleared (again as long as it is refused;
-  the ground station tells them both: HEARTBEAT, SYS_STATUS, STATUSTEXT); a fault that must not
-  stop the boat must leave it in GUIDED throughout; and the mean speed and heading errors
-  over [resume + ``SETTLE_S``, end] are within ``RECOVERY_TOLERANCE`` of the fault-free run's
-  over the same window.
+  needs the operator, who selects the task's mode again (and re-sends the setpoints) once no
+  failsafe is active, ``OPERATOR_DELAY_S`` after the last one cleared (again as long as it is
+  refused; the ground station shows both: HEARTBEAT, SYS_STATUS, STATUSTEXT); a fault that
+  must not stop the boat must leave it in its mode throughout; and the mean speed and
+  heading errors over [resume + ``SETTLE_S``, end] are within ``RECOVERY_TOLERANCE`` of the
+  fault-free run's over the same window.
 
 Scenarios: a closed-loop trial of ``trials.scenarios`` is flown in GUIDED with its setpoints;
 a mission scenario of ``trials.navigation`` that ends with "Mission Complete" (survey,
