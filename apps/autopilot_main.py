@@ -57,7 +57,7 @@ def build_vehicle_hal(config: AutopilotConfig) -> HalBundle:
         compass=NmeaCompass(port(s.compass), clock) if s.compass else null.NullCompass(),
         motors=motors,
         aux=MaestroAuxOutput(maestro, motors.channels, a.relay_channels, a.relay_off_us,
-                             a.relay_on_us),
+                             a.relay_on_us, crc=motors.crc),
         rc=(SbusRcInput(port(s.sbus, parity=serial.PARITY_EVEN, stopbits=serial.STOPBITS_TWO), clock)
             if s.sbus else null.NullRcInput()),
         gps=NmeaGps(port(s.gps), clock) if s.gps else None,

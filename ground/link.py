@@ -66,6 +66,26 @@ WARNING_INTERVAL_S = 1.0         # a repeated warning about streamed messages, a
 MISSION_KINDS = ("MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
                  "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_CLEAR_ALL", "MISSION_ACK",
                  "MISSION_SET_CURRENT")
+EVENT_SEVERITY = {               # autopilot event kind -> STATUSTEXT severity (see event_severity)
+    "failsafe": mav.MAV_SEVERITY_WARNING, "fence": mav.MAV_SEVERITY_WARNING,
+    "error": mav.MAV_SEVERITY_ERROR, "param": mav.MAV_SEVERITY_NOTICE,
+}
+
+
+def event_severity(kind: str, detail: str) -> int:
+    """The STATUSTEXT severity of an autopilot event, decided here only.
+
+    Failsafes and fence breaches are WARNING (ground stations announce WARNING and above),
+    loop-task errors ERROR; a health problem (``NAME: DETAIL -> ACTION``, e.g. GPS lost) is
+    WARNING, a refusal (arming, the RC switch) WARNING; a failsafe or health problem that
+    ended (``NAME cleared``) is NOTICE; mode changes, arming and the rest INFO."""
+    if detail.endswith(" cleared"):
+        return mav.MAV_SEVERITY_NOTICE
+    if kind in EVENT_SEVERITY:
+        return EVENT_SEVERITY[kind]
+    if (kind == "health" and " -> " in detail) or "refused" in detail:
+        return mav.MAV_SEVERITY_WARNING
+    return mav.MAV_SEVERITY_INFO
 
 
 @dataclass(frozen=True, slots=True)
@@ -326,7 +346,7 @@ class MavlinkLink:
         if self.options.forward_events:
             for event in reversed(fresh):
                 text = event.detail if event.kind == "mission" else f"{event.kind}: {event.detail}"
-                self.notify(text, mav.MAV_SEVERITY_INFO)
+                self.notify(text, event_severity(event.kind, event.detail))
 
     # ------------------------------------------------------------------ handlers
     def _on_heartbeat(self, channel, msg) -> None:
