@@ -17,7 +17,6 @@ With ``--json -`` the JSON document goes to standard output and the table to sta
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import resource
@@ -29,6 +28,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from apps.sitl_main import build_sitl_stack  # noqa: E402
+from benchmarks.figures import emit  # noqa: E402
 from autopilot.config import AutopilotConfig, LogConfig  # noqa: E402
 from autopilot.status import Mode  # noqa: E402
 from trials.scenarios import SCENARIOS, RunOptions, resolve  # noqa: E402
@@ -138,18 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         "sitl_realtime_factor": figures["sitl_realtime_factor"] >= TARGETS["sitl_realtime_factor"],
         "jitter_us_p99": figures["jitter_us_p99"] <= TARGETS["jitter_us_p99"],
         "overruns": figures["overruns"] <= TARGETS["overruns"]}
-    table = sys.stderr if args.json == "-" else sys.stdout
-    for key, value in figures.items():
-        if key not in ("targets", "met"):
-            target = TARGETS.get(key)
-            mark = "" if target is None else ("  ok" if figures["met"][key] else f"  MISSED (target {target})")
-            print(f"{key:22} {value}{mark}", file=table)
-    if args.json == "-":
-        json.dump(figures, sys.stdout, indent=2)
-        print()
-    elif args.json:
-        with open(args.json, "w") as stream:
-            json.dump(figures, stream, indent=2)
+    emit(figures, args.json)
     return 0
 
 

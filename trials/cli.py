@@ -105,6 +105,8 @@ def _parser() -> argparse.ArgumentParser:
     _common(c)
     c.add_argument("--controllers", type=_controllers, default=["bs", "abs"], metavar="bs,abs,...")
     c.add_argument("--seeds", type=int, default=3)
+    from trials.campaign import add_subcommands
+    add_subcommands(sub)                    # campaign, campaign-report (trials/campaign.py)
     return ap
 
 
@@ -128,6 +130,8 @@ def _emit(doc: dict, path: str | None, text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = _parser()
     a = ap.parse_args(argv)
+    if hasattr(a, "handler"):
+        return a.handler(a, ap)
     from trials import report
     if a.cmd == "list":
         print(report.listing())

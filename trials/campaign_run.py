@@ -1,0 +1,157 @@
+"""One campaign run as a Dask task: ``fly(argv, time_limit_s)`` is a pure function of the
+``usv-sim run`` command line, returning a plain record (a dict of numbers and strings).
+
+The run itself flies in a child process of the worker (``python -m trials.campaign_run``,
+one per worker thread, started on the first task and reused), so that a run over its time
+limit can be stopped: the child is killed, the record says ``timeout``, and the next task
+starts a new child.  A run that raises, or a child that dies, gives a ``failed`` record
+with the error; the campaign goes on.  The worker process itself only waits, so this module
+imports nothing heavy: the child imports the stack.
+"""
+from __future__ import annotations
+
+import json
+import os
+import select
+import subprocess
+import sys
+import threading
+import time
+import traceback
+
+STARTUP_LIMIT_S = 120.0          # wall seconds for a child to import the stack
+CONDITIONS = ("wind_speed_mps", "wind_from_deg", "current_speed_mps", "current_toward_deg", "tow_drag_N",
+              "event_t_s", "speed_d_mps", "heading_d_deg", "condition")   # as flown (defaults included)
+RESULT = ("status", "error", "thrust_limited", "events", "wall_time_s")    # the rest of a record: metrics
+_children = threading.local()
+
+
+def failure(status: str, error: str) -> dict:
+    return {"status": status, "error": error}
+
+
+def fly(argv: tuple[str, ...], time_limit_s: float) -> dict:
+    """The record of ``usv-sim run ARGV`` (the task): status ok, failed or timeout."""
+    child = getattr(_children, "child", None)
+    try:
+        if child is None:
+            child = _children.child = _Child()
+        return child.fly(argv, time_limit_s)
+    except TimeoutError:
+        _drop(child)
+        return failure("timeout", f"run exceeded its time limit of {time_limit_s:g} s (wall clock)")
+    except _ChildDied as exc:
+        _drop(child)
+        return failure("failed", str(exc))
+
+
+def _drop(child: "_Child | None") -> None:
+    if child is not None:
+        child.kill()
+    _children.child = None
+
+
+class _ChildDied(RuntimeError):
+    pass
+
+
+class _Child:
+    """A ``python -m trials.campaign_run`` process: one JSON line in (argv), one out (record)."""
+
+    def __init__(self) -> None:
+        root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))   # the same trials/ as ours
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH")) if p))
+        self.proc = subprocess.Popen([sys.executable, "-m", "trials.campaign_run"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, bufsize=0, env=env)
+        self._buffer = b""
+        try:
+            self._line(STARTUP_LIMIT_S)
+        except TimeoutError:
+            self.kill()
+            raise _ChildDied(f"run process did not start within {STARTUP_LIMIT_S:g} s") from None
+
+    def fly(self, argv, time_limit_s: float) -> dict:
+        try:
+            self.proc.stdin.write(json.dumps(list(argv)).encode() + b"\n")
+        except BrokenPipeError:
+            raise _ChildDied(self._death()) from None
+        return json.loads(self._line(time_limit_s))
+
+    def _line(self, timeout_s: float) -> bytes:
+        deadline = time.monotonic() + timeout_s
+        fd = self.proc.stdout.fileno()
+        while b"\n" not in self._buffer:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                raise TimeoutError
+            if select.select([fd], [], [], remaining)[0]:
+                chunk = os.read(fd, 1 << 16)
+                if not chunk:
+                    raise _ChildDied(self._death())
+                self._buffer += chunk
+        line, _, self._buffer = self._buffer.partition(b"\n")
+        return line
+
+    def _death(self) -> str:
+        code = self.proc.wait()
+        how = f"signal {-code}" if code < 0 else f"exit status {code}"
+        return f"run process died ({how}; its messages are in the worker's log)"
+
+    def kill(self) -> None:
+        self.proc.kill()
+        self.proc.wait()
+
+
+# ----------------------------------------------------------------------------- in the child
+def record_of(argv) -> dict:
+    """Fly ``usv-sim run ARGV`` here and now: the result fields of its record."""
+    from trials.campaign_spec import parse_run
+    from trials.scenarios import SCENARIOS, resolve, run, window_mean
+    wall0 = time.perf_counter()
+    try:
+        name, opt = parse_run(argv)
+        doc, trace = run(name, opt)
+    except Exception as exc:                      # noqa: BLE001  (recorded; the campaign goes on)
+        return failure("failed", _describe(exc))
+    sc, env = resolve(SCENARIOS[name], opt)
+    saturation = {f"saturated_{w}_fraction": _round(window_mean(trace, getattr(sc, w), [float(s) for s in trace.saturated]))
+                  for w in ("before", "after")}
+    record = {"status": "ok", "error": None,
+              "wind_speed_mps": env.wind.speed_m_s if env.wind else 0.0,
+              "wind_from_deg": env.wind.from_deg if env.wind else None,
+              "current_speed_mps": env.current.speed_m_s if env.current else 0.0,
+              "current_toward_deg": env.current.toward_deg if env.current else None,
+              "tow_drag_N": env.tow.drag_at_1_m_s_N if env.tow else 0.0,
+              "event_t_s": sc.event_t_s, "speed_d_mps": sc.u_d_m_s, "heading_d_deg": sc.psi_d_deg,
+              "condition": sc.condition,
+              **doc["metrics"], **saturation,
+              "thrust_limited": any(f is not None and f > 0.5 for f in saturation.values()),
+              **{f"estimation_{k}": v for k, v in doc.get("estimation", {}).items()},
+              "events": json.dumps(doc["events"]),
+              "wall_time_s": round(time.perf_counter() - wall0, 3)}
+    return record
+
+
+def _round(x: float | None) -> float | None:
+    return None if x is None else round(x, 4)
+
+
+def _describe(exc: BaseException) -> str:
+    where = traceback.extract_tb(exc.__traceback__)
+    at = f" (at {os.path.basename(where[-1].filename)}:{where[-1].lineno})" if where else ""
+    return f"{type(exc).__name__}: {exc}{at}"
+
+
+def main() -> None:
+    """The child: records of the command lines read from stdin, one JSON line each."""
+    channel = os.fdopen(os.dup(1), "w", buffering=1)
+    os.dup2(2, 1)                      # anything the stack prints goes to stderr, not the channel
+    sys.stdout = sys.stderr
+    import trials.scenarios  # noqa: F401  (the stack, imported once)
+    channel.write("ready\n")
+    for line in sys.stdin:
+        channel.write(json.dumps(record_of(json.loads(line))) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,370 @@
+"""Campaign specs (SCENARIOS.md, "Campaigns"): a TOML file becomes a list of runs, each one a
+``usv-sim run`` command line.
+
+Every key under ``[vary]`` and ``[fixed]`` is a ``usv-sim run`` option without its dashes
+(``wind`` and ``current`` also as their two parts, ``plant.KEY`` for ``--plant KEY=VALUE``).
+The command line of each run is built from those values and parsed by the very parser of
+``usv-sim run`` (``trials.cli``), here to validate the spec and on the worker to fly it, so a
+record's ``command`` and the run it describes cannot disagree.
+
+Draws: ``{uniform = [lo, hi]}``, ``{normal = [mean, sd]}`` and ``{choice = [...]}`` are drawn
+per draw ``i`` from a generator seeded by (spec ``seed``, ``i``, the key's name), so a draw
+does not depend on the other keys or on the number of runs; drawn numbers keep 6 significant
+digits, the precision the command line carries.  ``{grid = [...]}`` values are crossed with
+each other, and every draw is flown at every grid point by every controller (and, in the
+scenarios that take one, every guidance), with ``--seed i`` unless ``seed`` is given.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import functools
+import hashlib
+import io
+import itertools
+import math
+import shlex
+import tomllib
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+TOP_KEYS = ("scenario", "scenarios", "controllers", "guidances", "runs", "seed", "time-limit-s", "vary", "fixed")
+DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
+PARTS = {"wind-speed": ("wind", 0), "wind-from": ("wind", 1),
+         "current-speed": ("current", 0), "current-toward": ("current", 1)}
+NOT_OPTIONS = {"json": "the campaign writes the records", "plot": "plot a run from its command",
+               "controller": "use controllers = [...]", "guidance": "use guidances = [...]"}
+DEFAULT_TIME_LIMIT_S = 300.0          # wall seconds per run
+SIGNIFICANT_DIGITS = 6
+
+
+IDENTITY = ("run_id", "draw", "scenario", "controller", "guidance", "seed", "command")   # + option.KEY
+
+
+class SpecError(ValueError):
+    """A bad campaign spec: one line naming the file and the key."""
+
+
+def takes_guidance(scenario: str) -> bool:
+    """Whether ``usv-sim run SCENARIO`` takes ``--guidance``: the navigation scenarios of
+    SCENARIOS.md.  The one place that knows it."""
+    return scenario in ("survey", "transit", "launch", "loiter", "rtl", "fence")
+
+
+# ----------------------------------------------------------------------------- the one parser
+@functools.lru_cache(maxsize=1)
+def _parsers() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
+    """``usv-sim``'s parser and its ``run`` sub-parser (trials.cli)."""
+    from trials import cli
+    top = cli._parser()
+    sub = next(a for a in top._actions if isinstance(a, argparse._SubParsersAction))
+    return top, sub.choices["run"]
+
+
+def parse_run(argv: list[str] | tuple[str, ...]):
+    """``usv-sim run ARGV`` parsed by trials.cli: (scenario, RunOptions); ValueError with the
+    parser's one-line message."""
+    from trials import cli
+    top, _ = _parsers()
+    err = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(err):
+            a = top.parse_args(["run", *argv])
+        return a.scenario, cli._options(a)
+    except SystemExit:
+        raise ValueError(err.getvalue().strip().splitlines()[-1]) from None
+
+
+def command_line(argv: tuple[str, ...]) -> str:
+    return shlex.join(("usv-sim", "run", *argv))
+
+
+# ----------------------------------------------------------------------------- spec and runs
+@dataclass(frozen=True, slots=True)
+class Run:
+    """One run of a campaign: draw ``draw`` flown by ``controller`` (and ``guidance``)."""
+
+    draw: int
+    scenario: str
+    controller: str
+    guidance: str | None
+    seed: int
+    options: tuple[tuple[str, object], ...]   # spec key -> value, as drawn
+    argv: tuple[str, ...]                      # after ``usv-sim run``
+    time_limit_s: float = DEFAULT_TIME_LIMIT_S
+
+    @property
+    def command(self) -> str:
+        return command_line(self.argv)
+
+    @property
+    def run_id(self) -> str:
+        return hashlib.sha1(self.command.encode()).hexdigest()[:16]
+
+    def identity(self) -> dict:
+        """The record fields that describe the run (the result fields come from the task)."""
+        return {"run_id": self.run_id, "draw": self.draw, "scenario": self.scenario,
+                "controller": self.controller, "guidance": self.guidance, "seed": self.seed,
+                **{f"option.{k}": v for k, v in self.options}, "command": self.command}
+
+
+@dataclass(frozen=True)
+class Spec:
+    path: str
+    table: dict                                  # the TOML document as read
+    scenarios: tuple[str, ...]
+    controllers: tuple[str, ...]
+    guidances: tuple[str, ...]
+    runs: int
+    seed: int
+    time_limit_s: float
+    vary: dict                                   # key -> (distribution, values)
+    fixed: dict                                  # key -> value
+
+    def expand(self) -> list[Run]:
+        """Every run of the campaign, each command line checked by the ``usv-sim run`` parser."""
+        _, run_parser = _parsers()
+        actions = _option_actions(run_parser)
+        grid_keys = [k for k, (d, _) in self.vary.items() if d == "grid"]
+        grid = list(itertools.product(*(self.vary[k][1] for k in grid_keys)))
+        drawn = [k for k, (d, _) in self.vary.items() if d != "grid"]
+        runs = []
+        for i in range(self.runs):
+            draws = {k: _draw(self.seed, i, k, *self.vary[k]) for k in drawn}
+            for point in grid:
+                values = {**self.fixed, **dict(zip(grid_keys, point)), **draws}
+                values = {k: values[k] for k in (*self.vary, *self.fixed)}     # spec order
+                for scenario in self.scenarios:
+                    for controller in self.controllers:
+                        for guidance in (self.guidances or (None,)) if takes_guidance(scenario) else (None,):
+                            runs.append(self._run(i, scenario, controller, guidance, values, actions))
+        return runs
+
+    def _run(self, draw, scenario, controller, guidance, values, actions) -> Run:
+        seed = values.get("seed", draw)
+        argv = [scenario, "--controller", controller, "--seed", str(seed)]
+        if guidance is not None:
+            argv += ["--guidance", guidance]
+        pieces = _pieces(values, actions, self._where)
+        for piece in pieces.values():
+            argv += piece
+        try:
+            parse_run(argv)
+        except ValueError as exc:
+            culprit = next((k for k, piece in pieces.items() if _refusal([scenario, *piece])), None)
+            where = self._where(culprit) if culprit else f"{self.path}: {scenario}"
+            raise SpecError(f"{where} (draw {draw}): {exc}") from None
+        options = tuple((k, v) for k, v in values.items() if k != "seed")
+        return Run(draw, scenario, controller, guidance, int(seed), options, tuple(argv), self.time_limit_s)
+
+    def _where(self, key: str) -> str:
+        section = "vary" if key in self.vary or key.split("/")[0] in self.vary else "fixed"
+        return f"{self.path}: [{section}] {key}"
+
+
+def _refusal(argv: list[str]) -> str | None:
+    """The parser's message if it refuses ``usv-sim run ARGV``, else None."""
+    try:
+        parse_run(argv)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def _draw(seed: int, draw: int, key: str, distribution: str, values: list):
+    rng = np.random.default_rng([seed, draw, zlib.crc32(key.encode())])
+    if distribution == "choice":
+        return values[int(rng.integers(len(values)))]
+    x = rng.uniform(*values) if distribution == "uniform" else rng.normal(*values)
+    return float(f"{x:.{SIGNIFICANT_DIGITS}g}")
+
+
+# ----------------------------------------------------------------------------- values -> argv
+def _option_actions(run_parser: argparse.ArgumentParser) -> dict[str, argparse.Action]:
+    """``usv-sim run`` options by their name without dashes."""
+    return {s[2:]: a for a in run_parser._actions for s in a.option_strings
+            if s.startswith("--") and s[2:] not in ("help",)}
+
+
+def _text(key: str, value, where) -> str:
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise SpecError(f"{where(key)}: {value!r} is not a number or a string")
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _pieces(values: dict, actions: dict, where) -> dict[str, list[str]]:
+    """The command-line arguments of each spec key (the two parts of wind/current as one)."""
+    out: dict[str, list[str]] = {}
+    for key, value in values.items():
+        if key == "seed":
+            continue
+        if key in PARTS:
+            option, index = PARTS[key]
+            pair = sorted((k for k in values if PARTS.get(k, ("",))[0] == option), key=lambda k: PARTS[k][1])
+            if index == 0:
+                out["/".join(pair)] = [f"--{option}", "@".join(_text(k, values[k], where) for k in pair)]
+            continue
+        if key.startswith("plant."):
+            out[key] = ["--plant", f"{key[len('plant.'):]}={_text(key, value, where)}"]
+            continue
+        action = actions[key]
+        flag = f"--{key}"
+        if action.nargs == 0:                     # a switch, e.g. calm
+            if not isinstance(value, bool):
+                raise SpecError(f"{where(key)}: {value!r}: expected true or false")
+            out[key] = [flag] if value else []
+        elif isinstance(action, argparse._AppendAction):     # repeatable, e.g. fault
+            items = [_text(key, v, where).strip() for v in (value.split(",") if isinstance(value, str) else value)]
+            out[key] = [x for v in items if v != "none" for x in (flag, v)]
+        else:
+            out[key] = [flag, _text(key, value, where)]
+    return out
+
+
+# ----------------------------------------------------------------------------- loading
+def load(path: str | Path) -> Spec:
+    """Read and check a spec; SpecError (one line naming the key) if anything is wrong."""
+    path = str(path)
+    try:
+        with open(path, "rb") as f:
+            table = tomllib.load(f)
+    except OSError as exc:
+        raise SpecError(f"{path}: cannot read: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(f"{path}: not TOML: {exc}") from None
+    return from_table(table, path)
+
+
+def from_table(table: dict, path: str = "spec") -> Spec:
+    def fail(key: str, message: str):
+        raise SpecError(f"{path}: {key}: {message}")
+
+    for key in table:
+        if key not in TOP_KEYS:
+            fail(key, f"unknown key; a spec has {', '.join(TOP_KEYS)}")
+    _, run_parser = _parsers()
+    actions = _option_actions(run_parser)
+
+    def names(key: str, option: str, default: list[str] | None) -> tuple[str, ...]:
+        value = table.get(key, default)
+        if value is None:
+            return ()
+        if not (isinstance(value, list) and value and all(isinstance(v, str) for v in value)):
+            fail(key, "expected a non-empty list of names")
+        if option not in actions:
+            fail(key, f"this usv-sim run has no --{option} option")
+        for v in value:
+            refusal = _refusal(["accel", f"--{option}", v])
+            if refusal:
+                fail(key, refusal)
+        return tuple(value)
+
+    if ("scenario" in table) == ("scenarios" in table):
+        fail("scenario", "give scenario = NAME or scenarios = [NAMES] (one of them)")
+    scenario_action = next(a for a in run_parser._actions if a.dest == "scenario")
+    scenarios = [table["scenario"]] if "scenario" in table else table["scenarios"]
+    key = "scenario" if "scenario" in table else "scenarios"
+    if not (isinstance(scenarios, list) and scenarios and all(isinstance(s, str) for s in scenarios)):
+        fail(key, "expected a scenario name (scenarios: a non-empty list of names)")
+    for s in scenarios:
+        if s not in scenario_action.choices:
+            fail(key, f"unknown scenario {s!r}; choose from {', '.join(scenario_action.choices)}")
+    from autopilot.control import DEFAULT_CONTROLLER
+    controllers = names("controllers", "controller", [DEFAULT_CONTROLLER])
+    guidances = names("guidances", "guidance", None)
+    if guidances and not any(takes_guidance(s) for s in scenarios):
+        fail("guidances", "none of the scenarios takes a guidance")
+    runs = table.get("runs", 1)
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+        fail("runs", f"{runs!r}: expected a whole number >= 1")
+    seed = table.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        fail("seed", f"{seed!r}: expected a whole number >= 0")
+    limit = table.get("time-limit-s", DEFAULT_TIME_LIMIT_S)
+    if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not (math.isfinite(limit) and limit > 0):
+        fail("time-limit-s", f"{limit!r}: expected seconds > 0")
+
+    vary = {k: _distribution(f"{path}: [vary] {k}", v) for k, v in _section(table, "vary", path).items()}
+    fixed = _section(table, "fixed", path)
+    for k, v in fixed.items():
+        if isinstance(v, dict):
+            raise SpecError(f"{path}: [fixed] {k}: a distribution belongs under [vary]")
+        if isinstance(v, list):        # a repeated option, e.g. two faults
+            if not all(isinstance(x, str) for x in v):
+                raise SpecError(f"{path}: [fixed] {k}: a list holds the values of a repeated option (strings)")
+            fixed[k] = ",".join(v)
+    for k in vary.keys() & fixed.keys():
+        fail(k, "under both [vary] and [fixed]")
+    keys = [*vary, *fixed]
+    for k in keys:
+        section = "vary" if k in vary else "fixed"
+        if k.startswith("plant."):
+            if "plant" not in actions:
+                raise SpecError(f"{path}: [{section}] {k}: this usv-sim run has no --plant option")
+        elif k in NOT_OPTIONS:
+            raise SpecError(f"{path}: [{section}] {k}: not a campaign key ({NOT_OPTIONS[k]})")
+        elif k not in actions and k not in PARTS:
+            raise SpecError(f"{path}: [{section}] {k}: not a usv-sim run option "
+                            f"(options: {', '.join(sorted(set(actions) - set(NOT_OPTIONS)))})")
+    for option in ("wind", "current"):
+        parts = [p for p, (o, _) in PARTS.items() if o == option]
+        given = [p for p in parts if p in keys]
+        section = lambda k: f"[{'vary' if k in vary else 'fixed'}] {k}"     # noqa: E731
+        if given and option in keys:
+            fail(section(option), f"give {option} or its parts {' and '.join(parts)}, not both")
+        if len(given) == 1:
+            fail(section(given[0]), f"needs {' and '.join(p for p in parts if p not in given)} as well")
+    seeds = vary["seed"][1] if "seed" in vary else [fixed["seed"]] if "seed" in fixed else [0]
+    if ("seed" in vary and vary["seed"][0] not in ("choice", "grid")) or not all(
+            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+        raise SpecError(f"{path}: [{'vary' if 'seed' in vary else 'fixed'}] seed: run seeds are whole numbers >= 0"
+                        " (under [vary]: choice or grid)")
+    return Spec(path, table, tuple(scenarios), controllers, guidances, runs, seed, float(limit), vary, fixed)
+
+
+def _section(table: dict, name: str, path: str) -> dict:
+    section = table.get(name, {})
+    if not isinstance(section, dict):
+        raise SpecError(f"{path}: {name}: expected a table [{name}]")
+    out = {}
+    for key, value in section.items():
+        if key == "plant" and isinstance(value, dict) and not (value.keys() & set(DISTRIBUTIONS)):
+            out.update({f"plant.{k}": v for k, v in value.items()})     # plant.KEY = ... in TOML
+        else:
+            out[key] = value
+    return out
+
+
+def _distribution(where: str, value) -> tuple[str, list]:
+    if not (isinstance(value, dict) and len(value) == 1 and next(iter(value)) in DISTRIBUTIONS):
+        raise SpecError(f"{where}: expected one of {{uniform = [lo, hi]}}, {{normal = [mean, sd]}}, "
+                        f"{{choice = [...]}}, {{grid = [...]}} (a single value belongs under [fixed])")
+    kind, values = next(iter(value.items()))
+    if not isinstance(values, list) or not values:
+        raise SpecError(f"{where}: {kind} needs a non-empty list")
+    if kind in ("uniform", "normal"):
+        if len(values) != 2 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                       and math.isfinite(v) for v in values):
+            raise SpecError(f"{where}: {kind} needs two numbers, [{'lo, hi' if kind == 'uniform' else 'mean, sd'}]")
+        if kind == "uniform" and values[0] > values[1]:
+            raise SpecError(f"{where}: uniform [lo, hi] needs lo <= hi")
+        if kind == "normal" and values[1] < 0:
+            raise SpecError(f"{where}: normal [mean, sd] needs sd >= 0")
+        return kind, [float(v) for v in values]
+    return kind, _homogeneous(where, values)
+
+
+def _homogeneous(where: str, values: list) -> list:
+    """Values of one kind (whole numbers, numbers, strings or switches): a record column each."""
+    if all(isinstance(v, bool) for v in values) or all(isinstance(v, str) for v in values):
+        return values
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return values
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return [float(v) for v in values]
+    if all(isinstance(v, list) and all(isinstance(x, str) for x in v) for v in values):
+        return [",".join(v) for v in values]       # repeated options, e.g. two faults
+    raise SpecError(f"{where}: values must be all numbers, all strings or all true/false")
