@@ -14,6 +14,7 @@ import argparse
 import contextlib
 import functools
 import logging
+import math
 import os
 import subprocess
 import sys
@@ -22,7 +23,7 @@ import time
 from trials.campaign_spec import Run, SpecError
 
 BATCH_RECORDS = 50               # a part file every 50 records ...
-BATCH_S = 5.0                    # ... or every 5 s of wall time, whichever first
+BATCH_S = 5.0                    # ... or every 5 s of wall time, whichever first (and the first record)
 CONNECT_TIMEOUT_S = 10
 
 
@@ -74,6 +75,8 @@ def campaign_command(a, ap) -> int:
         meta = store.open(spec.table, len(runs))
     except (SpecError, StoreError) as exc:
         ap.error(str(exc))
+    except OSError as exc:
+        ap.error(f"--out {out}: {exc.strerror or exc}")
     recorded = store.recorded_ids()
     todo = [r for r in runs if r.run_id not in recorded]
     print(f"campaign {a.spec}: {len(runs)} runs, {len(runs) - len(todo)} recorded in {out}, {len(todo)} to fly",
@@ -146,7 +149,8 @@ def fly(todo: list[Run], store, meta: dict, client, scheduler: str | None = None
     futures = client.map(fly_run, [r.argv for r in todo], [r.time_limit_s for r in todo], key=list(by_key),
                          pure=False)
     progress = Progress(len(todo), stream)
-    wall0 = last_flush = time.monotonic()
+    wall0 = time.monotonic()
+    last_flush = -math.inf              # the first record goes to disk at once
     batch: list[dict] = []
 
     def flush() -> None:

@@ -134,7 +134,7 @@ def text(doc: dict, records: list[dict]) -> str:
 
 # ----------------------------------------------------------------------------- plots
 def plots(records: list[dict], directory: str) -> list[str]:
-    """distributions.png, wind.png, tow.png in ``directory``; returns the paths written."""
+    """campaign-distributions.png, campaign-wind.png, campaign-tow.png in ``directory``; the paths written."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -150,7 +150,7 @@ def plots(records: list[dict], directory: str) -> list[str]:
     def save(fig, name: str) -> None:
         fig.tight_layout()
         path = os.path.join(directory, name)
-        fig.savefig(path, dpi=110)
+        fig.savefig(path, dpi=90)
         plt.close(fig)
         paths.append(path)
 
@@ -164,11 +164,11 @@ def plots(records: list[dict], directory: str) -> list[str]:
         ax.legend(fontsize=7)
         ax.grid(alpha=0.3)
     fig.suptitle(f"Metric distributions over {len(included)} runs (thrust-limited and failed left out)", fontsize=10)
-    save(fig, "distributions.png")
+    save(fig, "campaign-distributions.png")
 
     def scatter(name: str, columns: list[tuple]) -> None:
         """One row per error metric; columns (x label, x(r), colour label, colour(r), x ticks or None)."""
-        fig, axes = plt.subplots(len(errors), len(columns), figsize=(5.5 * len(columns), 2.5 * len(errors)),
+        fig, axes = plt.subplots(len(errors), len(columns), figsize=(1.5 + 5.0 * len(columns), 2.5 * len(errors)),
                                  squeeze=False, sharex="col")
         for row, m in zip(axes, errors):
             for ax, (label, x, colour_label, colour, ticks) in zip(row, columns):
@@ -192,12 +192,12 @@ def plots(records: list[dict], directory: str) -> list[str]:
     def off_bow(r):
         return _relative(r) if r.get("wind_from_deg") is not None else None
 
-    scatter("wind.png", [("wind direction off the bow (deg; 0 = head wind)", off_bow,
+    scatter("campaign-wind.png", [("wind direction off the bow (deg; 0 = head wind)", off_bow,
                           "wind speed (m/s)", lambda r: r["wind_speed_mps"], list(range(-180, 181, 45))),
                          ("wind speed (m/s)", lambda r: r["wind_speed_mps"],
                           "tow drag (N at 1 m/s)", lambda r: r["tow_drag_N"], None)])
-    scatter("tow.png", [("tow drag at 1 m/s (N)", lambda r: r["tow_drag_N"], "jets saturated, fraction of the "
-                         "after window", lambda r: r.get("saturated_after_fraction") or 0.0, None)])
+    scatter("campaign-tow.png", [("tow drag at 1 m/s (N)", lambda r: r["tow_drag_N"], "saturated, after window",
+                                  lambda r: r.get("saturated_after_fraction") or 0.0, None)])
     return paths
 
 
@@ -216,10 +216,12 @@ def report_command(a, ap) -> int:
         sys.stdout.write(json.dumps(doc, indent=2) + "\n")
     else:
         print(text(doc, records))
-        if a.json:
+    try:
+        if a.json and a.json != "-":
             with open(a.json, "w") as f:
                 json.dump(doc, f, indent=2)
-    if a.plot:
-        for path in plots(records, a.plot):
+        for path in plots(records, a.plot) if a.plot else ():
             print(f"wrote {path}", file=sys.stderr)
+    except OSError as exc:
+        ap.error(f"{exc.filename}: {exc.strerror}")
     return 0

@@ -142,8 +142,16 @@ def _describe(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}{at}"
 
 
+def _exit_when_orphaned(parent_pid: int) -> None:
+    """A worker killed outright cannot kill its run: the run then stops itself."""
+    while os.getppid() == parent_pid:
+        time.sleep(0.5)
+    os._exit(1)
+
+
 def main() -> None:
     """The child: records of the command lines read from stdin, one JSON line each."""
+    threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), daemon=True).start()
     channel = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)                      # anything the stack prints goes to stderr, not the channel
     sys.stdout = sys.stderr

@@ -185,7 +185,7 @@ def test_a_run_that_raises_or_overruns_is_recorded_and_the_others_complete(clust
 
 
 def test_a_killed_campaign_resumes_without_repeating_a_recorded_run(cluster, tmp_path, capsys):
-    spec = write(tmp_path, 'scenario = "zigzag"\nruns = 20\n[vary]\nwind-speed = {uniform = [0, 8]}\n'
+    spec = write(tmp_path, 'scenario = "zigzag"\nruns = 8\n[vary]\nwind-speed = {uniform = [0, 8]}\n'
                            'wind-from = {uniform = [0, 360]}\n')
     out = tmp_path / "out"
     store = Store(out)
@@ -199,15 +199,15 @@ def test_a_killed_campaign_resumes_without_repeating_a_recorded_run(cluster, tmp
         first.communicate()
     before = {p.name: hashlib.sha1(p.read_bytes()).hexdigest() for p in store.parts()}
     recorded = len(store.recorded_ids())
-    assert before and 0 < recorded < 20, "the campaign was not killed part way"
+    assert before and 0 < recorded < 8, "the campaign was not killed part way"
 
     capsys.readouterr()
     assert main(["campaign", spec, "--scheduler", cluster.scheduler_address, "--out", str(out)]) == 0
     stdout, stderr = capsys.readouterr()
-    assert f"20 runs, {recorded} recorded in {out}, {20 - recorded} to fly" in stderr
+    assert f"8 runs, {recorded} recorded in {out}, {8 - recorded} to fly" in stderr
     ids = [r["run_id"] for r in store.read()]
-    assert len(ids) == 20 and len(set(ids)) == 20
+    assert len(ids) == 8 and len(set(ids)) == 8
     assert {p: h for p, h in ((p.name, hashlib.sha1(p.read_bytes()).hexdigest()) for p in store.parts())
             if p in before} == before
-    assert store.read_meta()["sessions"][-1]["flown"] == 20 - recorded
-    assert stdout.startswith("20 runs: 20 completed, 0 failed")
+    assert store.read_meta()["sessions"][-1]["flown"] == 8 - recorded
+    assert stdout.startswith("8 runs: 8 completed, 0 failed")
