@@ -6,6 +6,12 @@ scaling_ratio     wall time of the same N-run spec (the first N draws of
                   campaigns/mass-drop-tow-1000.toml, N = 100) on a LocalCluster of 2 workers
                   over its wall time on 1 worker (target <= 0.55)
 full_wall_s       wall time of the whole 1000-run campaign on one worker per core (target <= 600)
+run_cpu_s_median  CPU seconds of one run (in its run process)
+cpu_share_*       the runs' CPU seconds over (wall time x workers): near 1 on an idle machine; on
+                  a shared one, the part of the workers' cores the runs got (the kernel shares
+                  the CPU between sessions, so a busy machine caps a campaign whatever its workers)
+dask_overhead_two CPU seconds of the campaign process (scheduler, client, nannies) and the Dask
+                  worker processes over the runs' CPU seconds, 2 workers
 Each time runs from starting the cluster to the last record on disk, as `usv-sim campaign`
 does.  With ``--json -`` the JSON document goes to standard output and the table to stderr.
 """
@@ -13,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import sys
 import tempfile
 import time
@@ -29,16 +36,23 @@ SPEC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
 TARGETS = {"scaling_ratio": 0.55, "full_wall_s": 600.0}
 
 
-def campaign_wall_s(table: dict, workers: int | None) -> tuple[float, int]:
-    """(wall seconds, failed runs) of a whole campaign into a fresh directory."""
+def campaign(table: dict, workers: int | None) -> dict:
+    """Wall seconds, failed runs and the runs' CPU seconds of a whole campaign into a fresh directory."""
     runs = from_table(table, SPEC).expand()
     with tempfile.TemporaryDirectory() as out:
         store = Store(out)
         meta = store.open(table, len(runs))
-        wall0 = time.perf_counter()
-        with dask_client(None, workers) as client:
-            session = fly(runs, store, meta, client, stream=open(os.devnull, "w"))
-        return time.perf_counter() - wall0, session["failed"]
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        with dask_client(None, workers) as client, open(os.devnull, "w") as quiet:
+            session = fly(runs, store, meta, client, stream=quiet)
+            dask_cpu_s = time.process_time() - cpu0 + sum(client.run(time.process_time).values())
+        wall_s = time.perf_counter() - wall0
+        cpu_s = [r["cpu_time_s"] for r in store.read() if r["status"] == "ok"]
+    n = workers or len(os.sched_getaffinity(0))
+    return {"wall_s": round(wall_s, 1), "failed": session["failed"],
+            "run_cpu_s_median": round(statistics.median(cpu_s), 2),
+            "cpu_share": round(sum(cpu_s) / (wall_s * n), 2),
+            "overhead": round(dask_cpu_s / sum(cpu_s), 3)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -49,15 +63,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     table = load(SPEC).table
     small = dict(table, runs=args.runs)
-    one, failed1 = campaign_wall_s(small, 1)
-    two, failed2 = campaign_wall_s(small, 2)
-    figures = {"runs": args.runs, "one_worker_s": round(one, 1), "two_workers_s": round(two, 1),
-               "scaling_ratio": round(two / one, 3), "failed": failed1 + failed2, "cores": len(os.sched_getaffinity(0)),
-               "load_average_1min": round(os.getloadavg()[0], 2)}
+    one, two = campaign(small, 1), campaign(small, 2)
+    figures = {"runs": args.runs, "one_worker_s": one["wall_s"], "two_workers_s": two["wall_s"],
+               "scaling_ratio": round(two["wall_s"] / one["wall_s"], 3), "failed": one["failed"] + two["failed"],
+               "run_cpu_s_median": one["run_cpu_s_median"],
+               "cpu_share_one": one["cpu_share"], "cpu_share_two": two["cpu_share"],
+               "dask_overhead_two": two["overhead"],
+               "cores": len(os.sched_getaffinity(0)), "load_average_1min": round(os.getloadavg()[0], 2)}
     if not args.skip_full:
-        full, failed = campaign_wall_s(table, None)
-        figures.update(full_runs=table["runs"], full_wall_s=round(full, 1), full_failed=failed,
-                       load_average_1min=round(os.getloadavg()[0], 2))
+        full = campaign(table, None)
+        figures.update(full_runs=table["runs"], full_wall_s=full["wall_s"], full_failed=full["failed"],
+                       cpu_share_full=full["cpu_share"], load_average_1min=round(os.getloadavg()[0], 2))
     figures["targets"] = TARGETS
     figures["met"] = {k: figures[k] <= v for k, v in TARGETS.items() if k in figures}
     emit(figures, args.json, 18)

@@ -73,17 +73,17 @@ def campaign_command(a, ap) -> int:
         runs = spec.expand()
         store = Store(out)
         meta = store.open(spec.table, len(runs))
+        recorded = store.recorded_ids()
     except (SpecError, StoreError) as exc:
         ap.error(str(exc))
     except OSError as exc:
         ap.error(f"--out {out}: {exc.strerror or exc}")
-    recorded = store.recorded_ids()
     todo = [r for r in runs if r.run_id not in recorded]
     print(f"campaign {a.spec}: {len(runs)} runs, {len(runs) - len(todo)} recorded in {out}, {len(todo)} to fly",
           file=sys.stderr)
-    earlier = {s.get("code") for s in meta["sessions"]} - {code_version()}
+    earlier = {s["code"] for s in meta["sessions"] if s.get("code")} - {code_version()}
     if todo and earlier:
-        print(f"warning: records in {out} were made by code {', '.join(sorted(map(str, earlier)))}, this is "
+        print(f"warning: records in {out} were made by code {', '.join(sorted(earlier))}, this is "
               f"{code_version()}: a command gives the same numbers only with the same code", file=sys.stderr)
     if todo:
         try:

@@ -22,7 +22,7 @@ import traceback
 STARTUP_LIMIT_S = 120.0          # wall seconds for a child to import the stack
 CONDITIONS = ("wind_speed_mps", "wind_from_deg", "current_speed_mps", "current_toward_deg", "tow_drag_N",
               "event_t_s", "speed_d_mps", "heading_d_deg", "condition")   # as flown (defaults included)
-RESULT = ("status", "error", "thrust_limited", "events", "wall_time_s")    # the rest of a record: metrics
+RESULT = ("status", "error", "thrust_limited", "events", "wall_time_s", "cpu_time_s")   # the rest: metrics
 _children = threading.local()
 
 
@@ -107,7 +107,7 @@ def record_of(argv) -> dict:
     """Fly ``usv-sim run ARGV`` here and now: the result fields of its record."""
     from trials.campaign_spec import parse_run
     from trials.scenarios import SCENARIOS, resolve, run, window_mean
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
         name, opt = parse_run(argv)
         doc, trace = run(name, opt)
@@ -128,7 +128,8 @@ def record_of(argv) -> dict:
               "thrust_limited": any(f is not None and f > 0.5 for f in saturation.values()),
               **{f"estimation_{k}": v for k, v in doc.get("estimation", {}).items()},
               "events": json.dumps(doc["events"]),
-              "wall_time_s": round(time.perf_counter() - wall0, 3)}
+              "wall_time_s": round(time.perf_counter() - wall0, 3),
+              "cpu_time_s": round(time.process_time() - cpu0, 3)}
     return record
 
 

@@ -170,8 +170,8 @@ def test_a_run_that_raises_or_overruns_is_recorded_and_the_others_complete(clust
     runs[2] = replace(runs[2], time_limit_s=0.5)                      # a run over its time limit
     store = Store(tmp_path)
     meta = store.open(spec.table, len(runs))
-    with Client(cluster) as client:
-        session = campaign.fly(runs, store, meta, client, stream=open(os.devnull, "w"))
+    with Client(cluster) as client, open(os.devnull, "w") as quiet:
+        session = campaign.fly(runs, store, meta, client, stream=quiet)
     by_id = {r["run_id"]: r for r in store.read()}
     assert len(by_id) == 4 and session["flown"] == 4 and session["failed"] == 2
     raised, slow = by_id[runs[1].run_id], by_id[runs[2].run_id]
