@@ -1,8 +1,9 @@
 """``usv-autopilot --config FILE``: the autopilot on the vehicle (started by systemd).
 
-Exit status 2 with one line on standard error for a bad configuration or parameter file;
-1 if a device cannot be opened or configured.  SIGTERM/SIGINT stop the loop cleanly
-(motors off, log flushed, parameters saved).
+Exit status 2 with one line on standard error for a bad configuration or parameter file, or
+a directory, signing key or endpoint it names that cannot be used (all found by ``--check``,
+before any device is opened); 1 if a device cannot be opened or configured.  SIGTERM/SIGINT
+stop the loop cleanly (motors off, log flushed, parameters saved).
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import time
 import serial
 
 from apps.stack import Stack, build_params, build_stack
-from autopilot.config import AutopilotConfig, SerialPort, load_config
+from autopilot.config import AutopilotConfig, SerialPort, check_paths, load_config
 from autopilot.control.base import Controller
 from autopilot.core import build_controller
 from autopilot.errors import ConfigError
@@ -25,27 +26,38 @@ from hal.realtime import MonotonicClock
 
 
 def build_vehicle_hal(config: AutopilotConfig) -> HalBundle:
-    """Serial backends of the [sensors] section; absent devices get null backends."""
+    """Serial backends of the [sensors] section; absent devices get null backends.
+
+    Every port must open now (else OSError: exit 1).  Later, a USB adapter that vanishes
+    is reopened with backoff by its stable ``/dev/serial/by-id`` name when udev gave it
+    one, else by the configured path (``hal.serialio.ReconnectingPort``)."""
     from hal import null
-    from hal.maestro import MaestroMotorOutput
+    from hal.maestro import MaestroAuxOutput, MaestroMotorOutput
     from hal.nmea import NmeaCompass, NmeaGps
     from hal.sbus import SbusRcInput
-    from hal.serialio import open_serial_port
+    from hal.serialio import ReconnectingPort, open_serial_port, stable_name
     from hal.xsens import XsensImuGps
 
     s = config.sensors
     clock = MonotonicClock()
 
-    def port(spec: SerialPort, **kwargs):
-        return open_serial_port(spec.port, spec.baud, **kwargs)
+    def port(spec: SerialPort, **kwargs) -> ReconnectingPort:
+        device = stable_name(spec.port)
+        return ReconnectingPort(lambda: open_serial_port(device, spec.baud, **kwargs), clock,
+                                spec.port, port=open_serial_port(spec.port, spec.baud, **kwargs))
 
     imu_gps = XsensImuGps(port(s.xsens), clock)
     imu_gps.configure()
+    maestro = port(s.maestro)
+    motors = MaestroMotorOutput(maestro, **s.maestro.options)
+    a = config.aux
     return HalBundle(
         clock=clock,
         imu_gps=imu_gps,
         compass=NmeaCompass(port(s.compass), clock) if s.compass else null.NullCompass(),
-        motors=MaestroMotorOutput(port(s.maestro), **s.maestro.options),
+        motors=motors,
+        aux=MaestroAuxOutput(maestro, motors.channels, a.relay_channels, a.relay_off_us,
+                             a.relay_on_us),
         rc=(SbusRcInput(port(s.sbus, parity=serial.PARITY_EVEN, stopbits=serial.STOPBITS_TWO), clock)
             if s.sbus else null.NullRcInput()),
         gps=NmeaGps(port(s.gps), clock) if s.gps else None,
@@ -61,10 +73,14 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def check_config(config: AutopilotConfig) -> tuple[ParamRegistry, Controller]:
-    """Everything that can be wrong in the files, checked before any device is opened."""
+    """Everything the configuration names, checked before any device is opened: the
+    controller, the parameters, the log, parameter and tlog directories, the MAVLink
+    endpoints and signing key (ConfigError: exit 2, never restarted by systemd)."""
     if config.sensors.sitl:
         raise ConfigError(f'{config.path}: sensors = "sitl": use usv-sitl for the simulator')
     controller = build_controller(config)
+    check_paths(config)
+    ground_link.check_config(config)
     return build_params(config, controller), controller
 
 

@@ -13,9 +13,14 @@ def emit(figures: dict, json_path: str | None, width: int = 22) -> None:
         if key not in ("targets", "met"):
             mark = "" if key not in met else ("  ok" if met[key] else f"  MISSED (target {targets[key]})")
             print(f"{key:{width}} {value}{mark}", file=table)
-    if json_path == "-":
+    write_json(figures, json_path)
+
+
+def write_json(figures: dict, path: str | None) -> None:
+    """The figures as JSON: to standard output for "-", to the file ``path``, or nowhere."""
+    if path == "-":
         json.dump(figures, sys.stdout, indent=2)
         print()
-    elif json_path:
-        with open(json_path, "w") as stream:
+    elif path:
+        with open(path, "w") as stream:
             json.dump(figures, stream, indent=2)

@@ -49,9 +49,9 @@ class SpecError(ValueError):
 
 
 def takes_guidance(scenario: str) -> bool:
-    """Whether ``usv-sim run SCENARIO`` takes ``--guidance``: the navigation scenarios of
-    SCENARIOS.md.  The one place that knows it."""
-    return scenario in ("survey", "transit", "launch", "loiter", "rtl", "fence")
+    """Whether ``usv-sim run SCENARIO`` flies ``--guidance``: the navigation scenarios."""
+    from trials.navigation import NAV_SCENARIOS
+    return scenario in NAV_SCENARIOS
 
 
 # ----------------------------------------------------------------------------- the one parser

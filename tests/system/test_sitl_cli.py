@@ -24,17 +24,17 @@ def run(cmd, **kwargs):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=ROOT, **kwargs)
 
 
-def test_usv_sitl_fast_flies_auto_and_writes_a_log(tmp_path):
+def test_usv_sitl_fast_flies_guided_and_writes_a_log(tmp_path):
     result = run(program("usv-sitl", "apps.sitl_main") + [
-        "--fast", "--duration", "30", "--arm", "--mode", "auto", "--speed", "1.0",
+        "--fast", "--duration", "30", "--arm", "--mode", "guided", "--speed", "1.0",
         "--heading", "90", "--status-every", "10", "--log-dir", str(tmp_path)])
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert any(" AUTO " in line and "ARMED" in line for line in lines)
+    assert any(" GUIDED " in line and "ARMED" in line for line in lines)
     summary = next(line for line in lines if line.startswith("usv-sitl: 30.0 s simulated"))
     assert "1501 ticks" in summary and "0 overruns" in summary
     log = run(program("usv-log", "apps.log_main") + ["summary", str(tmp_path)])
-    assert log.returncode == 0 and "AUTO" in log.stdout and "1501 rows" in log.stdout
+    assert log.returncode == 0 and "GUIDED" in log.stdout and "1501 rows" in log.stdout
     png = tmp_path / "log.png"
     plot = run(program("usv-log", "apps.log_main") + ["plot", str(tmp_path), "--out", str(png)])
     assert plot.returncode == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -46,20 +46,19 @@ def test_usv_sitl_with_no_arguments_runs_in_real_time():
     try:
         first = proc.stdout.readline()             # the status line of the first tick
         assert first.startswith("t=") and "HOLD" in first and "disarmed" in first
-        try:
-            proc.wait(timeout=2.5)                  # real time: still running after 2.5 s
-        except subprocess.TimeoutExpired:
-            pass
+        second = proc.stdout.readline()            # the next one, 5 s of simulated time later
+        second_t_s = float(re.match(r"t=\s*([\d.]+)s", second).group(1))
+        assert second_t_s >= 5.0, second
         assert proc.poll() is None
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=30)
+        out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, err
     simulated = float(re.search(r"usv-sitl: ([\d.]+) s simulated in ([\d.]+) s wall", out).group(1))
     wall = float(re.search(r"simulated in ([\d.]+) s wall", out).group(1))
-    assert simulated > 1.5 and simulated <= wall + 0.1        # paced: never ahead of the wall
+    assert second_t_s <= simulated <= wall + 0.05  # paced: never ahead of the wall (rounding)
 
 
 @pytest.mark.parametrize("text,fragment", [
@@ -84,11 +83,13 @@ def test_usv_autopilot_bad_config_exits_2_with_one_line(tmp_path, text, fragment
 
 
 def test_usv_autopilot_check_accepts_the_example_and_missing_devices_exit_1(tmp_path):
-    check = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", EXAMPLE, "--check"])
-    assert check.returncode == 0 and check.stdout.strip().endswith("OK")
-    text = open(EXAMPLE).read().replace("/dev/ttyUSB0", str(tmp_path / "no-such-port"))
+    text = open(EXAMPLE).read().replace("/var/log/usv-autopilot", str(tmp_path / "log"))
+    text = text.replace("/var/lib/usv-autopilot", str(tmp_path / "lib"))
     path = tmp_path / "c.toml"
     path.write_text(text)
+    check = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", str(path), "--check"])
+    assert check.returncode == 0 and check.stdout.strip().endswith("OK"), check.stderr
+    path.write_text(text.replace("/dev/ttyUSB0", str(tmp_path / "no-such-port")))
     result = run(program("usv-autopilot", "apps.autopilot_main") + ["--config", str(path)])
     assert result.returncode == 1 and "cannot start the hardware" in result.stderr
 
