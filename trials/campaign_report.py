@@ -4,8 +4,8 @@ Per controller (per controller/guidance where runs have a guidance; prefixed by 
 when a campaign has several) the p50 / p95 / max of every metric over the completed runs that
 are not thrust-limited (jets saturated over half of a window: the boat could not do better, so
 the controller is not judged on them); thrust-limited and failed runs are counted apart.  The
-worst runs are the ten with the largest ratio of an error metric (a metric named ``*error*`` or
-``*xtrack*``) to its median over the campaign, each with the command that reproduces it.
+worst runs are the ten with the largest ratio of an error metric (named ``*error*``, ``*xtrack*`` or
+``loiter_*``) to its median over the campaign, each with the command that reproduces it.
 """
 from __future__ import annotations
 
@@ -38,7 +38,7 @@ def _number(v) -> bool:
 
 
 def error_metrics(names: list[str]) -> list[str]:
-    return [n for n in names if "error" in n or "xtrack" in n]
+    return [n for n in names if "error" in n or "xtrack" in n or n.startswith("loiter_")]
 
 
 def judged(records: list[dict]) -> list[dict]:
@@ -91,8 +91,9 @@ def worst(included: list[dict], names: list[str], n: int = WORST) -> list[dict]:
 
 # ----------------------------------------------------------------------------- text
 def _conditions(r: dict) -> str:
+    off = f" ({_relative(r):+.0f} off the bow)" if r.get("heading_d_deg") is not None else ""
     wind = f"wind {r['wind_speed_mps']:.1f} m/s" + (
-        f" from {r['wind_from_deg']:.0f} deg ({_relative(r):+.0f} off the bow)" if r.get("wind_from_deg") is not None else "")
+        f" from {r['wind_from_deg']:.0f} deg{off}" if r.get("wind_from_deg") is not None else "")
     current = f"current {r['current_speed_mps']:.2f} m/s" + (
         f" toward {r['current_toward_deg']:.0f}" if r.get("current_toward_deg") is not None else "")
     event = f", event {r['event_t_s']:.0f} s" if r.get("event_t_s") is not None else ""
@@ -190,7 +191,7 @@ def plots(records: list[dict], directory: str) -> list[str]:
         save(fig, name)
 
     def off_bow(r):
-        return _relative(r) if r.get("wind_from_deg") is not None else None
+        return _relative(r) if r.get("wind_from_deg") is not None and r.get("heading_d_deg") is not None else None
 
     scatter("campaign-wind.png", [("wind direction off the bow (deg; 0 = head wind)", off_bow,
                           "wind speed (m/s)", lambda r: r["wind_speed_mps"], list(range(-180, 181, 45))),

@@ -105,24 +105,32 @@ class _Child:
 # ----------------------------------------------------------------------------- in the child
 def record_of(argv) -> dict:
     """Fly ``usv-sim run ARGV`` here and now: the result fields of its record."""
+    from trials import navigation, scenarios
     from trials.campaign_spec import parse_run
-    from trials.scenarios import SCENARIOS, resolve, run, window_mean
     wall0, cpu0 = time.perf_counter(), time.process_time()
     try:
         name, opt = parse_run(argv)
-        doc, trace = run(name, opt)
+        if name in navigation.NAV_SCENARIOS:          # as usv-sim run dispatches (trials.cli)
+            doc, _, _ = navigation.run(name, opt)
+            sc, env = navigation.resolve(name, opt)
+            speed = opt.speed_m_s if opt.speed_m_s is not None else sc.speed_m_s
+            flown = {"event_t_s": None, "speed_d_mps": speed, "heading_d_deg": None}
+            saturation = {}                           # no windows
+        else:
+            doc, trace = scenarios.run(name, opt)
+            sc, env = scenarios.resolve(scenarios.SCENARIOS[name], opt)
+            flown = {"event_t_s": sc.event_t_s, "speed_d_mps": sc.u_d_m_s, "heading_d_deg": sc.psi_d_deg}
+            saturated = [float(s) for s in trace.saturated]
+            saturation = {f"saturated_{w}_fraction": _round(scenarios.window_mean(trace, getattr(sc, w), saturated))
+                          for w in ("before", "after")}
     except Exception as exc:                      # noqa: BLE001  (recorded; the campaign goes on)
         return failure("failed", _describe(exc))
-    sc, env = resolve(SCENARIOS[name], opt)
-    saturation = {f"saturated_{w}_fraction": _round(window_mean(trace, getattr(sc, w), [float(s) for s in trace.saturated]))
-                  for w in ("before", "after")}
     record = {"status": "ok", "error": None,
               "wind_speed_mps": env.wind.speed_m_s if env.wind else 0.0,
               "wind_from_deg": env.wind.from_deg if env.wind else None,
               "current_speed_mps": env.current.speed_m_s if env.current else 0.0,
               "current_toward_deg": env.current.toward_deg if env.current else None,
-              "tow_drag_N": env.tow.drag_at_1_m_s_N if env.tow else 0.0,
-              "event_t_s": sc.event_t_s, "speed_d_mps": sc.u_d_m_s, "heading_d_deg": sc.psi_d_deg,
+              "tow_drag_N": env.tow.drag_at_1_m_s_N if env.tow else 0.0, **flown,
               "condition": sc.condition,
               **doc["metrics"], **saturation,
               "thrust_limited": any(f is not None and f > 0.5 for f in saturation.values()),
@@ -156,7 +164,7 @@ def main() -> None:
     channel = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)                      # anything the stack prints goes to stderr, not the channel
     sys.stdout = sys.stderr
-    import trials.scenarios  # noqa: F401  (the stack, imported once)
+    import trials.navigation  # noqa: F401  (the stack and the scenarios, imported once)
     channel.write("ready\n")
     for line in sys.stdin:
         channel.write(json.dumps(record_of(json.loads(line))) + "\n")

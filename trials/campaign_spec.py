@@ -66,16 +66,30 @@ def _parsers() -> tuple[argparse.ArgumentParser, argparse.ArgumentParser]:
 
 def parse_run(argv: list[str] | tuple[str, ...]):
     """``usv-sim run ARGV`` parsed by trials.cli: (scenario, RunOptions); ValueError with the
-    parser's one-line message."""
+    one-line message ``usv-sim run`` would give."""
     from trials import cli
     top, _ = _parsers()
     err = io.StringIO()
     try:
         with contextlib.redirect_stderr(err):
             a = top.parse_args(["run", *argv])
-        return a.scenario, cli._options(a)
     except SystemExit:
         raise ValueError(err.getvalue().strip().splitlines()[-1]) from None
+    _check_navigation_options(a, cli.NAV_ONLY)
+    return a.scenario, cli._options(a)
+
+
+def _check_navigation_options(a, nav_only: tuple[str, ...]) -> None:
+    """The checks ``usv-sim run`` makes after parsing (trials.cli.main): options of the
+    navigation scenarios only for them, the survey's only for the survey."""
+    from trials.navigation import NAV_SCENARIOS
+    given = [o for o in nav_only if getattr(a, o, None) is not None]
+    survey_only = [o for o in given if o in ("legs", "leg_length", "spacing")]
+    if a.scenario not in NAV_SCENARIOS and given:
+        raise ValueError(f"usv-sim: error: {', '.join('--' + o.replace('_', '-') for o in given)}: "
+                         f"only for the navigation scenarios ({', '.join(NAV_SCENARIOS)})")
+    if a.scenario != "survey" and survey_only:
+        raise ValueError("usv-sim: error: --legs, --leg-length and --spacing: only for survey")
 
 
 def command_line(argv: tuple[str, ...]) -> str:
