@@ -175,8 +175,7 @@ class Spec:
         return Run(draw, scenario, controller, guidance, int(seed), options, tuple(argv), self.time_limit_s)
 
     def _where(self, key: str) -> str:
-        section = "vary" if key in self.vary or key.split("/")[0] in self.vary else "fixed"
-        return f"{self.path}: [{section}] {key}"
+        return _where(self.path, self.vary, key)
 
 
 def _refusal(argv: list[str]) -> str | None:
@@ -302,41 +301,52 @@ def from_table(table: dict, path: str = "spec") -> Spec:
         fail("time-limit-s", f"{limit!r}: expected seconds > 0")
 
     vary = {k: _distribution(f"{path}: [vary] {k}", v) for k, v in _section(table, "vary", path).items()}
-    fixed = _section(table, "fixed", path)
-    for k, v in fixed.items():
-        if isinstance(v, dict):
-            raise SpecError(f"{path}: [fixed] {k}: a distribution belongs under [vary]")
-        if isinstance(v, list):        # a repeated option, e.g. two faults
-            if not all(isinstance(x, str) for x in v):
-                raise SpecError(f"{path}: [fixed] {k}: a list holds the values of a repeated option (strings)")
-            fixed[k] = ",".join(v)
+    fixed = {k: _fixed(f"{path}: [fixed] {k}", v) for k, v in _section(table, "fixed", path).items()}
+    _check_keys(path, vary, fixed, actions)
+    return Spec(path, table, tuple(scenarios), controllers, guidances, runs, seed, float(limit), vary, fixed)
+
+
+def _where(path: str, vary: dict, key: str) -> str:
+    """``PATH: [vary] KEY`` or ``PATH: [fixed] KEY`` (KEY may be ``wind-speed/wind-from``)."""
+    return f"{path}: [{'vary' if key.split('/')[0] in vary else 'fixed'}] {key}"
+
+
+def _check_keys(path: str, vary: dict, fixed: dict, actions: dict) -> None:
+    """Every key a ``usv-sim run`` option (or a part of one), once, and run seeds whole numbers."""
     for k in vary.keys() & fixed.keys():
-        fail(k, "under both [vary] and [fixed]")
+        raise SpecError(f"{path}: {k}: under both [vary] and [fixed]")
     keys = [*vary, *fixed]
     for k in keys:
-        section = "vary" if k in vary else "fixed"
         if k.startswith("plant."):
             if "plant" not in actions:
-                raise SpecError(f"{path}: [{section}] {k}: this usv-sim run has no --plant option")
+                raise SpecError(f"{_where(path, vary, k)}: this usv-sim run has no --plant option")
         elif k in NOT_OPTIONS:
-            raise SpecError(f"{path}: [{section}] {k}: not a campaign key ({NOT_OPTIONS[k]})")
+            raise SpecError(f"{_where(path, vary, k)}: not a campaign key ({NOT_OPTIONS[k]})")
         elif k not in actions and k not in PARTS:
-            raise SpecError(f"{path}: [{section}] {k}: not a usv-sim run option "
+            raise SpecError(f"{_where(path, vary, k)}: not a usv-sim run option "
                             f"(options: {', '.join(sorted(set(actions) - set(NOT_OPTIONS)))})")
     for option in ("wind", "current"):
         parts = [p for p, (o, _) in PARTS.items() if o == option]
         given = [p for p in parts if p in keys]
-        section = lambda k: f"[{'vary' if k in vary else 'fixed'}] {k}"     # noqa: E731
         if given and option in keys:
-            fail(section(option), f"give {option} or its parts {' and '.join(parts)}, not both")
+            raise SpecError(f"{_where(path, vary, option)}: give {option} or its parts {' and '.join(parts)}, not both")
         if len(given) == 1:
-            fail(section(given[0]), f"needs {' and '.join(p for p in parts if p not in given)} as well")
+            missing = " and ".join(p for p in parts if p not in given)
+            raise SpecError(f"{_where(path, vary, given[0])}: needs {missing} as well")
     seeds = vary["seed"][1] if "seed" in vary else [fixed["seed"]] if "seed" in fixed else [0]
     if ("seed" in vary and vary["seed"][0] not in ("choice", "grid")) or not all(
             isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
-        raise SpecError(f"{path}: [{'vary' if 'seed' in vary else 'fixed'}] seed: run seeds are whole numbers >= 0"
-                        " (under [vary]: choice or grid)")
-    return Spec(path, table, tuple(scenarios), controllers, guidances, runs, seed, float(limit), vary, fixed)
+        raise SpecError(f"{_where(path, vary, 'seed')}: run seeds are whole numbers >= 0 (under [vary]: choice or grid)")
+
+
+def _fixed(where: str, value):
+    if isinstance(value, dict):
+        raise SpecError(f"{where}: a distribution belongs under [vary]")
+    if isinstance(value, list):          # a repeated option, e.g. two faults
+        if not all(isinstance(x, str) for x in value):
+            raise SpecError(f"{where}: a list holds the values of a repeated option (strings)")
+        return ",".join(value)
+    return value
 
 
 def _section(table: dict, name: str, path: str) -> dict:
