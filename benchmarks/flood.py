@@ -32,7 +32,8 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from run import percentile, realtime_scheduling, write_json  # noqa: E402  (benchmarks/run.py)
+from benchmarks.figures import write_json  # noqa: E402
+from run import percentile, realtime_scheduling  # noqa: E402  (benchmarks/run.py)
 
 LOOP_HZ = 50.0
 FLOOD_SYSTEM_ID = 42

@@ -147,6 +147,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="navigation scenarios: guidance laws to compare")
     c.add_argument("--controller", type=_controller, metavar="NAME", help="navigation: the controller")
     c.add_argument("--seeds", type=int, default=3)
+    from trials.campaign import add_subcommands
+    add_subcommands(sub)                    # campaign, campaign-report (trials/campaign.py)
     return ap
 
 
@@ -171,6 +173,8 @@ def _emit(doc: dict, path: str | None, text: str) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = _parser()
     a = ap.parse_args(argv)
+    if hasattr(a, "handler"):
+        return a.handler(a, ap)
     from trials import report
     if a.cmd == "list":
         print(report.listing())
