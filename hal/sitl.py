@@ -23,13 +23,18 @@ GNSS fields, status word without fix, NMEA fix invalid), gps-glitch (a 20 m jump
 compass-freeze (heading sentences repeat the last value) and imu-stale (no inertial
 MTData2; GNSS still arrives in GNSS-only frames).  Fault starts and ends are recorded
 in ``events`` as ``{"t": .., "kind": "fault", "detail": ..}``.
+
+Sensor latency (the simulator's ``plant.sensor_latency_s``, SCENARIOS.md "Plant
+uncertainty"): each GPS epoch and compass sentence is sampled on schedule but delivered
+that much later, so the drivers stamp it on arrival as a late receiver makes them do.
 """
 from __future__ import annotations
 
 import datetime
 import math
 import struct
-from collections.abc import Sequence
+from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -158,6 +163,8 @@ class SitlHal:
         self._packet_counter = 0
         self._pending_gnss: tuple | None = None
         self._gps_t_s = simulator.t_s
+        self.sensor_latency_s = simulator.plant.sensor_latency_s
+        self._late: deque[tuple[float, Callable, tuple]] = deque()    # (delivery time, fn, args)
         self.rc_signal = "ok"
         self.set_rc()
         self._bundle: HalBundle | None = None
@@ -250,10 +257,12 @@ class SitlHal:
         k = self._kinematics(t_s)
         if self._gps.due(t_s):
             self._gps_sample(t_s, k)
+        if self._late:
+            self._release(t_s)
         if self._imu.due(t_s):
             self._imu_frame(t_s, k)
         if self._compass.due(t_s):
-            self._compass_sentence(k.psi_rad)
+            self._compass_sentence(t_s, k.psi_rad)
         if self._rc.due(t_s) and self.rc_signal != "cut":
             self.links["rc"].device.write(self._rc_frames[self.rc_signal])
             self.frames_sent["rc"] += 1
@@ -280,11 +289,31 @@ class SitlHal:
         v_n, v_e = self.errors.gps_velocity(s.u_m_s * c - s.v_m_s * si, s.u_m_s * si + s.v_m_s * c)
         lat, lon, alt = self.frame.to_geodetic(s.north_m + dn, s.east_m + de, 0.0)
         fix = not self._fault("gps-loss")
-        self._pending_gnss = (lat, lon, alt, v_n, v_e) if fix else None
+        nmea = None
         if "gps" in self.links:
             utc = UTC_START + datetime.timedelta(seconds=round(t_s, 2))
-            self.links["gps"].device.write(encode_gps_epoch(utc, lat, lon, alt, v_n, v_e, fix=fix))
+            nmea = encode_gps_epoch(utc, lat, lon, alt, v_n, v_e, fix=fix)
+        self._deliver(t_s, self._gps_epoch, (lat, lon, alt, v_n, v_e) if fix else None, nmea)
+
+    def _gps_epoch(self, gnss: tuple | None, nmea: bytes | None) -> None:
+        """A GPS epoch arrives: GNSS fields for the next XBus frame, NMEA bytes on the gps line."""
+        self._pending_gnss = gnss
+        if nmea is not None:
+            self.links["gps"].device.write(nmea)
             self.frames_sent["gps"] += 1
+
+    def _deliver(self, t_s: float, fn: Callable, *args) -> None:
+        """Deliver a sample taken at ``t_s`` now, or ``sensor_latency_s`` later."""
+        if self.sensor_latency_s > 0.0:
+            self._late.append((t_s + self.sensor_latency_s, fn, args))
+        else:
+            fn(*args)
+
+    def _release(self, t_s: float) -> None:
+        late = self._late
+        while late and late[0][0] <= t_s + 1e-9:
+            _, fn, args = late.popleft()
+            fn(*args)
 
     def _imu_frame(self, t_s: float, s: Kinematics) -> None:
         if not self.xsens_device.measuring:
@@ -319,10 +348,13 @@ class SitlHal:
         self.links["xsens"].device.write(frame)
         self.frames_sent["xsens"] += 1
 
-    def _compass_sentence(self, psi_rad: float) -> None:
+    def _compass_sentence(self, t_s: float, psi_rad: float) -> None:
         if self._frozen_heading_deg is not None:
             heading = self._frozen_heading_deg
         else:
             heading = self._last_heading_deg = self.errors.compass_deg(psi_rad)
-        self.links["compass"].device.write(encode_hdt(heading))
+        self._deliver(t_s, self._compass_write, encode_hdt(heading))
+
+    def _compass_write(self, sentence: bytes) -> None:
+        self.links["compass"].device.write(sentence)
         self.frames_sent["compass"] += 1

@@ -2,6 +2,7 @@
 
 The simulator owns the true state and one random generator (seeded), nothing of the
 controller.  Inputs are the two jet commands 0..1; ``step()`` advances one ``dt_s``.
+``plant`` (sim.plant.PlantVariation) makes the simulated boat differ from the vessel file.
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 
 from vessel import Vehicle, hydro_for, load_vehicle
 from sim.environment import Environment, TowedBody, Wind
+from sim.plant import PlantVariation
 from sim.thrust import WaterjetTruth
 from sim.vessel import VesselDynamics
 
@@ -39,11 +41,13 @@ class TrueState:
 class Simulator:
     def __init__(self, vehicle: Vehicle | None = None, condition: str = "lightship",
                  env: Environment | None = None, seed: int = 0, dt_s: float = 0.01,
-                 u0_m_s: float = 0.0, psi0_rad: float = 0.0, motor_lag: bool = True):
+                 u0_m_s: float = 0.0, psi0_rad: float = 0.0, motor_lag: bool = True,
+                 plant: PlantVariation | None = None):
         if not (0.0 < dt_s <= 0.05):
             raise ValueError(f"dt_s={dt_s} must be in (0, 0.05] s")
         self.vehicle = vehicle or load_vehicle()
         self.env = env or Environment()
+        self.plant = plant or PlantVariation()
         self.rng = np.random.default_rng(seed)
         self.dt_s = dt_s
         self.t_s = 0.0
@@ -51,7 +55,8 @@ class Simulator:
         self.x = [0.0, 0.0, psi0_rad, u0_m_s, 0.0, 0.0]        # N, E, psi, u, v, r
         veh = self.vehicle
         self.jet = WaterjetTruth(0.5 * veh.T_max_N, veh.k1_jet_N_per_m_s, veh.k2_jet_N_per_m2_s2)
-        self.tau_motor_s = veh.motor_tau_s if motor_lag else 0.0
+        self.jet_scale = self.plant.jet_scales()       # port, starboard thrust factors
+        self.tau_motor_s = self.plant.motor_lag(veh.motor_tau_s) if motor_lag else 0.0
         self.cmd = [0.0, 0.0]       # commanded
         self.applied = [0.0, 0.0]   # after the motor lag
         self._set_condition(condition)
@@ -80,7 +85,7 @@ class Simulator:
 
     def _set_condition(self, condition: str) -> None:
         self.condition = condition
-        dyn = self.dyn = VesselDynamics(hydro_for(self.vehicle, condition))
+        dyn = self.dyn = VesselDynamics(self.plant.hydro(hydro_for(self.vehicle, condition)))
         hy, u_max = dyn.hy, dyn.hy.drag_fit_max_speed_m_s
         self._k = (hy.m_kg, dyn.m11, -(hy.m_kg - hy.X_udot), hy.X_udot, hy.coriolis_scale, hy.Y_vdot,
                    0.5 * (hy.Y_rdot + hy.N_vdot), dyn.half_B, hy.B_m,
@@ -91,11 +96,12 @@ class Simulator:
 
     def _hold_jets(self) -> None:
         """Per-jet thrust coefficients of the applied commands, held over a step:
-        (T_max c, sqrt(c) or None when the jet is off) for port and starboard, k1, k2."""
+        (T_max c, sqrt(c) or None when the jet is off) for port and starboard, k1, k2, and
+        the plant's port and starboard thrust factors."""
         jet, (cp, cs) = self.jet, self.applied
         self._jets = (jet.T_max_N * cp, math.sqrt(cp) if cp > 0.0 else None,
                       jet.T_max_N * cs, math.sqrt(cs) if cs > 0.0 else None,
-                      jet.k1_N_per_m_s, jet.k2_N_per_m2_s2)
+                      jet.k1_N_per_m_s, jet.k2_N_per_m2_s2, *self.jet_scale)
 
     def trim_command(self, u_m_s: float) -> float:
         """Equal jet command holding surge speed u in calm water (for starts under way)."""
@@ -103,7 +109,7 @@ class Simulator:
         lo, hi = 0.0, 1.0
         for _ in range(40):
             mid = 0.5 * (lo + hi)
-            if 2.0 * self.jet.thrust_N(mid, u_m_s) < drag:
+            if sum(self.jet_scale) * self.jet.thrust_N(mid, u_m_s) < drag:
                 lo = mid
             else:
                 hi = mid
@@ -141,13 +147,14 @@ class Simulator:
         uc, vc = cn * c + ce * s, -cn * s + ce * c
         ur, vr = u - uc, v - vc
         # waterjets: T = T_max c - k1 u_a sqrt(c) - k2 u_a |u_a|, clipped to [0, T_max c]
-        ts_p, sq_p, ts_s, sq_s, k1, k2 = self._jets
+        # (times the plant's thrust factor of each jet)
+        ts_p, sq_p, ts_s, sq_s, k1, k2, f_p, f_s = self._jets
         ua = ur + r * hb
         t_port = 0.0 if sq_p is None else ts_p - k1 * ua * sq_p - k2 * ua * abs(ua)
-        t_port = 0.0 if t_port < 0.0 else (ts_p if t_port > ts_p else t_port)
+        t_port = 0.0 if t_port < 0.0 else f_p * (ts_p if t_port > ts_p else t_port)
         ua = ur - r * hb
         t_stbd = 0.0 if sq_s is None else ts_s - k1 * ua * sq_s - k2 * ua * abs(ua)
-        t_stbd = 0.0 if t_stbd < 0.0 else (ts_s if t_stbd > ts_s else t_stbd)
+        t_stbd = 0.0 if t_stbd < 0.0 else f_s * (ts_s if t_stbd > ts_s else t_stbd)
         # eq. (8): Coriolis and centripetal forces (x_G = y_G = 0, scaled C_A(1,3), C_A(3,1))
         c13a = cs * (Y_vdot * vr + k_a * r)
         cx, cy, cnm = (m * vr - c13a) * r, neg_m11 * ur * r, c13a * ur - X_udot * ur * vr
@@ -235,9 +242,9 @@ class Simulator:
         c, s = math.cos(psi), math.sin(psi)
         cn, ce = self.current_ne
         ur = u - (cn * c + ce * s)
-        hb = self.dyn.half_B
+        hb, (f_p, f_s) = self.dyn.half_B, self.jet_scale
         return TrueState(self.t_s, n, e, psi, u, v, r, du, dv, dr,
                          self.applied[0], self.applied[1],
-                         self.jet.thrust_N(self.applied[0], ur + r * hb),
-                         self.jet.thrust_N(self.applied[1], ur - r * hb),
+                         f_p * self.jet.thrust_N(self.applied[0], ur + r * hb),
+                         f_s * self.jet.thrust_N(self.applied[1], ur - r * hb),
                          self.condition, self.tow.tension_N if self.tow and self._tow_attached else 0.0)

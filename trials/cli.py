@@ -7,6 +7,7 @@ import sys
 
 from hal.sitl_sensors import parse_fault
 from sim.environment import CurrentSpec, WindSpec
+from sim.plant import parse_plant, parse_plant_option
 from trials.scenarios import SCENARIOS, RunOptions, compare, run
 from vessel import CONDITIONS
 
@@ -57,6 +58,14 @@ def _fault(text: str) -> str:
     return text
 
 
+def _plant_option(text: str) -> str:
+    try:
+        parse_plant_option(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def _controller_names() -> list[str]:
     from autopilot.control import CONTROLLERS
     return list(CONTROLLERS)
@@ -90,6 +99,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calm", action="store_true", help="no wind, no current")
     p.add_argument("--feedback", choices=FEEDBACK, default="estimate")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="KIND@T[:DURATION_S]")
+    p.add_argument("--plant", type=_plant_option, action="append", default=[], metavar="KEY=VALUE",
+                   help="simulated boat unlike the vessel file (repeatable; SCENARIOS.md 'Plant uncertainty')")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -109,7 +120,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _options(a) -> RunOptions:
-    return RunOptions(seed=getattr(a, "seed", 0), speed_m_s=a.speed, heading_deg=a.heading, event_t_s=a.event_time,
+    """The run options; ValueError for what only the whole command line shows (--plant KEY twice)."""
+    return RunOptions(plant=parse_plant(a.plant), seed=getattr(a, "seed", 0), speed_m_s=a.speed, heading_deg=a.heading, event_t_s=a.event_time,
                       tow_drag_N=a.tow_drag, condition=a.condition, throttle=a.throttle, wind=a.wind,
                       current=a.current, calm=a.calm, feedback=a.feedback, faults=tuple(a.fault),
                       controller=getattr(a, "controller", None))
@@ -137,7 +149,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if a.cmd == "compare" and a.seeds < 1:
         ap.error("--seeds must be >= 1")
-    opt = _options(a)
+    try:
+        opt = _options(a)
+    except ValueError as exc:
+        ap.error(f"--plant: {exc}")
     if a.cmd == "run":
         doc, tr = run(a.scenario, opt)
         _emit(doc, a.json, report.run_text(doc))

@@ -34,19 +34,26 @@ def _f(x, unit: str = "", nd: int = 3) -> str:
     return "-" if x is None else f"{x:.{nd}f}{unit}"
 
 
+def plant_text(plant: dict) -> str:
+    return " ".join(f"{k}={v:g}" for k, v in plant.items())
+
+
 def run_text(doc: dict) -> str:
     m = doc["metrics"]
     head = f"{doc['scenario']}: condition {doc['condition']}"
     if doc["controller"]:
         head += f", controller {doc['controller']} on the {doc['feedback']}"
     lines = [head + f", seed {doc['seed']}, {doc['duration_s']:.0f} s simulated in {doc['wall_time_s']:.2f} s"]
+    if doc.get("plant"):
+        lines.append(f"  plant: {plant_text(doc['plant'])}")
     if m["steady_speed_mps"] is not None:
         lines.append(f"  steady speed (40-60 s): {m['steady_speed_mps']:.3f} m/s")
     if m["speed_error_before_mps"] is not None or m["speed_error_after_mps"] is not None:
         lines.append(f"  speed error   before {_f(m['speed_error_before_mps'], ' m/s')}   after {_f(m['speed_error_after_mps'], ' m/s')}")
         lines.append(f"  heading error before {_f(m['heading_error_before_deg'], ' deg', 2)}   after {_f(m['heading_error_after_deg'], ' deg', 2)}")
-        if m.get("saturated_after_fraction"):
-            lines.append(f"  jets saturated {100 * m['saturated_after_fraction']:.0f} % of the 'after' window")
+        for w in ("before", "after"):
+            if m.get(f"saturated_{w}_fraction"):
+                lines.append(f"  jets saturated {100 * m[f'saturated_{w}_fraction']:.0f} % of the '{w}' window")
     lines.append(f"  peak yaw rate {m['peak_yaw_rate_deg_s']:.2f} deg/s, max speed {m['max_speed_mps']:.3f} m/s")
     if "estimation" in doc:
         e = doc["estimation"]
@@ -83,7 +90,8 @@ def compare_text(doc: dict) -> str:
     row("Percent Error:", "speed_error_after_mps", 0, pct=True)
     row(f"Steady State Heading Error Before {what} (deg):", "heading_error_before_deg", 2)
     row(f"Steady State Heading Error After {what} (deg):", "heading_error_after_deg", 2)
-    out = [f"{doc['scenario']}: mean of seeds 0-{doc['seeds'] - 1}", *rows]
+    plant = f", plant {plant_text(doc['plant'])}" if doc.get("plant") else ""
+    out = [f"{doc['scenario']}: mean of seeds 0-{doc['seeds'] - 1}{plant}", *rows]
     for pair, lam in doc["lambda_percent"].items():
         a, b = pair.split("_vs_")
         out.append(f"lambda ({a.upper()} better than {b.upper()}, %): " + ", ".join(
@@ -143,7 +151,8 @@ def _closed_loop_figure(plt, doc: dict, traces: dict[str, Trace]) -> None:
         a2.plot(tr.t, [math.degrees(p) % 360.0 for p in tr.psi], label=name.upper(), lw=1)
     a1.plot(first.t, first.u_d, "k:", label="desired")
     a2.plot(first.t, [math.degrees(p) % 360.0 for p in first.psi_d], "k:", label="desired")
-    a1.set(ylabel="surge speed u (m/s)", title=f"{doc['scenario']} trial")
+    plant = f", plant {plant_text(doc['plant'])}" if doc.get("plant") else ""
+    a1.set(ylabel="surge speed u (m/s)", title=f"{doc['scenario']} trial{plant}")
     a2.set(xlabel="time (s)", ylabel="heading psi (deg)")
     for a in (a1, a2):
         _mark(a, doc)

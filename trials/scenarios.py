@@ -18,6 +18,7 @@ from hal.geodesy import wrap_pi
 
 from sim.environment import (TRIALS_CURRENT, TRIALS_WIND, CurrentSpec, Environment, PayloadEvent,
                              TowSpec, WindSpec)
+from sim.plant import PlantVariation
 from sim.simulator import Simulator
 from trials.stack import Manoeuvre, StackPilot, preroll_s, shifted_environment
 
@@ -77,6 +78,7 @@ class RunOptions:
     calm: bool = False
     feedback: str = "estimate"
     faults: tuple[str, ...] = ()
+    plant: PlantVariation = PlantVariation()   # the simulated boat only (sim.plant.parse_plant)
     control_rate_hz: int = 50          # the autopilot loop (and the recording) rate
     dt_s: float = 0.01
 
@@ -165,8 +167,9 @@ def metrics(sc: Scenario, tr: Trace) -> dict:
         m["speed_error_after_mps"] = window_mean(tr, sc.after, speed_err)
         m["heading_error_before_deg"] = window_mean(tr, sc.before, head_err)
         m["heading_error_after_deg"] = window_mean(tr, sc.after, head_err)
-        sat = window_mean(tr, sc.after, [1.0 if s else 0.0 for s in tr.saturated])
-        m["saturated_after_fraction"] = sat
+        sat = [1.0 if s else 0.0 for s in tr.saturated]
+        m["saturated_before_fraction"] = window_mean(tr, sc.before, sat)
+        m["saturated_after_fraction"] = window_mean(tr, sc.after, sat)
     elif sc.name == "accel":
         m["steady_speed_mps"] = window_mean(tr, sc.after, tr.u)
     return {k: (round(v, 4) if isinstance(v, float) else v) for k, v in m.items()}
@@ -180,7 +183,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
     controller_name = (opt.controller or DEFAULT_CONTROLLER) if sc.closed_loop else None
     offset = preroll_s(sc.under_way)
     sim = Simulator(condition=sc.condition, env=shifted_environment(env, offset), seed=opt.seed,
-                    dt_s=opt.dt_s, psi0_rad=psi0)
+                    dt_s=opt.dt_s, psi0_rad=psi0, plant=opt.plant)
     pilot = StackPilot(sim, offset, controller=controller_name or DEFAULT_CONTROLLER, gains=opt.gains,
                        feedback=opt.feedback, faults=opt.faults, seed=opt.seed, under_way=sc.under_way,
                        rate_hz=opt.control_rate_hz,
@@ -218,6 +221,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
         "condition": sc.condition, "feedback": opt.feedback if sc.closed_loop else None,
         "environment": {"wind": [env.wind.speed_m_s, env.wind.from_deg] if env.wind else None,
                         "current": [env.current.speed_m_s, env.current.toward_deg] if env.current else None},
+        "plant": opt.plant.options(),
     }
     if sc.closed_loop and opt.feedback == "estimate":
         doc["estimation"] = estimation
@@ -256,6 +260,6 @@ def compare(name: str, controllers: list[str], seeds: int, opt: RunOptions) -> t
     sc, _ = resolve(SCENARIOS[name], opt)
     doc = {"scenario": name, "seeds": seeds, "results": results, "lambda_percent": lam,
            "windows": {"before": list(sc.before) if sc.before else None, "after": list(sc.after) if sc.after else None},
-           "event_t_s": sc.event_t_s, "u_d_m_s": sc.u_d_m_s,
+           "event_t_s": sc.event_t_s, "u_d_m_s": sc.u_d_m_s, "plant": opt.plant.options(),
            "wall_time_s": round(time.perf_counter() - wall0, 3)}
     return doc, traces
