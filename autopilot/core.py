@@ -347,9 +347,9 @@ class Autopilot:
             if self._estimate_unusable():     # AUTO/GUIDED without an estimate: idle
                 self._output = (0.0, 0.0, 0.0, 0.0, False)
                 return 0.0, 0.0
-            u, v, r, psi = self._feedback_state()
+            u, v, r, psi, u_dot = self._feedback_state()
             out = self.controller.update(ControlInput(now, dt_s, u, v, r, psi,
-                                                      self.u_d_m_s, self.psi_d_rad))
+                                                      self.u_d_m_s, self.psi_d_rad, u_dot))
             port, stbd = out.port, out.stbd
             self._output = (port, stbd, out.tau_x_N, out.tau_z_Nm, out.saturated)
             self._diagnostics = out.diagnostics
@@ -372,12 +372,13 @@ class Autopilot:
                 throttle = steering = 0.0
         return mix_differential(throttle, steering, p.get("MAN_THR_MAX"))
 
-    def _feedback_state(self) -> tuple[float, float, float, float]:
+    def _feedback_state(self) -> tuple[float, float, float, float, float]:
+        """u, v, r, psi and the surge acceleration du/dt the controller flies on."""
         if self.feedback == "truth":
             s = self.truth()
-            return s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad
+            return s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad, s.u_dot_m_s2
         e = self._estimate
-        return e.u_m_s, e.v_m_s, e.r_rad_s, e.psi_rad
+        return e.u_m_s, e.v_m_s, e.r_rad_s, e.psi_rad, self.ekf.surge_acceleration()
 
     def _estimate_unusable(self) -> bool:
         if self.feedback == "truth":

@@ -8,6 +8,7 @@ allocation of eq. (16) / thrust model of eq. (1).  Controllers keep their own st
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass, field
 
 
@@ -21,6 +22,7 @@ class ControlInput:
     psi_rad: float         # heading, clockwise from north
     u_d_m_s: float         # desired surge speed
     psi_d_rad: float       # desired heading
+    u_dot_m_s2: float = math.nan   # surge acceleration over ground (IMU, body x); NaN: not measured
 
 
 @dataclass(frozen=True, slots=True)

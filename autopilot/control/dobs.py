@@ -18,7 +18,7 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
 2. Surge: a disturbance observer (observer.py) estimates the lumped force the model does
    not explain -- the thrust lost at speed (eq. 1 is a bollard model), payload mass, drag
    change, tow, wind, current -- from the force actually delivered (eq. 1 on the commands
-   after allocation, through the nominal 0.2 s motor lag):
+   after allocation, through the motor lag T_m as estimated, 5):
 
        h*u_dot = tau_x + (m - Y_vdot)*v*r - D(u) + d_x                     (eq. 18, physical signs)
        tau_x = h*(u_r_dot - k_u*(u - u_r)) - (m - Y_vdot)*v*r + D(u) - d_x_hat
@@ -81,6 +81,74 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
 
 4. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
    0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.
+
+5. The boat it was not tuned on (issue 13).  Over the plant box of sim/plant.py (motor lag
+   0.1-0.6 s, surge drag 0.7-1.4 x, yaw damping 0.7-1.4 x, yaw inertia 0.7-1.5 x, thrust
+   0.8-1.1 x, jets 10 % apart, GPS and compass up to 0.2 s late) the heading loop of 3 meets:
+   a. Inertia and thrust: beta and p move together (inertia 0.7 x: p up to 3.7 1/s at
+      lightship 1.5 m/s, 3.1 at full 1.0 m/s) and thrust 0.8 x takes 1.9 dB of loop gain.  The
+      unstable plant needs a least gain as well as a greatest: the loop keeps 0.6-6 dB of
+      lower gain margin over the box (table below), which the fixed gains of 3 cover.
+   b. The lag is what breaks it.  The lead of 3b cancels a 0.2 s lag; jets at 0.4-0.6 s take
+      30-45 deg of phase at the 2.5-5 rad/s crossover, more than the 17-28 deg margin, and
+      the loop is unstable at every inertia (table, "fixed 0.2 s"): the limit cycle of issue
+      13 (mass-drop-tow at 0.4 s: 0.221 m/s and 1.48 deg before the drop).  No fixed lead
+      covers the box: over a grid of T_m 0.4/0.6 s, T_c 0.08-0.16 s, k2 2-4 and k2_per_speed
+      1.5-4.5 (benchmarks/fixed_lead_search.py, lags 0.1-0.6 s, inertia 0.7/1.5 x), the best
+      keeps 39 ms of delay margin (and 0.9 dB of gain margin) at its worst corner, and a lead built for slow jets (T_m/T_c = 4-6) multiplies the gyro noise in
+      the moment: with T_m fixed at 0.4 s the nominal mass-drop-tow speed error after the
+      tow doubles (0.023 -> 0.049 m/s) because the yaw-priority allocation gives up surge
+      for the noise.
+   So the lead (3b), the delivered-moment model of the rate observer (3c) and the surge
+   observer (2) use an on-line estimate of T_m (lag.py):
+   c. The estimate comes from the surge channel, where the plant is first order and stable
+      (in yaw the unknown unstable pole p would be read as lag): a 4 N, 3 rad/s surge-force
+      dither, and two lock-ins on the commanded common-mode force and the measured surge
+      acceleration (ControlInput.u_dot_m_s2, the IMU through the EKF; the EKF's speed
+      carries too much GPS-velocity noise at 0.5 Hz).  Their phase is
+      atan(D_eff/(w h)) - atan(w T_m) - w dt/2 (lag.py, eq. 1), solved for T_m.
+   d. In steady cruise only (speed >= 0.5 m/s, speed and heading references steady, on
+      speed within 0.05 m/s, jets not saturated), for 60 s of cruise (25 s of lock-in
+      warm-up, then the accumulated cross-spectrum); then the dither stops and T_m holds.
+      The lag belongs to the jets: a reset keeps it, a new controller (a gain change)
+      learns again.  lag_dither_N = 0 turns the estimate off (T_m stays motor_lag_s).
+   e. Until then T_m = 0.5 s, the one lead that keeps the loop stable over the whole box
+      before anything is learnt (table, "start 0.5 s"; 0.4 s is unstable at full
+      displacement with jets at 0.6 s, inertia 0.7 x and thrust 0.8 x).  T_c stays 0.1 s
+      for every estimate: T_c = T_m/4 halves the delay margin at 0.6 s.
+   f. Accuracy (benchmarks/robustness.py, SITL on the estimate, seed 0): nominal jets
+      0.17-0.22 s; 0.1 s: 0.10-0.11; 0.4 s: 0.37-0.40; 0.6 s: 0.54-0.74.  Gusts make the read
+      noisier (tests: 0.38 s for 0.6 s in one gusty seed), so the table's "estimated" column
+      is the least margin over T_m,hat = 0.8, 1.0 and 1.25 x the true lag.
+
+   Margins from the linearised model (trials.margins: the simulator and this controller
+   differentiated about a straight run at v = r = 0, calm, 50 Hz), the least over the 16
+   corners of drag 0.7/1.4 x, yaw damping 0.7/1.4 x, inertia 0.7/1.5 x, thrust 0.8/1.1 x; loop
+   broken at the jets' differential (heading) or common (speed) command; delay margin, gain
+   margins down / up:
+
+   condition    lag   heading: fixed 0.2 s   start 0.5 s          estimated            speed: estimated
+   light 1.5    0.1   61 ms, -4.2/+12.6 dB   19 ms, -4.7/+7.2 dB  55 ms, -3.9/+12.9 dB  1.06 s
+   light 1.5    0.2   56 ms, -4.0/+12.9 dB   31 ms, -4.7/+8.9 dB  46 ms, -3.7/+12.5 dB  1.02 s
+   light 1.5    0.4   unstable               51 ms, -4.4/+12.0 dB 51 ms, -3.3/+12.0 dB  1.01 s
+   light 1.5    0.6   unstable               61 ms, -3.1/+14.3 dB 49 ms, -2.8/+11.9 dB  1.02 s
+   light 1.0    0.1   91 ms, -5.9/+15.3 dB   31 ms, -6.6/+9.7 dB  87 ms, -5.6/+16.2 dB  1.04 s
+   light 1.0    0.2   88 ms, -5.6/+16.1 dB   48 ms, -6.5/+11.6 dB 80 ms, -5.4/+15.4 dB  1.00 s
+   light 1.0    0.4   43 ms, -3.1/+17.9 dB   79 ms, -6.0/+15.0 dB 79 ms, -5.2/+15.0 dB  0.98 s
+   light 1.0    0.6   unstable               96 ms, -5.1/+17.4 dB 76 ms, -4.9/+14.9 dB  0.99 s
+   full 1.0     0.1   124 ms, -2.0/+16.8 dB  45 ms, -2.7/+11.3 dB 95 ms, -1.6/+17.3 dB  1.14 s
+   full 1.0     0.2   98 ms, -1.6/+17.2 dB   65 ms, -2.6/+13.1 dB 78 ms, -1.4/+16.7 dB  1.10 s
+   full 1.0     0.4   unstable               95 ms, -2.1/+16.3 dB 58 ms, -1.0/+16.3 dB  1.07 s
+   full 1.0     0.6   unstable               60 ms, -0.9/+18.6 dB 42 ms, -0.6/+16.1 dB  1.07 s
+
+   The speed loop keeps about 1 s of delay margin and no gain limit everywhere (the fixed
+   0.2 s lead fails in yaw, not in surge).  Sensor latency is not in the linear model: the
+   rate loop flies on the gyro and the accelerometers, which are not late; 0.2 s late GPS and
+   compass reach only the slow loops through the EKF (the runs cover it).  The price of
+   slow jets: at 0.6 s the lead's T_m/T_c = 6 multiplies the gyro noise in the moment, and
+   with the tow (jets near full) the allocation gives up surge: mass-drop-tow after the drop
+   0.08-0.12 m/s with the jets saturated 70-94 % of the window (thrust-limited), against
+   0.02 m/s at 0.1 s.
 """
 from __future__ import annotations
 
@@ -91,6 +159,7 @@ from autopilot.control.allocation import allocate_yaw_priority
 from autopilot.control.backstepping import shaped_acceleration
 from autopilot.control.base import ControlInput, ControlOutput, Controller
 from autopilot.control.model import ControlModel, surge_drag_N
+from autopilot.control.lag import JET_THRUST_FALLOFF_N_S_M, JetLagEstimator, LagEstimatorConfig
 from autopilot.control.observer import DisturbanceObserver
 from autopilot.control.signals import DT_MAX_S, checked_state, clamp, idle_output, wrap_pi
 from autopilot.control.validation import check_gains
@@ -114,20 +183,35 @@ class DobsGains:
     k2_per_speed: float = 3.0              # its growth with speed, 1/s per m/s: k_r = k2 + k2_per_speed*U
     k_i: float = 0.3                       # heading-error integral gain, 1/s^3
     yaw_disturbance_limit_Nm: float = 100.0   # bound of the integral yaw moment
-    motor_lag_s: float = 0.2               # nominal motor + jet spool-up time constant T_m
+    motor_lag_s: float = 0.5               # T_m believed at start (the safe one, docstring 5); then estimated
     moment_time_constant_s: float = 0.1    # T_c: the delivered moment follows tau_z this fast
     rate_observer_bw: float = 30.0         # L of the yaw-rate observer, 1/s
+    lag_dither_N: float = 4.0              # surge-force dither of the T_m estimate (0: T_m stays motor_lag_s)
+    dither_omega_rad_s: float = 3.0        # its frequency
+    lag_average_s: float = 10.0            # lock-in averaging time
+    lag_follow_s: float = 10.0             # the estimate follows the measured lag this slowly
+    lag_learn_s: float = 60.0              # cruise time of the identification, then the dither stops
+    lag_min_s: float = 0.1                 # bounds of the estimate
+    lag_max_s: float = 0.8
 
     def __post_init__(self) -> None:
         check_gains(self, positive=tuple(f for f in self.__dataclass_fields__
-                                         if f not in ("motor_lag_s", "k2_per_speed")),
-                    non_negative=("motor_lag_s", "k2_per_speed"))
+                                         if f not in ("motor_lag_s", "k2_per_speed", "lag_dither_N")),
+                    non_negative=("motor_lag_s", "k2_per_speed", "lag_dither_N"))
+        if not self.lag_min_s <= self.motor_lag_s <= self.lag_max_s:
+            raise ParameterError(f"DobsGains.motor_lag_s must be within lag_min_s..lag_max_s "
+                                 f"({self.lag_min_s!r}..{self.lag_max_s!r} s), got {self.motor_lag_s!r}")
         if self.surge_observer_bw * DT_MAX_S > 1.0:
             raise ParameterError(f"DobsGains.surge_observer_bw must be <= {1.0 / DT_MAX_S} 1/s "
                                  f"(explicit Euler at the longest step), got {self.surge_observer_bw!r}")
         if self.moment_time_constant_s > self.motor_lag_s > 0.0:
             raise ParameterError(f"DobsGains.moment_time_constant_s must be <= motor_lag_s "
                                  f"({self.motor_lag_s!r} s: a lead, not a lag), got {self.moment_time_constant_s!r}")
+
+
+CRUISE_ACCEL_M_S2 = 0.02                  # the T_m estimate runs in steady cruise only:
+CRUISE_TURN_RATE_RAD_S = math.radians(0.5)   # speed and heading references (nearly) steady,
+CRUISE_SPEED_ERROR_M_S = 0.05                # the boat on its speed
 
 
 class HeadingReference:
@@ -209,9 +293,14 @@ class DobsController(Controller):
         self.heading_ref = HeadingReference(g)
         self.rate_obs = YawRateObserver(model.I_yaw_kgm2, g.rate_observer_bw)
         self.moment_arm_m = 0.5 * model.B_m        # eq. (15): tau_z = (T_port - T_stbd) B/2
+        self.lag = JetLagEstimator(
+            LagEstimatorConfig(g.lag_dither_N, g.dither_omega_rad_s, g.lag_average_s, follow_s=g.lag_follow_s, learn_s=g.lag_learn_s,
+                               lag_min_s=g.lag_min_s, lag_max_s=g.lag_max_s),
+            g.motor_lag_s, model.h_kg, lambda u: (model.surge_drag(u + 0.05) - model.surge_drag(u - 0.05)) / 0.1)
         self.reset()
 
     def reset(self) -> None:
+        """Forget the references, integrators and observers; the jets' lag estimate is kept."""
         self.u_r = None                 # speed reference state, set on the first update
         self.jets = None                # modelled delivered jet commands (after the motor lag)
         self.d_z_hat = 0.0              # integral yaw moment = I*k_i*int(e_psi) [N*m]
@@ -241,9 +330,14 @@ class DobsController(Controller):
         tau_z = yaw_moment_dobs(model, U, r_hat, e_psi, self.heading_ref.r, r_r_dot, g.k1,
                                 g.k2 + g.k2_per_speed * U, d_z)
         T_j, arm = model.T_jet_max_N, self.moment_arm_m
+        lag = self.lag.lag_s
         tau_cmd = tau_z if self.jets is None else lead_moment(
-            tau_z, self._moment(*self.jets), g.motor_lag_s, g.moment_time_constant_s)
-        port, stbd, saturated = allocate_yaw_priority(tau_x, tau_cmd, model.B_m, T_j)
+            tau_z, self._moment(*self.jets), lag, g.moment_time_constant_s)
+        cruise = (U >= self.lag.config.min_speed_m_s and abs(u_r_dot) < CRUISE_ACCEL_M_S2
+                  and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
+        port, stbd, saturated = allocate_yaw_priority(tau_x + self.lag.dither_N(cruise), tau_cmd, model.B_m, T_j)
+        self.lag.update(x.u_dot_m_s2, T_j * (port + stbd), u, -(d_x + JET_THRUST_FALLOFF_N_S_M * u),
+                        cruise and not saturated, dt)
 
         jet_p, jet_s = self._delivered(port, stbd, dt)
         self.rate_obs.predict(self._moment(jet_p, jet_s), dt)
@@ -253,7 +347,8 @@ class DobsController(Controller):
                                  -g.yaw_disturbance_limit_Nm, g.yaw_disturbance_limit_Nm)
         return ControlOutput(port, stbd, tau_x, tau_z, saturated, {
             "d_x_hat_N": d_x, "d_z_hat_Nm": d_z, "u_r_m_s": self.u_r,
-            "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd})
+            "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd,
+            "motor_lag_s": lag})
 
     def _moment(self, port: float, stbd: float) -> float:
         """Yaw moment of two jet commands, eqs. (1) and (15)  [N*m]."""
@@ -262,6 +357,6 @@ class DobsController(Controller):
     def _delivered(self, port: float, stbd: float, dt_s: float) -> tuple[float, float]:
         """Jet commands after the nominal first-order motor lag (what the observers should see)."""
         p, s = self.jets or (port, stbd)
-        a = dt_s / (self.gains.motor_lag_s + dt_s) if dt_s > 0.0 else 0.0
+        a = dt_s / (self.lag.lag_s + dt_s) if dt_s > 0.0 else 0.0
         self.jets = (p + a * (port - p), s + a * (stbd - s))
         return self.jets

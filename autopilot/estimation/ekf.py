@@ -260,6 +260,15 @@ class NavigationEkf:
         return (self.converged and self.imu_ok and pos_sigma_m <= p.max_pos_sigma_m
                 and psi_sigma_rad <= p.max_psi_sigma_rad)
 
+    def surge_acceleration(self) -> float:
+        """du/dt over ground from the latest IMU sample, bias removed: a_x - b_ax + v r  [m/s^2]
+        (NaN before the first sample or when the IMU is stale)."""
+        imu = self._imu
+        if imu is None or not self.imu_ok:
+            return math.nan
+        _, _, _, _, v, r, _, bax, _ = self._kf.x[:, 0].tolist()
+        return kinematic_acceleration(imu)[0] - bax + v * r
+
     def estimate(self, t_s: float | None = None) -> Estimate:
         """The navigation solution, stamped ``t_s`` (default: the filter's time)."""
         n, e, psi, u, v, r, bg, _, _ = self._kf.x[:, 0].tolist()

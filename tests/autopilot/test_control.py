@@ -135,8 +135,8 @@ def test_dobs_heading_law_hand_computed():
     e2 = 0.3002 - (psi_r + dt * r_r2)
     tau_z2 = I * (accel2 - 2.0 * e2 - k_r * (r_hat - r_r2)) - NR_PER_U * r_hat - d_z
     assert out2.tau_z_Nm == pytest.approx(tau_z2, rel=1e-9)
-    # lead: delivered moment tau_z (step 1) + (T_m / T_c = 0.2 / 0.1) * (tau_z2 - tau_z)
-    tau_cmd = tau_z + 2.0 * (tau_z2 - tau_z)
+    # lead: delivered moment tau_z (step 1) + (T_m / T_c = 0.5 / 0.1, the start belief) * (tau_z2 - tau_z)
+    tau_cmd = tau_z + 5.0 * (tau_z2 - tau_z)
     assert out2.diagnostics["tau_z_cmd_Nm"] == pytest.approx(tau_cmd, rel=1e-9)
     assert (out2.port - out2.stbd) * T_JET_N * arm == pytest.approx(tau_cmd, rel=1e-9)
 

@@ -1,0 +1,152 @@
+"""Online estimate of the jets' time constant T_m from a small surge-thrust dither.
+
+Why (autopilot/control/dobs.py, docstring 5): the heading loop has to beat an unstable yaw
+pole (p up to ~3.8 1/s over the plant box) through the jets' first-order lag, so its lead must
+match the real lag; with the lag three times the nominal the loop limit-cycles.  The lag shows
+most cleanly in surge, where the plant is first order and stable:
+
+    h du/dt = X_del - D_eff u + d,    X_del = X_cmd / (T_m s + 1)                 (eq. 18, linearised)
+
+X_cmd the common-mode force the jets were commanded (eq. 1 on the allocated commands), h the
+surge inertia, D_eff = dD/du + K_fall the surge damping (Table II drag slope plus the jets' thrust
+fall-off with advance speed, about 39 N per m/s for both jets: PAPER-NOTES 1).  From X_cmd to
+the measured surge acceleration a = du/dt, at the dither frequency w:
+
+    a/X_cmd = j w / ((j w h + D_eff)(1 + j w T_m)) e^{-j w delta}
+    arg(a/X_cmd) = atan(D_eff/(w h)) - atan(w T_m) - w delta                       (1)
+
+with delta the half control period of the zero-order hold.  A dither X_d = A sin(w t) added to
+the surge force makes both signals carry a component at w that nothing else in the loop has;
+two lock-ins (high-pass, demodulate, two first-order averages, the same filters on both
+signals so their ratio is untouched) give the phasors, and (1) solved for T_m gives the
+measured lag, which the estimate follows with a first-order filter.  No closed-loop bias: the
+sensor noise and the disturbances are not correlated with the dither.
+
+D_eff is the one model number in (1).  An unexplained resistance e (the surge disturbance
+observer's estimate beyond the known thrust fall-off, e.g. a towed body) is counted as a
+resistance quadratic in speed, D_eff += 2 e / u; a towed body is one.
+
+Defaults: A = 4 N (2 N per jet, 2 % of a jet's bollard thrust; about 5 mm/s of surge speed at
+w = 3 rad/s), w = 3 rad/s (T_m from 0.1 to 0.8 s spans 17-67 deg of (1)), averages 10 s.  The
+dither and the measurement run only in steady cruise (speed above 0.5 m/s, speed and heading
+references steady); otherwise the estimate holds.  The lag is a property of the jets, so a
+controller reset keeps it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+WARM_UP = 2.5                     # lock-in averaging times before the first measurement
+JET_THRUST_FALLOFF_N_S_M = 39.0   # both jets, PAPER-NOTES 1 (204 N at rest falling by 37-41 N per m/s)
+
+
+@dataclass(frozen=True, slots=True)
+class LagEstimatorConfig:
+    dither_N: float = 4.0              # amplitude of the surge-force dither (0: no estimation)
+    dither_rad_s: float = 3.0
+    average_s: float = 10.0            # lock-in averaging time (two first-order stages)
+    highpass_s: float = 1.0            # removes the steady force and speed before demodulation
+    follow_s: float = 10.0             # time constant of the estimate following the measurement
+    learn_s: float = 60.0              # cruise time of the identification; then the dither stops and T_m holds
+    lag_min_s: float = 0.1
+    lag_max_s: float = 0.8
+    min_speed_m_s: float = 0.5
+
+
+class _LockIn:
+    """High-pass, demodulate with (cos, sin), two first-order averages: the phasor <x cos> - j<x sin>."""
+
+    __slots__ = ("mean", "i1", "q1", "i2", "q2")
+
+    def __init__(self) -> None:
+        self.mean = None
+        self.i1 = self.q1 = self.i2 = self.q2 = 0.0
+
+    def add(self, x: float, c: float, s: float, a_hp: float, a: float) -> None:
+        mean = x if self.mean is None else self.mean + a_hp * (x - self.mean)
+        self.mean = mean
+        x -= mean
+        self.i1 += a * (x * c - self.i1)
+        self.q1 += a * (x * s - self.q1)
+        self.i2 += a * (self.i1 - self.i2)
+        self.q2 += a * (self.q1 - self.q2)
+
+    def phasor(self) -> complex:
+        return complex(self.i2, -self.q2)
+
+
+def lag_from_phase(phase_rad: float, omega_rad_s: float, damping_ratio: float, delay_s: float) -> float:
+    """Solve eq. (1) of the module docstring for T_m; ``damping_ratio`` = D_eff/(w h).
+
+    Returns +inf when the measured phase is beyond what any lag gives, 0 when short of it."""
+    lag_phase = math.atan(damping_ratio) - omega_rad_s * delay_s - phase_rad
+    if lag_phase <= 0.0:
+        return 0.0
+    if lag_phase >= 0.5 * math.pi:
+        return math.inf
+    return math.tan(lag_phase) / omega_rad_s
+
+
+class JetLagEstimator:
+    """T_m of the jets from the surge response to a dither (module docstring)."""
+
+    def __init__(self, config: LagEstimatorConfig, lag_s: float, surge_inertia_kg: float,
+                 drag_slope_N_s_m) -> None:
+        self.config = c = config
+        self.lag_s = lag_s
+        self.h = surge_inertia_kg
+        self.drag_slope = drag_slope_N_s_m          # u -> dD/du of the nominal model, N/(m/s)
+        self._w = c.dither_rad_s
+        self._c, self._s = 1.0, 0.0                 # cos, sin of the dither phase
+        self._rot = None                            # (dt, cos w dt, sin w dt)
+        self.accel = _LockIn()
+        self.force = _LockIn()
+        self.active_s = 0.0
+        self.cross = 0j                              # sum of accel x conj(force) phasors, learning window
+        self.power = 0.0                             # sum of |force|^2
+        self.measured_s = math.nan
+
+    @property
+    def learning(self) -> bool:
+        return self.active_s < self.config.learn_s
+
+    def dither_N(self, active: bool) -> float:
+        """The surge force to add this tick (0 outside steady cruise and once learnt)."""
+        return self.config.dither_N * self._s if active and self.active_s < self.config.learn_s else 0.0
+
+    def update(self, a_m_s2: float, force_N: float, u_m_s: float, extra_resistance_N: float,
+               active: bool, dt_s: float) -> float:
+        """One tick: ``a_m_s2`` measured surge acceleration, ``force_N`` the common-mode force
+        commanded (dither included), ``extra_resistance_N`` the unexplained resistance.  Returns
+        the lag estimate, s."""
+        c, s = self._c, self._s
+        if self._rot is None or self._rot[0] != dt_s:
+            self._rot = (dt_s, math.cos(self._w * dt_s), math.sin(self._w * dt_s))
+        _, cw, sw = self._rot
+        self._c, self._s = c * cw - s * sw, s * cw + c * sw
+        cfg = self.config
+        if not (active and cfg.dither_N > 0.0 and dt_s > 0.0 and math.isfinite(a_m_s2)
+                and self.active_s < cfg.learn_s):
+            return self.lag_s
+        a_hp, a = dt_s / cfg.highpass_s, dt_s / cfg.average_s
+        self.accel.add(a_m_s2, c, s, a_hp, a)
+        self.force.add(force_N, c, s, a_hp, a)
+        self.active_s += dt_s
+        if self.active_s < WARM_UP * cfg.average_s:
+            return self.lag_s
+        X = self.force.phasor()
+        if not abs(X) > 0.25 * cfg.dither_N * 0.5:        # the dither is not getting through
+            return self.lag_s
+        self.cross += self.accel.phasor() * X.conjugate()
+        self.power += abs(X) ** 2
+        P = self.cross / self.power
+        u = max(u_m_s, cfg.min_speed_m_s)
+        d_eff = self.drag_slope(u) + JET_THRUST_FALLOFF_N_S_M + 2.0 * max(0.0, extra_resistance_N) / u
+        measured = lag_from_phase(math.atan2(P.imag, P.real), self._w, d_eff / (self._w * self.h), 0.5 * dt_s)
+        self.measured_s = measured = min(max(measured, cfg.lag_min_s), cfg.lag_max_s)
+        if self.active_s >= cfg.learn_s:          # learnt: the whole window's measurement
+            self.lag_s = measured
+        else:
+            self.lag_s += dt_s / cfg.follow_s * (measured - self.lag_s)
+        return self.lag_s
