@@ -79,12 +79,33 @@ def plot_before_after(prefix: str, scenario: str = "mass-drop-tow", seed: int = 
     return paths
 
 
+class _LastDiagnostics:
+    """Keeps the last diagnostics of every DOBS update during a run (the lag estimate)."""
+
+    def __enter__(self):
+        from autopilot.control.dobs import DobsController
+        self.cls, self.update, self.last = DobsController, DobsController.update, {}
+        keep, update = self.last, self.update
+
+        def recording(ctrl, x):
+            out = update(ctrl, x)
+            keep.update(out.diagnostics)
+            return out
+        DobsController.update = recording
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.cls.update = self.update
+
+
 def fly(job: tuple[str, str, dict, int]) -> dict:
-    """One run: metrics, saturation and yaw-rate RMS per window, verdict."""
+    """One run: metrics, saturation and yaw-rate RMS per window, verdict, DOBS's lag estimate."""
     scenario, controller, plant, seed = job
-    doc, tr = run(scenario, RunOptions(controller=controller, seed=seed, plant=PlantVariation.from_options(plant)))
+    with _LastDiagnostics() as diag:
+        doc, tr = run(scenario, RunOptions(controller=controller, seed=seed, plant=PlantVariation.from_options(plant)))
     m = doc["metrics"]
-    out = {"scenario": scenario, "controller": controller, "plant": plant, "seed": seed, "failures": []}
+    out = {"scenario": scenario, "controller": controller, "plant": plant, "seed": seed, "failures": [],
+           "lag_estimate_s": diag.last.get("motor_lag_s")}
     r_deg2 = [math.degrees(r) ** 2 for r in tr.r]
     for w in WINDOWS:
         window = tuple(doc["windows"][w])
@@ -107,14 +128,15 @@ def fly(job: tuple[str, str, dict, int]) -> dict:
 
 def table(results: list[dict]) -> str:
     head = (f"| plant | scenario | ctrl | speed before / after (m/s) | heading before / after (deg) "
-            f"| saturated before / after | yaw-rate RMS before / after (deg/s) | verdict |")
-    rows = [head, "|" + "---|" * 8]
+            f"| saturated before / after | yaw-rate RMS before / after (deg/s) | lag estimate (s) | verdict |")
+    rows = [head, "|" + "---|" * 9]
     for r in results:
         b, a = r["before"], r["after"]
         rows.append(f"| {plant_text(r['plant']) or 'nominal'} | {r['scenario']} | {r['controller']} "
                     f"| {b['speed_mps']:.3f} / {a['speed_mps']:.3f} | {b['heading_deg']:.2f} / {a['heading_deg']:.2f} "
                     f"| {b['saturated']:.0%} / {a['saturated']:.0%} "
-                    f"| {b['yaw_rate_rms_deg_s']:.2f} / {a['yaw_rate_rms_deg_s']:.2f} | {r['verdict']} |")
+                    f"| {b['yaw_rate_rms_deg_s']:.2f} / {a['yaw_rate_rms_deg_s']:.2f} "
+                    f"| {'-' if r['lag_estimate_s'] is None else format(r['lag_estimate_s'], '.2f')} | {r['verdict']} |")
     return "\n".join(rows)
 
 

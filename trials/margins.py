@@ -263,7 +263,7 @@ OPERATING_POINTS = (("lightship", 1.5), ("lightship", 1.0), ("full", 1.0))   # s
 START_LAG_S = 0.5            # DobsGains.motor_lag_s: the belief flown until the estimate is in
 # lag beliefs: the fixed nominal of the previous design, the start value, the estimate (+-25 %)
 BELIEFS = {"fixed 0.2 s": lambda lag: (0.2,), "start 0.5 s": lambda lag: (START_LAG_S,),
-           "estimated": lambda lag: (0.8 * lag, lag, 1.25 * lag)}
+           "estimated": lambda lag: (0.75 * lag, lag, 1.33 * lag)}
 
 
 def _corner_job(job: tuple) -> tuple:

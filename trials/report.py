@@ -151,7 +151,7 @@ def _closed_loop_figure(plt, doc: dict, traces: dict[str, Trace]) -> None:
         a2.plot(tr.t, [math.degrees(p) % 360.0 for p in tr.psi], label=name.upper(), lw=1)
     a1.plot(first.t, first.u_d, "k:", label="desired")
     a2.plot(first.t, [math.degrees(p) % 360.0 for p in first.psi_d], "k:", label="desired")
-    plant = f", plant {plant_text(doc['plant'])}" if doc.get("plant") else ""
+    plant = f"\nplant {plant_text(doc['plant'])}" if doc.get("plant") else ""
     a1.set(ylabel="surge speed u (m/s)", title=f"{doc['scenario']} trial{plant}")
     a2.set(xlabel="time (s)", ylabel="heading psi (deg)")
     for a in (a1, a2):

@@ -116,10 +116,11 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       before anything is learnt (table, "start 0.5 s"; 0.4 s is unstable at full
       displacement with jets at 0.6 s, inertia 0.7 x and thrust 0.8 x).  T_c stays 0.1 s
       for every estimate: T_c = T_m/4 halves the delay margin at 0.6 s.
-   f. Accuracy (benchmarks/robustness.py, SITL on the estimate, seed 0): nominal jets
-      0.17-0.22 s; 0.1 s: 0.10-0.11; 0.4 s: 0.37-0.40; 0.6 s: 0.54-0.74.  Gusts make the read
-      noisier (tests: 0.38 s for 0.6 s in one gusty seed), so the table's "estimated" column
-      is the least margin over T_m,hat = 0.8, 1.0 and 1.25 x the true lag.
+   f. Accuracy (end of the benchmarks/robustness.py runs, SITL on the estimate, seed 0):
+      nominal jets 0.15-0.18 s; 0.1 s: 0.10-0.13; 0.6 s: 0.48-0.80 (0.80, the bound, where
+      1.4 x drag is read as extra damping).  Gusts make the read noisier (tests: 0.38 s for
+      0.6 s in one gusty seed), so the table's "estimated" column is the least margin over
+      T_m,hat = 0.75, 1.0 and 1.33 x the true lag.
 
    Margins from the linearised model (trials.margins: the simulator and this controller
    differentiated about a straight run at v = r = 0, calm, 50 Hz), the least over the 16
