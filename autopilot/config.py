@@ -4,7 +4,8 @@
 whose message is one line naming the file and the field (or the line, for a syntax error).
 Unknown sections or keys, wrong types and out-of-range values are all errors: a typo never
 silently falls back to a default.  Relative paths are taken from the file's directory.
-``config/usv-autopilot.toml`` documents every field.
+``config/usv-autopilot.toml`` documents every field.  ``check_paths(config)`` then checks the
+directories the file names on this machine (``usv-autopilot --check`` runs it).
 """
 from __future__ import annotations
 
@@ -16,10 +17,12 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 from autopilot.errors import ConfigError
+from autopilot.params import migrate_legacy
 
 CONDITIONS = ("slick", "lightship", "full")
 FS_ACTIONS = {"none": 0, "hold": 2, "disarm": 5}       # ArduPilot Rover FS_ACTION values
-ENDPOINT_RE = re.compile(r"^(udpout|udpin|udp|tcp|tcpin):[^:\s]+:\d{1,5}$|^serial:[^:\s]+:\d+$")
+ENDPOINT_RE = re.compile(  # the kinds of ground.transport; it checks the numbers
+    r"^(udpout|udpin):[^:\s]+:\d{1,5}$|^serial:[^:\s]+:\d+$")
 
 
 @dataclass(frozen=True)
@@ -93,6 +96,17 @@ class MavlinkConfig:
 
 
 @dataclass(frozen=True)
+class AuxConfig:
+    """Payload outputs on the Maestro's free channels (DO_SET_SERVO / DO_SET_RELAY)."""
+
+    release_servo: int = 9                # DO_SET_SERVO number of the AUV release (channel 8)
+    release_pulse_us: int = 1900          # the pulse that opens it (SITL: drops the payload)
+    relay_channels: tuple[int, ...] = ()  # Maestro channels of relays 0, 1, ...
+    relay_off_us: int = 1100
+    relay_on_us: int = 1900
+
+
+@dataclass(frozen=True)
 class ParamsConfig:
     file: str | None = None               # persisted parameters (.parm); None = not persisted
     values: dict[str, float] = field(default_factory=dict)   # boot values by name
@@ -110,6 +124,7 @@ class AutopilotConfig:
     log: LogConfig = field(default_factory=LogConfig)
     mavlink: MavlinkConfig = field(default_factory=MavlinkConfig)
     params: ParamsConfig = field(default_factory=ParamsConfig)
+    aux: AuxConfig = field(default_factory=AuxConfig)
 
     def param_values(self) -> dict[str, float]:
         """Boot values of parameters implied by the file (then [params] values on top)."""
@@ -121,7 +136,7 @@ class AutopilotConfig:
             "FS_GCS_ENABLE": fs.gcs_enable, "FS_GCS_TIMEOUT": fs.gcs_timeout_s,
             "FS_EKF_ENABLE": fs.ekf_enable, "FS_LOOP_TIMEOUT": fs.loop_timeout_s,
         }
-        values.update(self.params.values)
+        values.update(migrate_legacy(self.params.values)[0])     # RC_MIN & co. -> RCn_*
         return {name: float(value) for name, value in values.items()}
 
 
@@ -161,8 +176,8 @@ def _one_of(choices) -> Callable[[Any], str]:
 def _endpoints(values: list) -> str:
     for value in values:
         if not isinstance(value, str) or not ENDPOINT_RE.match(value):
-            return (f"bad endpoint {value!r} (expected udpout:HOST:PORT, udpin:HOST:PORT, "
-                    f"tcp:HOST:PORT or serial:DEVICE:BAUD)")
+            return (f"bad endpoint {value!r} (expected udpout:HOST:PORT, udpin:HOST:PORT "
+                    f"or serial:DEVICE:BAUD)")
     return ""
 
 
@@ -195,6 +210,13 @@ _SCHEMA: dict[str, dict[str, _Field]] = {
                 "signing_key_file": _Field(str), "secure_endpoints": _Field(list, _endpoints),
                 "tlog_dir": _Field(str)},
     "params": {"file": _Field(str), "values": _Field(dict)},
+    "aux": {"release_servo": _Field(int, _within(1, 24)),
+            "release_pulse_us": _Field(int, _within(500, 2500)),
+            "relay_channels": _Field(list, lambda v: "" if all(
+                isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= 23 for c in v)
+                else f"{v!r}: Maestro channels 0..23"),
+            "relay_off_us": _Field(int, _within(500, 2500)),
+            "relay_on_us": _Field(int, _within(500, 2500))},
 }
 _PORT_SCHEMA = {"port": _Field(str), "baud": _Field(int, _within(1200, 4_000_000))}
 _SENSOR_NAMES = ("xsens", "compass", "gps", "sbus", "maestro")
@@ -243,9 +265,14 @@ def load_config(path: str | os.PathLike) -> AutopilotConfig:
     path = os.fspath(path)
     try:
         with open(path, "rb") as stream:
-            document = tomllib.load(stream)
+            data = stream.read()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        document = tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file (UTF-8): byte 0x{data[exc.start]:02x} at "
+                          f"offset {exc.start}") from None
     except tomllib.TOMLDecodeError as exc:
         match = re.search(r"\(at line (\d+), column \d+\)", str(exc))
         line = f":{match.group(1)}" if match else ""
@@ -268,6 +295,7 @@ def parse_config(document: dict[str, Any], path: str = "<defaults>") -> Autopilo
     log = sections["log"]
     mav = sections["mavlink"]
     params = sections["params"]
+    aux = sections["aux"]
     estimation = sections["estimation"]
     if ("origin_lat_deg" in estimation) != ("origin_lon_deg" in estimation):
         raise check.fail("[estimation]", "origin_lat_deg and origin_lon_deg go together")
@@ -297,7 +325,21 @@ def parse_config(document: dict[str, Any], path: str = "<defaults>") -> Autopilo
             tlog_dir=check.resolve(mav.get("tlog_dir"))),
         params=ParamsConfig(file=check.resolve(params.get("file")),
                             values=check.numbers("[params].values", params.get("values", {}))),
+        aux=_aux(check, aux, document.get("sensors", "sitl")),
     )
+
+
+def _aux(check: _Checker, table: dict, sensors: Any) -> AuxConfig:
+    aux = AuxConfig(**{k: tuple(v) if k == "relay_channels" else v for k, v in table.items()})
+    maestro = sensors.get("maestro", {}) if isinstance(sensors, dict) else {}
+    jets = (maestro.get("port_channel", 0), maestro.get("stbd_channel", 1))
+    if aux.release_servo - 1 in jets:
+        raise check.fail("[aux].release_servo", f"servo {aux.release_servo} is Maestro channel "
+                         f"{aux.release_servo - 1}, a jet's")
+    for ch in aux.relay_channels:
+        if ch in jets or ch == aux.release_servo - 1:
+            raise check.fail("[aux].relay_channels", f"channel {ch} is a jet's or the release's")
+    return aux
 
 
 def _sensors(check: _Checker, value: Any) -> SensorsConfig:
@@ -316,8 +358,48 @@ def _sensors(check: _Checker, value: Any) -> SensorsConfig:
             if key not in table:
                 raise check.fail(f"[sensors.{name}].{key}", "missing")
         options = {k: v for k, v in table.items() if k not in _PORT_SCHEMA}
+        if name == "maestro":
+            _check_maestro(check, options)
         ports[name] = SerialPort(table["port"], table["baud"], options)
     for required in ("xsens", "maestro"):
         if required not in ports:
             raise check.fail(f"[sensors.{required}]", "missing (required on the vehicle)")
     return SensorsConfig(sitl=False, **ports)
+
+
+def _check_maestro(check: _Checker, options: dict[str, int]) -> None:
+    """The jets on two channels, pulse widths in the order the Maestro driver needs."""
+    from hal.maestro import PulseLimits
+
+    port, stbd = options.get("port_channel", 0), options.get("stbd_channel", 1)  # driver's defaults
+    if port == stbd:
+        raise check.fail("[sensors.maestro]", f"port and starboard jets on the same channel {port}")
+    try:
+        PulseLimits(**{k: v for k, v in options.items() if k.endswith("_us")})
+    except ValueError as exc:
+        raise check.fail("[sensors.maestro]", str(exc)) from None
+
+
+# --------------------------------------------------------------------------- this machine
+def directory_problem(path: str) -> str:
+    """Why files cannot be written in directory ``path`` (made if missing), "" if they can."""
+    existing = os.path.abspath(path)
+    while not os.path.exists(existing) and os.path.dirname(existing) != existing:
+        existing = os.path.dirname(existing)
+    if not os.path.isdir(existing):
+        return f"{existing} is not a directory"
+    if not os.access(existing, os.W_OK | os.X_OK):
+        return f"{existing} is not writable" if existing == os.path.abspath(path) \
+            else f"cannot create it: {existing} is not writable"
+    return ""
+
+
+def check_paths(config: AutopilotConfig) -> None:
+    """The log directory and the parameter file's directory are writable (ConfigError)."""
+    wanted = {"[log].dir": config.log.dir if config.log.enabled else None,
+              "[params].file": (os.path.dirname(os.path.abspath(config.params.file))
+                                if config.params.file is not None else None)}
+    for where, directory in wanted.items():
+        problem = directory_problem(directory) if directory is not None else ""
+        if problem:
+            raise ConfigError(f"{config.path}: {where}: {problem}")

@@ -112,10 +112,14 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       warm-up, then the accumulated cross-spectrum); then the dither stops and T_m holds.
       The lag belongs to the jets: a reset keeps it, a new controller (a gain change)
       learns again.  lag_dither_N = 0 turns the estimate off (T_m stays motor_lag_s).
-   e. Until then T_m = 0.5 s, the one lead that keeps the loop stable over the whole box
-      before anything is learnt (table, "start 0.5 s"; 0.4 s is unstable at full
-      displacement with jets at 0.6 s, inertia 0.7 x and thrust 0.8 x).  T_c stays 0.1 s
-      for every estimate: T_c = T_m/4 halves the delay margin at 0.6 s.
+   e. Until then T_m = 0.5 s from 0.8 m/s up, the one lead that keeps the loop stable over
+      the whole box before anything is learnt (table, "start 0.5 s"; 0.4 s is unstable at
+      full displacement with jets at 0.6 s, inertia 0.7 x and thrust 0.8 x).  Slower, p ~ 2U
+      asks less of the lead, and the belief ramps down to the vessel file's 0.2 s at 0.4 m/s
+      (station keeping and manoeuvring flown as before): with jets at 0.6 s, inertia 0.7/1.5 x
+      and thrust 0.8/1.1 x the loop keeps at least 33 ms of delay margin at 0.4 m/s (0.2 s)
+      and 75 ms at 0.6 m/s (0.35 s).  T_c stays 0.1 s for every estimate: T_c = T_m/4 halves
+      the delay margin at 0.6 s.
    f. Accuracy (end of the benchmarks/robustness.py runs, SITL on the estimate, seed 0):
       nominal jets 0.15-0.18 s; 0.1 s: 0.10-0.13; 0.6 s: 0.48-0.80 (0.80, the bound, where
       1.4 x drag is read as extra damping).  Gusts make the read noisier (tests: 0.38 s for
@@ -192,6 +196,7 @@ class DobsGains:
     lag_average_s: float = 10.0            # lock-in averaging time
     lag_follow_s: float = 10.0             # the estimate follows the measured lag this slowly
     lag_learn_s: float = 60.0              # cruise time of the identification, then the dither stops
+    low_speed_lag_s: float = 0.2           # T_m believed at start below 0.4 m/s (docstring 5e)
     lag_min_s: float = 0.1                 # bounds of the estimate
     lag_max_s: float = 0.8
 
@@ -296,6 +301,7 @@ class DobsController(Controller):
         self.moment_arm_m = 0.5 * model.B_m        # eq. (15): tau_z = (T_port - T_stbd) B/2
         self.lag = JetLagEstimator(
             LagEstimatorConfig(g.lag_dither_N, g.dither_omega_rad_s, g.lag_average_s, follow_s=g.lag_follow_s, learn_s=g.lag_learn_s,
+                               low_speed_lag_s=g.low_speed_lag_s,
                                lag_min_s=g.lag_min_s, lag_max_s=g.lag_max_s),
             g.motor_lag_s, model.h_kg, lambda u: (model.surge_drag(u + 0.05) - model.surge_drag(u - 0.05)) / 0.1)
         self.reset()

@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+START_RAMP_M_S = (0.4, 0.8)        # the start belief: low_speed_lag_s below, the given one above
 WARM_UP = 2.5                     # lock-in averaging times before the first measurement
 JET_THRUST_FALLOFF_N_S_M = 39.0   # both jets, PAPER-NOTES 1 (204 N at rest falling by 37-41 N per m/s)
 
@@ -52,6 +53,7 @@ class LagEstimatorConfig:
     lag_min_s: float = 0.1
     lag_max_s: float = 0.8
     min_speed_m_s: float = 0.5
+    low_speed_lag_s: float = 0.2       # belief before the first measurement below 0.4 m/s (ramp to 0.8 m/s)
 
 
 class _LockIn:
@@ -94,6 +96,7 @@ class JetLagEstimator:
     def __init__(self, config: LagEstimatorConfig, lag_s: float, surge_inertia_kg: float,
                  drag_slope_N_s_m) -> None:
         self.config = c = config
+        self.start_lag_s = lag_s                    # the belief at cruise speed until measured
         self.lag_s = lag_s
         self.h = surge_inertia_kg
         self.drag_slope = drag_slope_N_s_m          # u -> dD/du of the nominal model, N/(m/s)
@@ -106,6 +109,14 @@ class JetLagEstimator:
         self.cross = 0j                              # sum of accel x conj(force) phasors, learning window
         self.power = 0.0                             # sum of |force|^2
         self.measured_s = math.nan
+
+    def start_lag(self, u_m_s: float) -> float:
+        """The belief before any measurement: the yaw pole p ~ 2U 1/s that the lead has to beat
+        grows with speed, so below 0.4 m/s the vessel file's lag, from 0.8 m/s the safe one."""
+        lo, hi = START_RAMP_M_S
+        f = min(max((u_m_s - lo) / (hi - lo), 0.0), 1.0)
+        low = min(self.config.low_speed_lag_s, self.start_lag_s)
+        return low + f * (self.start_lag_s - low)
 
     @property
     def learning(self) -> bool:
@@ -126,6 +137,8 @@ class JetLagEstimator:
         _, cw, sw = self._rot
         self._c, self._s = c * cw - s * sw, s * cw + c * sw
         cfg = self.config
+        if cfg.dither_N > 0.0 and self.measured_s != self.measured_s:     # nothing measured yet
+            self.lag_s = self.start_lag(u_m_s)
         if not (active and cfg.dither_N > 0.0 and dt_s > 0.0 and math.isfinite(a_m_s2)
                 and self.active_s < cfg.learn_s):
             return self.lag_s

@@ -52,13 +52,25 @@ def test_the_estimate_finds_the_simulated_jets_lag(lag_s):
     assert est.dither_N(True) == 0.0                            # and the dither stopped
 
 
+def test_before_any_measurement_the_belief_ramps_from_the_nominal_at_low_speed_to_the_safe_one():
+    est = JetLagEstimator(LagEstimatorConfig(), 0.5, MODEL.h_kg, drag_slope)
+    beliefs = []
+    for u in (0.0, 0.4, 0.6, 0.8, 1.5):
+        est.update(math.nan, 0.0, u, 0.0, False, DT)
+        beliefs.append(est.lag_s)
+    assert beliefs == pytest.approx([0.2, 0.2, 0.35, 0.5, 0.5])
+    fixed = JetLagEstimator(LagEstimatorConfig(dither_N=0.0), 0.3, MODEL.h_kg, drag_slope)
+    fixed.update(math.nan, 0.0, 0.1, 0.0, False, DT)
+    assert fixed.lag_s == 0.3                                  # no estimation: the belief as given
+
+
 def test_the_estimate_holds_outside_cruise_and_without_a_measured_acceleration():
     est = JetLagEstimator(LagEstimatorConfig(), 0.5, MODEL.h_kg, drag_slope)
     for k in range(3000):
         assert est.dither_N(False) == 0.0
         est.update(0.01 * math.sin(3.0 * k * DT), 200.0, 1.0, 0.0, False, DT)   # not cruising
         est.update(math.nan, 200.0, 1.0, 0.0, True, DT)                         # no accelerometer
-    assert est.lag_s == 0.5 and est.active_s == 0.0 and math.isnan(est.measured_s)
+    assert est.lag_s == 0.5 and est.active_s == 0.0 and math.isnan(est.measured_s)   # the start belief at 1 m/s
 
 
 def test_a_towed_body_counts_as_extra_damping_in_the_phase_model():
