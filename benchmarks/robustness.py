@@ -72,7 +72,8 @@ def plot_before_after(prefix: str, scenario: str = "mass-drop-tow", seed: int = 
     from trials import report
     plant = PlantVariation.from_options(PLOT_PLANT)
     paths = []
-    for label, name, gains in (("before", "dobs, fixed lead", PREVIOUS_DESIGN), ("after", "dobs, lag estimate", {})):
+    for label, name, gains in (("before", "dobs, fixed lead", PREVIOUS_DESIGN),
+                               ("after", "dobs, lag estimate", {})):
         doc, tr = run(scenario, RunOptions(controller="dobs", gains=gains, seed=seed, plant=plant))
         paths.append(f"{prefix}-{label}.png")
         report.plot_run(dict(doc, controller=name), tr, paths[-1])
@@ -98,11 +99,16 @@ class _LastDiagnostics:
         self.cls.update = self.update
 
 
+PREVIOUS = "dobs-fixed-lead"      # --controllers name of the previous design (DOBS, PREVIOUS_DESIGN gains)
+
+
 def fly(job: tuple[str, str, dict, int]) -> dict:
     """One run: metrics, saturation and yaw-rate RMS per window, verdict, DOBS's lag estimate."""
     scenario, controller, plant, seed = job
+    name, gains = ("dobs", PREVIOUS_DESIGN) if controller == PREVIOUS else (controller, {})
     with _LastDiagnostics() as diag:
-        doc, tr = run(scenario, RunOptions(controller=controller, seed=seed, plant=PlantVariation.from_options(plant)))
+        doc, tr = run(scenario, RunOptions(controller=name, gains=gains, seed=seed,
+                                           plant=PlantVariation.from_options(plant)))
     m = doc["metrics"]
     out = {"scenario": scenario, "controller": controller, "plant": plant, "seed": seed, "failures": [],
            "lag_estimate_s": diag.last.get("motor_lag_s")}
@@ -143,8 +149,10 @@ def table(results: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--set", choices=list(PLANT_SETS), default="corners")
-    ap.add_argument("--plot", metavar="PREFIX", help="only plot the cliff corner before/after: PREFIX-before.png, PREFIX-after.png")
-    ap.add_argument("--controllers", default="dobs", help="comma-separated (default: dobs, the default controller)")
+    ap.add_argument("--plot", metavar="PREFIX",
+                    help="only plot the cliff corner before/after: PREFIX-before.png, PREFIX-after.png")
+    ap.add_argument("--controllers", default="dobs",
+                    help=f"comma-separated (default: dobs, the default controller; {PREVIOUS}: DOBS before issue 13)")
     ap.add_argument("--scenarios", default="setpoint,mass-drop-tow")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))

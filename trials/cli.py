@@ -52,20 +52,19 @@ def _ranged(lo: float, hi: float, what: str):
     return parse
 
 
-def _fault(text: str) -> str:
-    try:
-        parse_fault(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
+def _checked_by(parse):
+    """An argparse type: ``parse`` checks the text (its ValueError is the usage error); the text is kept."""
+    def check(text: str) -> str:
+        try:
+            parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+    return check
 
 
-def _plant_option(text: str) -> str:
-    try:
-        parse_plant_option(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
+_fault = _checked_by(parse_fault)
+_plant_option = _checked_by(parse_plant_option)
 
 
 def _controller_names() -> list[str]:

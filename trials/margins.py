@@ -50,7 +50,6 @@ STATE_PATHS = {
     "dobs": ("u_r", "heading_ref.psi", "heading_ref.r", "rate_obs.r_hat", "jets[0]", "jets[1]",
              "d_z_hat", "surge_obs.z"),
 }
-PLANT_STATE = ("u", "v", "r", "psi", "jet_port", "jet_stbd")
 
 
 def _get(obj, path: str) -> float:
@@ -77,6 +76,7 @@ def _set(obj, path: str, value: float) -> None:
 
 
 def _plant_state(sim: Simulator) -> np.ndarray:
+    """[u, v, r, psi, jet_port, jet_stbd] (the jets after the motor lag)."""
     _, _, psi, u, v, r = sim.x
     return np.array([u, v, r, psi, sim.applied[0], sim.applied[1]])
 
@@ -109,12 +109,22 @@ def _control_step(ctrl, paths, xc: np.ndarray, meas: np.ndarray, u_d: float, psi
 
 @dataclass
 class Linearisation:
-    """x(k+1) = A x(k) + B w(k) with the loop open in one channel; y = C x + D w."""
+    """The closed loop about its operating point: plant x_p(k+1) = Ap x_p + Bp cmd; controller
+    x_c(k+1) = Ac x_c + Bc y, cmd = Cc x_c + Dc y, with y = [u, v, r, psi] measured."""
 
     A_cl: np.ndarray          # closed loop, both channels
     plant: tuple              # (Ap, Bp)
-    control: tuple            # (Ac, Bc, Cc, Dc) on the measurement [u, v, r, psi]
-    trim_command: tuple[float, float]
+    control: tuple            # (Ac, Bc, Cc, Dc)
+
+
+def _jacobian(f, x0: np.ndarray, relative: bool = False) -> np.ndarray:
+    """Central differences of f about x0 (steps 1e-6, or 1e-6 x |x| for ``relative``)."""
+    columns = []
+    for j in range(len(x0)):
+        d = np.zeros(len(x0))
+        d[j] = 1e-6 * (max(1.0, abs(x0[j])) if relative else 1.0)
+        columns.append((f(x0 + d) - f(x0 - d)) / (2.0 * d[j]))
+    return np.array(columns).T
 
 
 def operating_point(controller: str, plant: PlantVariation, condition: str, u0_m_s: float,
@@ -138,41 +148,21 @@ def linearise(controller: str, plant: PlantVariation, condition: str, u0_m_s: fl
     paths = STATE_PATHS[controller]
     xp0 = _plant_state(sim)
     xc0 = np.array([_get(ctrl, p) for p in paths])
-    meas0 = xp0[:4]
-    cmd0, _ = _control_step(ctrl, paths, xc0, meas0, u0_m_s, 0.0)
-    fp0 = _plant_step(sim, xp0, tuple(cmd0))
-    n_p, n_c = len(xp0), len(xc0)
-    Ap, Bp = np.zeros((n_p, n_p)), np.zeros((n_p, 2))
-    for j in range(n_p):
-        h = 1e-6
-        d = np.zeros(n_p)
-        d[j] = h
-        Ap[:, j] = (_plant_step(sim, xp0 + d, tuple(cmd0)) - _plant_step(sim, xp0 - d, tuple(cmd0))) / (2 * h)
-    for j in range(2):
-        h = 1e-6
-        d = np.zeros(2)
-        d[j] = h
-        Bp[:, j] = (_plant_step(sim, xp0, tuple(cmd0 + d)) - _plant_step(sim, xp0, tuple(cmd0 - d))) / (2 * h)
-    Ac, Cc = np.zeros((n_c, n_c)), np.zeros((2, n_c))
-    Bc, Dc = np.zeros((n_c, 4)), np.zeros((2, 4))
-    for j in range(n_c):
-        h = 1e-6 * max(1.0, abs(xc0[j]))
-        d = np.zeros(n_c)
-        d[j] = h
-        yp, xp = _control_step(ctrl, paths, xc0 + d, meas0, u0_m_s, 0.0)
-        ym, xm = _control_step(ctrl, paths, xc0 - d, meas0, u0_m_s, 0.0)
-        Ac[:, j], Cc[:, j] = (xp - xm) / (2 * h), (yp - ym) / (2 * h)
-    for j in range(4):
-        h = 1e-6
-        d = np.zeros(4)
-        d[j] = h
-        yp, xp = _control_step(ctrl, paths, xc0, meas0 + d, u0_m_s, 0.0)
-        ym, xm = _control_step(ctrl, paths, xc0, meas0 - d, u0_m_s, 0.0)
-        Bc[:, j], Dc[:, j] = (xp - xm) / (2 * h), (yp - ym) / (2 * h)
-    Cm = np.eye(4, n_p)                        # measured: u, v, r, psi
+    y0 = xp0[:4]
+    cmd0, _ = _control_step(ctrl, paths, xc0, y0, u0_m_s, 0.0)
+    Ap = _jacobian(lambda x: _plant_step(sim, x, tuple(cmd0)), xp0)
+    Bp = _jacobian(lambda c: _plant_step(sim, xp0, tuple(c)), cmd0)
+
+    def control(xc, y):          # [cmd; x_c(k+1)]
+        cmd, x_next = _control_step(ctrl, paths, xc, y, u0_m_s, 0.0)
+        return np.concatenate([cmd, x_next])
+    by_state = _jacobian(lambda xc: control(xc, y0), xc0, relative=True)
+    by_meas = _jacobian(lambda y: control(xc0, y), y0)
+    Cc, Ac = by_state[:2], by_state[2:]
+    Dc, Bc = by_meas[:2], by_meas[2:]
+    Cm = np.eye(4, len(xp0))                   # measured: u, v, r, psi
     A_cl = np.block([[Ap + Bp @ Dc @ Cm, Bp @ Cc], [Bc @ Cm, Ac]])
-    del fp0
-    return Linearisation(A_cl, (Ap, Bp), (Ac, Bc, Cc, Dc), tuple(cmd0))
+    return Linearisation(A_cl, (Ap, Bp), (Ac, Bc, Cc, Dc))
 
 
 # channel directions in command space: common (speed) and differential (heading)
@@ -181,8 +171,8 @@ _SPLIT = {"speed": np.array([1.0, 1.0]), "heading": np.array([1.0, -1.0])}
 
 
 def _broken(lin: Linearisation, channel: str):
-    """(A, B, C, D) from the broken channel's plant input w to the controller's output there,
-    the other channel closed.  Command = other-channel controller part + w * direction."""
+    """(A, B, C) from the broken channel's plant input w to the controller's output there,
+    the other channel closed: command = the other channel's part of the controller's + w x direction."""
     Ap, Bp = lin.plant
     Ac, Bc, Cc, Dc = lin.control
     n_p = Ap.shape[0]

@@ -95,8 +95,8 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       13 (mass-drop-tow at 0.4 s: 0.221 m/s and 1.48 deg before the drop).  No fixed lead
       covers the box: over a grid of T_m 0.4/0.6 s, T_c 0.08-0.16 s, k2 2-4 and k2_per_speed
       1.5-4.5 (benchmarks/fixed_lead_search.py, lags 0.1-0.6 s, inertia 0.7/1.5 x), the best
-      keeps 39 ms of delay margin (and 0.9 dB of gain margin) at its worst corner, and a lead built for slow jets (T_m/T_c = 4-6) multiplies the gyro noise in
-      the moment: with T_m fixed at 0.4 s the nominal mass-drop-tow speed error after the
+      keeps 39 ms of delay margin (and 0.9 dB of gain margin) at its worst corner, and a
+      lead built for slow jets (T_m/T_c = 4-6) multiplies the gyro noise in the moment: with T_m fixed at 0.4 s the nominal mass-drop-tow speed error after the
       tow doubles (0.023 -> 0.049 m/s) because the yaw-priority allocation gives up surge
       for the noise.
    So the lead (3b), the delivered-moment model of the rate observer (3c) and the surge
@@ -299,11 +299,11 @@ class DobsController(Controller):
         self.heading_ref = HeadingReference(g)
         self.rate_obs = YawRateObserver(model.I_yaw_kgm2, g.rate_observer_bw)
         self.moment_arm_m = 0.5 * model.B_m        # eq. (15): tau_z = (T_port - T_stbd) B/2
-        self.lag = JetLagEstimator(
-            LagEstimatorConfig(g.lag_dither_N, g.dither_omega_rad_s, g.lag_average_s, follow_s=g.lag_follow_s, learn_s=g.lag_learn_s,
-                               low_speed_lag_s=g.low_speed_lag_s,
-                               lag_min_s=g.lag_min_s, lag_max_s=g.lag_max_s),
-            g.motor_lag_s, model.h_kg, lambda u: (model.surge_drag(u + 0.05) - model.surge_drag(u - 0.05)) / 0.1)
+        config = LagEstimatorConfig(g.lag_dither_N, g.dither_omega_rad_s, g.lag_average_s,
+                                    follow_s=g.lag_follow_s, learn_s=g.lag_learn_s,
+                                    low_speed_lag_s=g.low_speed_lag_s, lag_min_s=g.lag_min_s,
+                                    lag_max_s=g.lag_max_s)
+        self.lag = JetLagEstimator(config, g.motor_lag_s, model.h_kg, self._drag_slope)
         self.reset()
 
     def reset(self) -> None:
@@ -341,8 +341,10 @@ class DobsController(Controller):
         tau_cmd = tau_z if self.jets is None else lead_moment(
             tau_z, self._moment(*self.jets), lag, g.moment_time_constant_s)
         cruise = (U >= self.lag.config.min_speed_m_s and abs(u_r_dot) < CRUISE_ACCEL_M_S2
-                  and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
-        port, stbd, saturated = allocate_yaw_priority(tau_x + self.lag.dither_N(cruise), tau_cmd, model.B_m, T_j)
+                  and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S
+                  and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
+        port, stbd, saturated = allocate_yaw_priority(tau_x + self.lag.dither_N(cruise), tau_cmd,
+                                                      model.B_m, T_j)
         self.lag.update(x.u_dot_m_s2, T_j * (port + stbd), u, -(d_x + JET_THRUST_FALLOFF_N_S_M * u),
                         cruise and not saturated, dt)
 
@@ -356,6 +358,10 @@ class DobsController(Controller):
             "d_x_hat_N": d_x, "d_z_hat_Nm": d_z, "u_r_m_s": self.u_r,
             "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd,
             "motor_lag_s": lag})
+
+    def _drag_slope(self, u_m_s: float) -> float:
+        """dD/du of the nominal Table II fit, eq. (17)  [N/(m/s)]."""
+        return (surge_drag_N(self.model, u_m_s + 0.05) - surge_drag_N(self.model, u_m_s - 0.05)) / 0.1
 
     def _moment(self, port: float, stbd: float) -> float:
         """Yaw moment of two jet commands, eqs. (1) and (15)  [N*m]."""

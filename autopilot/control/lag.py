@@ -49,7 +49,7 @@ class LagEstimatorConfig:
     average_s: float = 10.0            # lock-in averaging time (two first-order stages)
     highpass_s: float = 1.0            # removes the steady force and speed before demodulation
     follow_s: float = 10.0             # time constant of the estimate following the measurement
-    learn_s: float = 60.0              # cruise time of the identification; then the dither stops and T_m holds
+    learn_s: float = 60.0              # cruise time of the identification; then no dither, T_m holds
     lag_min_s: float = 0.1
     lag_max_s: float = 0.8
     min_speed_m_s: float = 0.5

@@ -21,6 +21,11 @@ def usv_sim(*args: str) -> subprocess.CompletedProcess:
     (["run", "setpoint", "--fault", "gps-explode@3"], "fault"),
     (["run", "setpoint", "--fault", "gps-loss@soon"], "fault"),
     (["compare", "tow", "--seeds", "0"], "--seeds"),
+    (["run", "setpoint", "--plant", "motor-lag"], "KEY=VALUE"),
+    (["run", "setpoint", "--plant", "mass-scale=2"], "unknown plant option"),
+    (["run", "setpoint", "--plant", "thrust-scale=3"], "outside"),
+    (["compare", "setpoint", "--plant", "drag-scale=fast"], "not a number"),
+    (["run", "setpoint", "--plant", "drag-scale=1.2", "--plant", "drag-scale=1.3"], "given twice"),
     (["fly"], "invalid choice"),
 ])
 def test_bad_options_exit_2_with_one_line(args, needle, capsys):

@@ -9,7 +9,6 @@ import pytest
 from autopilot.control import ControlModel, DobsGains
 from sim.plant import PlantVariation
 from sim.simulator import Simulator
-from trials.cli import main
 from trials.scenarios import RunOptions, run
 from trials.stack import StackPilot
 
@@ -48,21 +47,6 @@ def test_run_records_the_plant_and_the_plant_changes_the_result():
     # 2.5 m/s is within reach of the nominal jets (top speed 2.70 m/s), not of 80 % of them (2.40)
     assert nominal["metrics"]["speed_error_after_mps"] < 0.05
     assert weak["metrics"]["speed_error_after_mps"] > 0.08 and weak["metrics"]["saturated_after_fraction"] > 0.9
-
-
-@pytest.mark.parametrize("args,needle", [
-    (["run", "setpoint", "--plant", "motor-lag"], "KEY=VALUE"),
-    (["run", "setpoint", "--plant", "mass-scale=2"], "unknown plant option"),
-    (["run", "setpoint", "--plant", "thrust-scale=3"], "outside"),
-    (["compare", "setpoint", "--plant", "drag-scale=fast"], "not a number"),
-    (["run", "setpoint", "--plant", "drag-scale=1.2", "--plant", "drag-scale=1.3"], "given twice"),
-])
-def test_bad_plant_options_exit_2_with_one_line(args, needle, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(args)
-    assert exc.value.code == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err and err.startswith("usv-sim")
 
 
 def test_json_document_carries_the_plant_options():
