@@ -44,6 +44,10 @@ received, and those outside ``motor_limits`` off..max (what would reach the ESCs
 
 ``record_dir`` (usv-sitl ``--record-sensors DIR``) writes every byte the simulated
 sensors send to ``DIR/<link>.log`` (xsens, compass, rc, gps): byte logs to replay.
+
+Sensor latency (the simulator's ``plant.sensor_latency_s``, SCENARIOS.md "Plant
+uncertainty"): each GPS epoch and compass sentence is sampled on schedule but delivered
+that much later, so the drivers stamp it on arrival as a late receiver makes them do.
 """
 from __future__ import annotations
 
@@ -52,7 +56,8 @@ import errno
 import math
 import os
 import struct
-from collections.abc import Sequence
+from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, BinaryIO
 
@@ -303,6 +308,8 @@ class SitlHal:
         self._packet_counter = 0
         self._pending_gnss: tuple | None = None
         self._gps_t_s = simulator.t_s
+        self.sensor_latency_s = simulator.plant.sensor_latency_s
+        self._late: deque[tuple[float, Callable, tuple]] = deque()    # (delivery time, fn, args)
         self.rc_signal = "ok"
         self.set_rc()
         self._bundle: HalBundle | None = None
@@ -450,10 +457,12 @@ class SitlHal:
         k = self._kinematics(t_s)
         if self._gps.due(t_s):
             self._gps_sample(t_s, k)
+        if self._late:
+            self._deliver_due(t_s)
         if self._imu.due(t_s):
             self._imu_frame(t_s, k)
         if self._compass.due(t_s):
-            self._compass_sentence(k.psi_rad)
+            self._compass_sentence(t_s, k.psi_rad)
         if self._rc.due(t_s) and self.rc_signal != "cut":
             signal = "failsafe" if self._fault("rc-loss") else self.rc_signal
             self.links["rc"].device.write(self._rc_frames[signal])
@@ -481,15 +490,35 @@ class SitlHal:
         v_n, v_e = self.errors.gps_velocity(s.u_m_s * c - s.v_m_s * si, s.u_m_s * si + s.v_m_s * c)
         lat, lon, alt = self.frame.to_geodetic(s.north_m + dn, s.east_m + de, 0.0)
         fix = not self._fault("gps-loss")
-        self._pending_gnss = (lat, lon, alt, v_n, v_e) if fix else None
+        nmea = None
         if "gps" in self.links:
             utc = UTC_START + datetime.timedelta(seconds=round(t_s, 2))
             empty = self._fault("nmea-empty")
             self._nmea_epochs += 1
-            self.links["gps"].device.write(encode_gps_epoch(
-                utc, lat, lon, alt, v_n, v_e, fix=fix, empty_course=empty,
-                empty_sats=empty and self._nmea_epochs % 4 == 0))
+            nmea = encode_gps_epoch(utc, lat, lon, alt, v_n, v_e, fix=fix, empty_course=empty,
+                                    empty_sats=empty and self._nmea_epochs % 4 == 0)
+        self._deliver(t_s, self._gps_epoch, (lat, lon, alt, v_n, v_e) if fix else None, nmea)
+
+    def _gps_epoch(self, gnss: tuple | None, nmea: bytes | None) -> None:
+        """A GPS epoch arrives: GNSS fields for the next XBus frame, NMEA bytes on the gps line."""
+        self._pending_gnss = gnss
+        if nmea is not None:
+            self.links["gps"].device.write(nmea)
             self.frames_sent["gps"] += 1
+
+    def _deliver(self, t_s: float, fn: Callable, *args) -> None:
+        """Deliver a sample taken at ``t_s`` now, or ``sensor_latency_s`` later."""
+        if self.sensor_latency_s > 0.0:
+            self._late.append((t_s + self.sensor_latency_s, fn, args))
+        else:
+            fn(*args)
+
+    def _deliver_due(self, t_s: float) -> None:
+        """Deliver the late samples whose time has come."""
+        late = self._late
+        while late and late[0][0] <= t_s + 1e-9:
+            _, fn, args = late.popleft()
+            fn(*args)
 
     def _imu_frame(self, t_s: float, s: Kinematics) -> None:
         if not self.xsens_device.measuring:
@@ -526,12 +555,15 @@ class SitlHal:
         self.links["xsens"].device.write(frame)
         self.frames_sent["xsens"] += 1
 
-    def _compass_sentence(self, psi_rad: float) -> None:
+    def _compass_sentence(self, t_s: float, psi_rad: float) -> None:
         if self._frozen_heading_deg is not None:
             heading = self._frozen_heading_deg
         else:
             heading = self._last_heading_deg = self.errors.compass_deg(psi_rad)
         if self._fault("nmea-empty") and self.frames_sent["compass"] % 2:
             heading = None                       # an empty heading field
-        self.links["compass"].device.write(encode_hdt(heading))
+        self._deliver(t_s, self._compass_write, encode_hdt(heading))
+
+    def _compass_write(self, sentence: bytes) -> None:
+        self.links["compass"].device.write(sentence)
         self.frames_sent["compass"] += 1

@@ -8,6 +8,7 @@ import sys
 
 from hal.sitl_sensors import parse_fault
 from sim.environment import CurrentSpec, WindSpec
+from sim.plant import parse_plant, parse_plant_option
 from trials.navigation import NAV_SCENARIOS
 from trials.scenarios import SCENARIOS, RunOptions, compare, run
 from vessel import CONDITIONS
@@ -51,12 +52,19 @@ def _ranged(lo: float, hi: float, what: str):
     return parse
 
 
-def _fault(text: str) -> str:
-    try:
-        parse_fault(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
+def _checked_by(parse):
+    """An argparse type: ``parse`` checks the text (its ValueError is the usage error); the text is kept."""
+    def check(text: str) -> str:
+        try:
+            parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+        return text
+    return check
+
+
+_fault = _checked_by(parse_fault)
+_plant_option = _checked_by(parse_plant_option)
 
 
 def _controller_names() -> list[str]:
@@ -122,6 +130,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calm", action="store_true", help="no wind, no current")
     p.add_argument("--feedback", choices=FEEDBACK, default="estimate")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="KIND@T[:DURATION_S]")
+    p.add_argument("--plant", type=_plant_option, action="append", default=[], metavar="KEY=VALUE",
+                   help="simulated boat unlike the vessel file (repeatable; SCENARIOS.md 'Plant uncertainty')")
     n = p.add_argument_group("navigation scenarios")
     n.add_argument("--mission", type=_mission_file, metavar="FILE",
                    help="fly this QGC WPL 110 (.waypoints) or QGroundControl .plan file")
@@ -153,7 +163,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _options(a) -> RunOptions:
-    return RunOptions(seed=getattr(a, "seed", 0), speed_m_s=a.speed, heading_deg=a.heading, event_t_s=a.event_time,
+    """The run options; ValueError for what only the whole command line shows (--plant KEY twice)."""
+    return RunOptions(plant=parse_plant(a.plant), seed=getattr(a, "seed", 0), speed_m_s=a.speed, heading_deg=a.heading, event_t_s=a.event_time,
                       tow_drag_N=a.tow_drag, condition=a.condition, throttle=a.throttle, wind=a.wind,
                       current=a.current, calm=a.calm, feedback=a.feedback, faults=tuple(a.fault),
                       controller=getattr(a, "controller", None), guidance=getattr(a, "guidance", None),
@@ -192,7 +203,10 @@ def main(argv: list[str] | None = None) -> int:
                  f"({', '.join(NAV_SCENARIOS)})")
     if a.cmd == "compare" and a.controllers is None:
         a.controllers = ["bs", "abs"]
-    opt = _options(a)
+    try:
+        opt = _options(a)
+    except ValueError as exc:
+        ap.error(f"--plant: {exc}")
     if a.cmd == "run":
         doc, tr = run(a.scenario, opt)
         _emit(doc, a.json, report.run_text(doc))

@@ -216,7 +216,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, NavTrace, Plan]:
     controller = opt.controller or DEFAULT_CONTROLLER
     offset = preroll_s(sc.under_way)
     sim = Simulator(condition=sc.condition, env=shifted_environment(env, offset), seed=opt.seed,
-                    dt_s=opt.dt_s, psi0_rad=math.radians(sc.start_heading_deg))
+                    dt_s=opt.dt_s, psi0_rad=math.radians(sc.start_heading_deg), plant=opt.plant)
     checks: dict[str, object] = {}
     the_plan: list[Plan] = []
 
@@ -282,6 +282,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, NavTrace, Plan]:
         "events": events, "condition": sc.condition, "feedback": opt.feedback,
         "environment": {"wind": [env.wind.speed_m_s, env.wind.from_deg] if env.wind else None,
                         "current": [env.current.speed_m_s, env.current.toward_deg] if env.current else None},
+        "plant": opt.plant.options(),
         "plan": {"waypoints_ne": [[round(a, 2), round(b, 2)] for a, b in p.waypoints_ne],
                  "fence_ne": [list(v) for v in p.fence_ne] or None,
                  "mission_items": len(p.mission)},

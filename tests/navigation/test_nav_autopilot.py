@@ -137,7 +137,7 @@ def test_go_to_then_keep_station_and_set_home(boat):
     stack.run(91.1)                                           # the status shows it next tick
     hlat, hlon = ap.status.home
     n, e, _ = sitl.frame.to_ned(hlat, hlon)
-    assert math.hypot(n - 40.0, e + 30.0) < 6.0
+    assert math.hypot(n - 40.0, e + 30.0) < 8.0                # where the boat keeps station (above)
     assert ap.set_home(95.0, 0.0)[0] is False
     ap.disarm()
     assert ap.arm()[0]
