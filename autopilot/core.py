@@ -172,10 +172,13 @@ class Autopilot:
         if mode == Mode.TEST:
             p = self.params
             self._test = OpenLoopManoeuvre(p.get_int("TEST_TYPE"), p.get("TEST_THR"),
-                                       p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now)
+                                           p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now,
+                                           p.get("TEST_COAST"), p.get_int("TEST_TURN_DIR"))
         if mode != self.mode:
             self._event("mode", f"{self.mode.name} -> {mode.name} ({reason})", now)
             self.mode = mode
+        if mode == Mode.TEST:
+            self._event("test", self._test.describe(), now)
         return True, mode.name
 
     def set_speed(self, u_d_m_s: float) -> tuple[bool, str]:

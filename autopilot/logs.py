@@ -30,7 +30,7 @@ FILE_RE = re.compile(r"^control-(\d{4,})\.usvlog$")
 @dataclass(frozen=True, slots=True)
 class Event:
     t_s: float
-    kind: str        # "mode" | "failsafe" | "health" | "arming" | "param" | "error"
+    kind: str        # "mode" | "failsafe" | "health" | "arming" | "param" | "error" | "test"
     detail: str
 
 

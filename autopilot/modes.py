@@ -4,7 +4,10 @@ The jets are forward-only with fixed nozzles, so MANUAL mixes a throttle stick (
 = idle, no reverse) and a steering stick into two jet commands: steering to starboard
 (positive) speeds up the port jet and slows the starboard one.  TEST runs the paper's open-
 loop identification manoeuvres (Section IV): the acceleration test (both jets at one
-throttle for a duration) and the modified zig-zag (port/stbd 100/0 % swapped every 7 s).
+throttle for a duration) and the modified zig-zag (port/stbd 100/0 % swapped every 7 s), and
+two more for system identification (``usv-sysid``): the coast-down (both jets at one throttle
+up to speed, then off: drag alone decelerates the boat) and the turning test (one jet at a
+throttle, the other off: a steady turn).
 """
 from __future__ import annotations
 
@@ -13,7 +16,16 @@ from dataclasses import dataclass
 
 from autopilot.control.signals import clamp
 
-TEST_ACCELERATION, TEST_ZIGZAG = 0, 1
+TEST_ACCELERATION, TEST_ZIGZAG, TEST_COAST, TEST_TURN = 0, 1, 2, 3
+TEST_NAMES = {TEST_ACCELERATION: "accel", TEST_ZIGZAG: "zigzag", TEST_COAST: "coast", TEST_TURN: "turn"}
+# What `usv-gcs` "test NAME [THROTTLE] [DURATION_S]" sets besides TEST_TYPE (the throttle and the
+# duration given on the command line replace TEST_THR and TEST_DURATION).
+TEST_DEFAULTS = {
+    "accel": {"TEST_THR": 1.0, "TEST_DURATION": 60.0},
+    "coast": {"TEST_THR": 1.0, "TEST_DURATION": 40.0, "TEST_COAST": 40.0},
+    "zigzag": {"TEST_THR": 1.0, "TEST_DURATION": 70.0, "TEST_ZZ_HALF": 7.0},
+    "turn": {"TEST_THR": 1.0, "TEST_DURATION": 60.0},
+}
 
 
 def dead_zone(x: float, zone: float) -> float:
@@ -41,19 +53,48 @@ def mix_differential(throttle: float, steering: float, max_cmd: float = 1.0) -> 
 
 @dataclass(frozen=True, slots=True)
 class OpenLoopManoeuvre:
-    """Open-loop manoeuvre started at ``t0_s``; ``command(t)`` is None once it has finished."""
+    """Open-loop manoeuvre started at ``t0_s``; ``command(t)`` is None once it has finished.
 
-    kind: int             # TEST_ACCELERATION | TEST_ZIGZAG
+    accel: both jets at ``throttle`` for ``duration_s``.  zigzag: one jet at ``throttle``, the
+    other off, swapped every ``half_period_s`` (port first), for ``duration_s``.  coast: both
+    jets at ``throttle`` for ``duration_s`` (the run-up), then both off for ``coast_s``.  turn:
+    one jet at ``throttle`` for ``duration_s``, the other off (``turn_dir`` +1: the port jet,
+    turning to starboard; -1: the starboard jet).
+    """
+
+    kind: int             # TEST_ACCELERATION | TEST_ZIGZAG | TEST_COAST | TEST_TURN
     throttle: float       # jet command 0..1
     duration_s: float
     half_period_s: float  # zig-zag: time on each side
     t0_s: float
+    coast_s: float = 0.0  # coast: motors-off time after the run-up
+    turn_dir: int = 1     # turn: +1 to starboard, -1 to port
+
+    @property
+    def total_s(self) -> float:
+        return self.duration_s + (self.coast_s if self.kind == TEST_COAST else 0.0)
 
     def command(self, t_s: float) -> tuple[float, float] | None:
         elapsed = t_s - self.t0_s
-        if elapsed >= self.duration_s:
+        if elapsed >= self.total_s:
             return None
         if self.kind == TEST_ACCELERATION:
             return self.throttle, self.throttle
+        if self.kind == TEST_COAST:
+            return (self.throttle, self.throttle) if elapsed < self.duration_s else (0.0, 0.0)
+        if self.kind == TEST_TURN:
+            return (self.throttle, 0.0) if self.turn_dir > 0 else (0.0, self.throttle)
         first_side = int(elapsed // self.half_period_s) % 2 == 0
         return (self.throttle, 0.0) if first_side else (0.0, self.throttle)
+
+    def describe(self) -> str:
+        """One line for the event log (``usv-sysid`` reads the manoeuvre back from it)."""
+        thr, d = self.throttle, self.duration_s
+        if self.kind == TEST_ACCELERATION:
+            return f"accel: both jets {thr:.3f} for {d:g} s"
+        if self.kind == TEST_COAST:
+            return f"coast: both jets {thr:.3f} for {d:g} s, then off for {self.coast_s:g} s"
+        if self.kind == TEST_TURN:
+            side = "port jet" if self.turn_dir > 0 else "starboard jet"
+            return f"turn: {side} {thr:.3f} for {d:g} s"
+        return f"zigzag: jets {thr:.3f} swapped every {self.half_period_s:g} s for {d:g} s"

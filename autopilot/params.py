@@ -272,11 +272,16 @@ VEHICLE_PARAMS: tuple[ParamSpec, ...] = (
     _p("RC_MAX", 1811, 0, 2047, "int", description="SBUS value at stick maximum"),
     _p("RC_DZ", 0.05, 0.0, 0.5, description="stick dead zone, fraction of half travel"),
     _p("MAN_THR_MAX", 1.0, 0.0, 1.0, description="largest jet command in MANUAL"),
-    _p("TEST_TYPE", 0, 0, 1, "int", description="TEST manoeuvre: 0 acceleration, 1 zig-zag",
-       choices=(0, 1)),
+    _p("TEST_TYPE", 0, 0, 3, "int", description="TEST manoeuvre: 0 acceleration, 1 zig-zag, "
+       "2 coast-down, 3 turn", choices=(0, 1, 2, 3)),
     _p("TEST_THR", 1.0, 0.0, 1.0, description="jet command of the TEST manoeuvres"),
-    _p("TEST_DURATION", 60.0, 1.0, 600.0, units="s", description="TEST length, then HOLD"),
+    _p("TEST_DURATION", 60.0, 1.0, 600.0, units="s", description="TEST length (coast-down: the "
+       "run-up), then HOLD"),
     _p("TEST_ZZ_HALF", 7.0, 0.5, 60.0, units="s", description="zig-zag: time per side"),
+    _p("TEST_COAST", 40.0, 5.0, 300.0, units="s", description="coast-down: motors-off time "
+       "after the run-up"),
+    _p("TEST_TURN_DIR", 1, -1, 1, "int", description="turn: 1 to starboard (port jet), -1 to "
+       "port", choices=(-1, 1)),
 )
 
 

@@ -12,6 +12,9 @@ Commands (``--cmd "mode AUTO; speed 1.0; heading 150"`` runs them and exits; wit
     watch [S]                    status lines every second for S seconds (default 10)
     arm [force] | disarm [force]
     mode MANUAL|HOLD|AUTO|GUIDED|TEST
+    test accel|coast|zigzag|turn [THROTTLE] [DURATION_S] [port]
+                                 an identification manoeuvre (usv-sysid): sets its TEST_*
+                                 parameters, streams what the fit needs at 10 Hz, selects TEST
     speed M_S                    speed setpoint (DO_CHANGE_SPEED)
     heading DEG                  heading setpoint, true (CONDITION_YAW, absolute)
     param get NAME | param set NAME VALUE | param show [PREFIX]
@@ -31,6 +34,7 @@ import sys
 import time
 from pathlib import Path
 
+from autopilot.modes import TEST_DEFAULTS, TEST_NAMES
 from autopilot.params import parse_parm_value
 
 from . import modes, signing, telemetry
@@ -43,6 +47,9 @@ COMMAND_TIMEOUT_S = 1.0
 PARAM_TIMEOUT_S = 2.0
 DRIVE_RATE_HZ = 10.0
 DRIVE_STEP = 0.1
+IDENTIFICATION_RATE_HZ = 10.0      # `test`: what usv-sysid reads from a .tlog, at this rate
+IDENTIFICATION_STREAMS = (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_ATTITUDE,
+                          mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mav.MAVLINK_MSG_ID_VFR_HUD)
 
 
 class GcsError(Exception):
@@ -165,6 +172,23 @@ class GroundStation:
 
     def set_heading(self, heading_deg: float) -> None:
         self.command(mav.MAV_CMD_CONDITION_YAW, heading_deg % 360.0, 0.0, 0.0, 0.0)
+
+    def test(self, name: str, throttle: float | None = None, duration_s: float | None = None,
+             turn_dir: int = 1) -> None:
+        """An identification manoeuvre: its TEST_* parameters, the streams, then mode TEST."""
+        kinds = {kind: number for number, kind in TEST_NAMES.items()}
+        if name not in kinds:
+            raise ValueError(f"test {name!r}: choose one of {', '.join(TEST_DEFAULTS)}")
+        values = {"TEST_TYPE": kinds[name], **TEST_DEFAULTS[name], "TEST_TURN_DIR": turn_dir}
+        if throttle is not None:
+            values["TEST_THR"] = throttle
+        if duration_s is not None:
+            values["TEST_DURATION"] = duration_s
+        for param, value in values.items():
+            self.param_set(param, value)
+        for msg_id in IDENTIFICATION_STREAMS:
+            self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / IDENTIFICATION_RATE_HZ)
+        self.set_mode("TEST")
 
     def manual(self, throttle: float, steering: float) -> None:
         self.channel.send(mav.MAVLink_manual_control_message(
@@ -304,6 +328,12 @@ def run_command(gcs: GroundStation, line: str) -> None:
         gcs.set_speed(float(args[0]))
     elif verb == "heading" and len(args) == 1:
         gcs.set_heading(float(args[0]))
+    elif verb == "test" and 1 <= len(args) <= 4:
+        port = args[-1].lower() == "port"
+        numbers = [float(a) for a in args[1:len(args) - port]]
+        if len(numbers) > 2:
+            raise ValueError(f"test {' '.join(args)!r}: test NAME [THROTTLE] [DURATION_S] [port]")
+        gcs.test(args[0].lower(), *numbers, turn_dir=-1 if port else 1)
     elif verb == "wait" and len(args) == 1:
         gcs.pump(float(args[0]))
     elif verb == "drive" and not args:

@@ -78,6 +78,18 @@ class Simulator:
         self.cmd[0] = min(1.0, max(0.0, port)) if port == port else 0.0
         self.cmd[1] = min(1.0, max(0.0, stbd)) if stbd == stbd else 0.0
 
+    def set_state(self, psi_rad: float, u_m_s: float, v_m_s: float, r_rad_s: float,
+                  applied: tuple[float, float] = (0.0, 0.0), north_m: float = 0.0,
+                  east_m: float = 0.0) -> None:
+        """Place the boat at a state, its jets at the (lagged) commands ``applied`` (and
+        commanded so): ``usv-sysid`` replays a logged manoeuvre from a measured state."""
+        self.x = [north_m, east_m, psi_rad % (2.0 * math.pi), u_m_s, v_m_s, r_rad_s]
+        self.set_command(*applied)
+        self.applied = list(self.cmd)
+        self._hold_jets()
+        self._x_dot = None
+        self._state = None
+
     def _set_condition(self, condition: str) -> None:
         self.condition = condition
         dyn = self.dyn = VesselDynamics(hydro_for(self.vehicle, condition))

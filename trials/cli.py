@@ -57,6 +57,15 @@ def _fault(text: str) -> str:
     return text
 
 
+def _vessel_file(text: str) -> str:
+    from vessel import load_vehicle
+    try:
+        load_vehicle(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def _controller_names() -> list[str]:
     from autopilot.control import CONTROLLERS
     return list(CONTROLLERS)
@@ -90,6 +99,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calm", action="store_true", help="no wind, no current")
     p.add_argument("--feedback", choices=FEEDBACK, default="estimate")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="KIND@T[:DURATION_S]")
+    p.add_argument("--vessel", type=_vessel_file, metavar="FILE",
+                   help="the controllers' nominal model from this vessel file (e.g. usv-sysid's); "
+                        "the simulated boat stays the packaged one")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -112,7 +124,7 @@ def _options(a) -> RunOptions:
     return RunOptions(seed=getattr(a, "seed", 0), speed_m_s=a.speed, heading_deg=a.heading, event_t_s=a.event_time,
                       tow_drag_N=a.tow_drag, condition=a.condition, throttle=a.throttle, wind=a.wind,
                       current=a.current, calm=a.calm, feedback=a.feedback, faults=tuple(a.fault),
-                      controller=getattr(a, "controller", None))
+                      controller=getattr(a, "controller", None), vessel_file=a.vessel)
 
 
 def _emit(doc: dict, path: str | None, text: str) -> None:

@@ -79,6 +79,7 @@ class RunOptions:
     faults: tuple[str, ...] = ()
     control_rate_hz: int = 50          # the autopilot loop (and the recording) rate
     dt_s: float = 0.01
+    vessel_file: str | None = None     # the controllers' nominal model (the plant stays the packaged boat)
 
 
 @dataclass
@@ -183,7 +184,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
                     dt_s=opt.dt_s, psi0_rad=psi0)
     pilot = StackPilot(sim, offset, controller=controller_name or DEFAULT_CONTROLLER, gains=opt.gains,
                        feedback=opt.feedback, faults=opt.faults, seed=opt.seed, under_way=sc.under_way,
-                       rate_hz=opt.control_rate_hz,
+                       rate_hz=opt.control_rate_hz, vessel_file=opt.vessel_file,
                        setpoint=setpoints(sc, psi0, 0.0) if sc.closed_loop else None,
                        manoeuvre=None if sc.closed_loop else manoeuvre(sc, opt.throttle))
     events: list[dict] = []
@@ -221,6 +222,8 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
     }
     if sc.closed_loop and opt.feedback == "estimate":
         doc["estimation"] = estimation
+    if opt.vessel_file is not None:
+        doc["vessel_file"] = opt.vessel_file
     return doc, tr
 
 

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass, replace
 
 from apps.sitl_main import build_sitl_stack
-from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, LoopConfig
+from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, LoopConfig, VehicleConfig
 from autopilot.status import Mode
 from hal.geodesy import wrap_pi
 from hal.sitl_sensors import Fault, parse_fault
@@ -64,10 +64,11 @@ class StackPilot:
 
     def __init__(self, sim: Simulator, offset_s: float, *, controller: str, gains: dict,
                  feedback: str, faults: tuple[str, ...], seed: int, under_way: bool, rate_hz: int,
-                 setpoint: tuple[float, float] | None = None, manoeuvre: Manoeuvre | None = None):
+                 setpoint: tuple[float, float] | None = None, manoeuvre: Manoeuvre | None = None,
+                 vessel_file: str | None = None):
         self.sim, self.offset_s = sim, offset_s
         config = AutopilotConfig(log=LogConfig(enabled=False), control=ControlConfig(controller, dict(gains)),
-                                 loop=LoopConfig(rate_hz))
+                                 loop=LoopConfig(rate_hz), vehicle=VehicleConfig(vessel_file=vessel_file))
         shifted = [_shift_fault(f, offset_s) for f in faults]
         self._fault_names = {str(f): text for f, text in zip(shifted, faults)}   # sim time -> scenario time
         self.stack, self.sitl = build_sitl_stack(config, seed=seed, simulator=sim, faults=shifted,

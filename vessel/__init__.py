@@ -44,6 +44,7 @@ class Vehicle:
     motor_tau_s: float
     windage: dict
     tow: dict
+    yaw_gyradius_m: float | None = None   # [inertia] k_z: I_z = m k_z^2 (None: the box, PN 10)
 
 
 def load_vehicle(path: str | Path | None = None) -> Vehicle:
@@ -80,6 +81,7 @@ def load_vehicle(path: str | Path | None = None) -> Vehicle:
             motor_tau_s=float(w["motor_time_constant_s"]),
             windage={k: float(x) for k, x in d["windage"].items()},
             tow={k: float(x) for k, x in d["tow"].items()},
+            yaw_gyradius_m=_optional_float(d.get("inertia", {}), "yaw_radius_of_gyration_m"),
         )
     except KeyError as exc:
         raise ValueError(f"vehicle file {p}: missing key {exc}") from None
@@ -88,7 +90,20 @@ def load_vehicle(path: str | Path | None = None) -> Vehicle:
     for name, c in v.conditions.items():
         if c["mass_kg"] <= 0:
             raise ValueError(f"vehicle file {p}: conditions.{name}.mass_kg must be > 0")
+    if v.yaw_gyradius_m is not None and not v.yaw_gyradius_m > 0:
+        raise ValueError(f"vehicle file {p}: inertia.yaw_radius_of_gyration_m must be > 0")
     return v
+
+
+def _optional_float(table: dict, key: str) -> float | None:
+    return float(table[key]) if key in table else None
+
+
+def yaw_inertia_kgm2(v: Vehicle, mass_kg: float) -> float:
+    """I_z: m k_z^2 with the file's radius of gyration, else the box of PN 10, m (L_oa^2 + BOA^2)/12."""
+    if v.yaw_gyradius_m is not None:
+        return mass_kg * v.yaw_gyradius_m ** 2
+    return mass_kg * (v.L_oa_m ** 2 + v.BOA_m ** 2) / 12.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -163,7 +178,7 @@ def hydro_for(v: Vehicle, condition: str) -> Hydro:
     return Hydro(
         condition=condition,
         m_kg=m,
-        I_z_kgm2=m * (v.L_oa_m ** 2 + v.BOA_m ** 2) / 12.0,
+        I_z_kgm2=yaw_inertia_kgm2(v, m),
         T_m=T,
         B_m=v.B_m,
         X_udot=f["f_X_udot"] * (-m),

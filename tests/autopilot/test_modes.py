@@ -3,7 +3,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from autopilot.modes import TEST_ACCELERATION, TEST_ZIGZAG, OpenLoopManoeuvre, dead_zone, mix_differential
+from autopilot.modes import (TEST_ACCELERATION, TEST_COAST, TEST_TURN, TEST_ZIGZAG, OpenLoopManoeuvre,
+                            dead_zone, mix_differential)
 
 
 def test_mixing_straight_turn_and_no_reverse():
@@ -39,3 +40,21 @@ def test_zigzag_swaps_every_half_period():
     assert test.command(7.0) == (0.0, 1.0) and test.command(13.99) == (0.0, 1.0)
     assert test.command(14.0) == (1.0, 0.0)
     assert test.command(70.0) is None
+
+
+def test_coast_down_runs_up_then_switches_the_jets_off():
+    test = OpenLoopManoeuvre(TEST_COAST, 0.9, 40.0, 7.0, t0_s=5.0, coast_s=30.0)
+    assert test.total_s == 70.0
+    assert test.command(5.0) == (0.9, 0.9) and test.command(44.99) == (0.9, 0.9)
+    assert test.command(45.0) == (0.0, 0.0) and test.command(74.99) == (0.0, 0.0)
+    assert test.command(75.0) is None
+    assert test.describe() == "coast: both jets 0.900 for 40 s, then off for 30 s"
+
+
+def test_turning_test_holds_one_jet_on_the_side_asked():
+    starboard = OpenLoopManoeuvre(TEST_TURN, 0.5, 60.0, 7.0, t0_s=0.0)
+    port = OpenLoopManoeuvre(TEST_TURN, 0.5, 60.0, 7.0, t0_s=0.0, turn_dir=-1)
+    assert starboard.command(30.0) == (0.5, 0.0) and port.command(30.0) == (0.0, 0.5)
+    assert starboard.command(60.0) is None
+    assert port.describe() == "turn: starboard jet 0.500 for 60 s"
+    assert OpenLoopManoeuvre(TEST_COAST, 1.0, 10.0, 7.0, 0.0).total_s == 10.0   # coast_s unset
