@@ -22,6 +22,7 @@ from autopilot.status import Mode
 from hal.interfaces import Clock
 from hal.realtime import MonotonicClock
 from hal.sitl import SitlHal
+from hal.sitl_sensors import FAULT_KINDS
 from sim.environment import TRIALS_CURRENT, TRIALS_WIND, Environment
 from sim.simulator import Simulator
 
@@ -32,7 +33,9 @@ ARM_GIVE_UP_S = 30.0
 class PacedClock(Clock):
     """The simulated clock, held back so simulated time runs ``speedup`` x the wall clock.
 
-    ``lateness_s`` (if a list) receives, per wake-up, how late it came on the wall clock.
+    The pace starts at the first ``sleep_until`` (the loop's first tick), so simulated time
+    since then is never ahead of the wall clock.  ``lateness_s`` (if a list) receives, per
+    wake-up, how late it came on the wall clock.
     """
 
     def __init__(self, sim_clock: Clock, speedup: float, lateness_s: list | None = None) -> None:
@@ -41,12 +44,14 @@ class PacedClock(Clock):
         self.wall = MonotonicClock()
         self.lateness_s = lateness_s
         self._t0_sim = sim_clock.now()
-        self._t0_wall = self.wall.now()
+        self._t0_wall: float | None = None
 
     def now(self) -> float:
         return self.sim_clock.now()
 
     def sleep_until(self, t_s: float) -> None:
+        if self._t0_wall is None:
+            self._t0_sim, self._t0_wall = self.sim_clock.now(), self.wall.now()
         self.sim_clock.sleep_until(t_s)
         wall_due = self._t0_wall + (t_s - self._t0_sim) / self.speedup
         self.wall.sleep_until(wall_due)
@@ -60,16 +65,19 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
                      transport: str = "pipe", feedback: str = "estimate",
                      speedup: float | None = None,
                      lateness_s: list | None = None,
-                     simulator: Simulator | None = None) -> tuple[Stack, SitlHal]:
+                     simulator: Simulator | None = None, nmea_gps: bool = False,
+                     record_dir: str | None = None) -> tuple[Stack, SitlHal]:
     """The full autopilot stack on a SitlHal; ``speedup`` None = lockstep, as fast as possible.
 
     ``condition`` is the simulated vehicle's true displacement; the controller is tuned to
     ``config.vehicle.condition`` (lightship) and is told nothing else.  A ready
     ``simulator`` (the scenarios build theirs) replaces condition/env/u0/psi0.
+    ``nmea_gps`` adds the stand-alone NMEA GPS; ``record_dir`` records the sensors' bytes.
     """
     config = config or AutopilotConfig(log=LogConfig(enabled=False))
     sim = simulator or Simulator(condition=condition, env=env, seed=seed, u0_m_s=u0_m_s, psi0_rad=psi0_rad)
-    sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults))
+    sitl = SitlHal(sim, seed=seed, transport=transport, faults=list(faults), nmea_gps=nmea_gps,
+                   record_dir=record_dir)
     hal = sitl.bundle
     if speedup is not None:
         hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup, lateness_s))
@@ -96,7 +104,11 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--transport", choices=("pipe", "pty"), default="pipe",
                         help="sensor byte links: in-process pipes or pseudo-terminals")
     parser.add_argument("--fault", action="append", default=[], metavar="KIND@T[:DURATION_S]",
-                        help="inject a sensor fault (gps-loss, gps-glitch, compass-freeze, imu-stale)")
+                        help=f"inject a fault ({', '.join(FAULT_KINDS)}; see hal/sitl_sensors.py)")
+    parser.add_argument("--nmea-gps", action="store_true",
+                        help="add the stand-alone NMEA GPS (RMC, VTG, GGA at 4 Hz)")
+    parser.add_argument("--record-sensors", metavar="DIR",
+                        help="write the bytes every simulated sensor sends to DIR/<link>.log")
     parser.add_argument("--log-dir", help="write the control log here")
     parser.add_argument("--arm", action="store_true", help="arm once the pre-arm checks pass")
     parser.add_argument("--mode", choices=[m.name.lower() for m in Mode], help="mode after arming")
@@ -174,7 +186,8 @@ def main(argv: list[str] | None = None) -> int:
         stack, sitl = build_sitl_stack(
             sitl_config(args), seed=args.seed, condition=args.condition, env=env,
             faults=args.fault, transport=args.transport,
-            speedup=None if args.fast else args.speedup)
+            speedup=None if args.fast else args.speedup, nmea_gps=args.nmea_gps,
+            record_dir=args.record_sensors)
     except (ConfigError, ValueError) as exc:
         print(f"usv-sitl: {exc}", file=sys.stderr)
         return 2

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import threading
 from dataclasses import dataclass, field
 from typing import Callable
@@ -27,8 +28,8 @@ from autopilot.errors import ConfigError, ParameterError
 from autopilot.gains import gain_specs, is_gain_name
 from autopilot.logs import ControlLog
 from autopilot.loop import FixedRateLoop
-from autopilot.params import ParamRegistry, default_registry
-from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, MotorOutput
+from autopilot.params import ParamRegistry, default_registry, remove_stale_temporaries
+from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, MotorOutput, MotorOutputError
 
 MAINTENANCE_HZ = 1.0
 WATCHDOG_NOTIFY_HZ = 4.0
@@ -161,12 +162,16 @@ class Stack:
             self.params.save_parm(self.config.params.file)
 
     def close(self) -> None:
+        """Motors off first (while the output is still open), then the parts, log and parameters."""
         self.notifier.notify("STOPPING=1")
+        self.autopilot.disarm()
+        try:
+            self.hal.motors.write(MOTORS_OFF, False)
+        except MotorOutputError as exc:      # the output is gone already: nothing to switch off
+            print(f"motors off at shutdown: {exc}", file=sys.stderr)
         for fn in reversed(self.closers):
             fn()
         self.closers.clear()
-        self.autopilot.disarm()
-        self.hal.motors.write(MOTORS_OFF, False)
         self.maintenance()
         if self.log is not None:
             self.log.close()
@@ -180,6 +185,8 @@ def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistr
     """Everything of one process on ``hal``; ``stall_guard`` for the real-time vehicle."""
     controller = controller if controller is not None else build_controller(config)
     params = params if params is not None else build_params(config, controller)
+    if config.params.file is not None:       # what a save killed mid-write left behind
+        remove_stale_temporaries(config.params.file)
     if stall_guard:
         hal.motors = GuardedMotorOutput(hal.motors)
     log = None
@@ -194,8 +201,8 @@ def build_stack(config: AutopilotConfig, hal: HalBundle, *, params: ParamRegistr
     loop = FixedRateLoop(hal.clock, params.get_int("LOOP_RATE_HZ"),
                          on_error=autopilot.on_task_error, cost_timer=cost_timer)
     autopilot.loop_stats = loop.stats
-    stack = Stack(config, params, hal, autopilot, loop, log)
-    params.on_change(lambda name, value: setattr(stack, "_params_dirty", True))
+    stack = Stack(config, params, hal, autopilot, loop, log, _params_dirty=bool(params.migrated))
+    params.on_change(lambda name, value: setattr(stack, "_params_dirty", True))   # migrated: rewrite
     loop.add_task(loop.rate_hz, autopilot.tick, "autopilot")
     if log is not None:
         log_hz = min(config.log.rate_hz or loop.rate_hz, loop.rate_hz)
