@@ -18,10 +18,11 @@ from autopilot.control.signals import clamp
 TEST_ACCELERATION, TEST_ZIGZAG, TEST_COAST, TEST_TURN = 0, 1, 2, 3
 TEST_NAMES = {TEST_ACCELERATION: "accel", TEST_ZIGZAG: "zigzag", TEST_COAST: "coast", TEST_TURN: "turn"}
 # What `usv-gcs` "test NAME [THROTTLE] [DURATION_S]" sets besides TEST_TYPE (the throttle and the
-# duration given on the command line replace TEST_THR and TEST_DURATION).
+# duration given on the command line replace TEST_THR and TEST_DURATION).  For identification
+# 30 s at a throttle reaches the steady speed (t90 is 8-12 s) and more runs beat longer ones.
 TEST_DEFAULTS = {
-    "accel": {"TEST_THR": 1.0, "TEST_DURATION": 60.0},
-    "coast": {"TEST_THR": 1.0, "TEST_DURATION": 40.0, "TEST_COAST": 40.0},
+    "accel": {"TEST_THR": 1.0, "TEST_DURATION": 30.0},
+    "coast": {"TEST_THR": 1.0, "TEST_DURATION": 30.0, "TEST_COAST": 30.0},
     "zigzag": {"TEST_THR": 1.0, "TEST_DURATION": 70.0, "TEST_ZZ_HALF": 7.0},
     "turn": {"TEST_THR": 1.0, "TEST_DURATION": 60.0},
 }

@@ -251,7 +251,7 @@ def coast_time_s(seg: Segment) -> float:
 def check_coverage(segs: list[Segment], groups: set[str], notes: list[str]) -> None:
     """DataError naming the manoeuvres missing for the parameter groups asked for."""
     accel = [s for s in segs if s.kind == "accel"]
-    throttles = sorted({round(s.throttle, 2) for s in accel})
+    throttles = sorted({round(s.throttle, 2) for s in segs if s.kind in SURGE_KINDS})
     coasting = [s for s in segs if s.kind in SURGE_KINDS and coast_time_s(s) >= MIN_COAST_S]
     yaw = [s for s in segs if s.kind in YAW_KINDS]
     missing = []
@@ -264,7 +264,7 @@ def check_coverage(segs: list[Segment], groups: set[str], notes: list[str]) -> N
                        "acceleration test): without it drag cannot be told apart from the "
                        "waterjets' thrust fall-off")
     if "thrust" in groups and accel and len(throttles) < 2:
-        missing.append(f"acceleration tests at one throttle only ({throttles[0]:g}"
+        missing.append(f"straight runs at one throttle only ({throttles[0]:g}"
                        f"{': saturated, full throttle' if throttles[0] >= 1.0 else ''}): the "
                        "thrust's dependence on the command needs two or more throttles")
     if "yaw" in groups and not yaw:

@@ -1,28 +1,26 @@
 """Output-error fit of the vessel model to the logged manoeuvres (scipy.optimize.least_squares).
 
-Each manoeuvre is replayed through the simulator (``sysid.model.replay``) from its measured
-first state under the logged jet commands; the residuals are the measured minus the replayed
+Each manoeuvre is replayed through the simulator (``sysid.model.replay``) in windows of
+``WINDOW_S``, each started from the measured state under the logged jet commands (multiple
+shooting: a replay that never restarts would integrate every gust the model does not know,
+and the plant's straight run is unstable in yaw, so it would turn away from a noisy initial
+yaw rate where the boat went straight).  The residuals are the measured minus the replayed
 estimate, weighted by a nominal noise level per channel:
 
-* acceleration and coast-down tests: surge speed u (the sway of a straight run is noise, and
-  the replay's own, seeded by the noise of the measured yaw rate, is the plant's straight-run
-  yaw instability: not information);
-* zig-zag and turning tests: u, v and the yaw rate r;
-
-each replayed in windows of ``WINDOW_S`` started from the measured state (multiple shooting:
-the plant's straight run is unstable in yaw, so a long replay would turn away from a noisy
-initial yaw rate where the boat went straight).
+* acceleration and coast-down tests: surge speed u, with the heading, sway and yaw rate held
+  to the measured ones (the surge row of the kernel driven by the boat's actual turning);
+* zig-zag and turning tests: u, sway v and yaw rate r, all replayed.
 
 Stages, as identification on the water is done: (1) the surge parameters from the surge
 tests, (2) the yaw parameters from the yaw tests with the surge held, (3) all of them together
 from every test, started from (1) and (2); the uncertainty comes from stage (3).
 
-Uncertainty: the residuals of a navigation filter are correlated in time (GPS errors, the
-EKF's smoothing), so the plain Jacobian covariance s^2 (J'J)^-1 would be far too optimistic.
-The standard errors are the heteroscedasticity-and-autocorrelation-consistent (Newey-West)
-sandwich (J'J)^-1 S (J'J)^-1, S summed over the segments' score series with Bartlett weights
-out to a bandwidth taken from the residuals' own correlation time.  Intervals are 95 %,
-fitted +- 1.96 standard errors.
+Uncertainty: the residuals are correlated in time - a replay integrates the gusts the model
+does not know, the navigation filter smooths its errors - so the plain Jacobian covariance
+s^2 (J'J)^-1 would be far too optimistic.  The standard errors come from the Jacobian by the
+delete-one-window jackknife (``_uncertainty``): the replay window, which restarts from the
+measured state, is the unit of correlated data left out.  Intervals are 95 %: fitted +- t
+standard errors, t of Student's distribution with (windows - 1) degrees of freedom.
 """
 from __future__ import annotations
 
@@ -32,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
+from scipy.stats import t as student_t
 
 from sysid.data import SURGE_KINDS, YAW_KINDS, DataError, Segment
 from sysid.model import GROUPS, PARAMETERS, environment_with, lagged, replay, vehicle_with
@@ -39,8 +38,7 @@ from vessel import Vehicle, hydro_for
 
 SIGMA = {"u": 0.03, "v": 0.03, "r": 0.003}     # nominal 1-sigma of the estimate (m/s, rad/s)
 CHANNELS = {"accel": ("u",), "coast": ("u",), "zigzag": ("u", "v", "r"), "turn": ("u", "v", "r")}
-WINDOW_S = {"accel": math.inf, "coast": math.inf, "zigzag": 14.0, "turn": 14.0}   # replay windows
-Z95 = 1.959964
+WINDOW_S = {"accel": 15.0, "coast": 15.0, "zigzag": 14.0, "turn": 14.0}   # replay windows
 WIND_SECTOR_S = 2.0
 MAX_NFEV = 40           # iterations' model runs per stage (not counting the Jacobians')
 
@@ -117,17 +115,22 @@ class Problem:
             out.append(pred)
         return out
 
-    def residual_blocks(self, values: dict[str, float]) -> list[np.ndarray]:
-        """Per segment: (samples, channels) weighted residuals, rows without a prediction dropped."""
+    def residual_blocks(self, values: dict[str, float]) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per segment: the (samples, channels) weighted residuals and each row's replay window;
+        rows without a prediction (a window's first sample) are dropped."""
         blocks = []
         for seg, pred in zip(self.segs, self.simulate(values)):
             chans = CHANNELS[seg.kind]
             res = np.column_stack([(seg.s(c) - pred[c]) / SIGMA[c] for c in chans])
-            blocks.append(res[np.isfinite(res).all(axis=1)])
+            window = np.zeros(len(res), dtype=int)
+            for w, (i0, i1) in enumerate(_windows(seg)):
+                window[i0:i1] = w
+            keep = np.isfinite(res).all(axis=1)
+            blocks.append((res[keep], window[keep]))
         return blocks
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.concatenate([b.ravel() for b in self.residual_blocks(self.values(x))])
+        return np.concatenate([res.ravel() for res, _ in self.residual_blocks(self.values(x))])
 
 
 def _windows(seg: Segment) -> list[tuple[int, int]]:
@@ -187,7 +190,7 @@ def fit(segs: list[Segment], base: Vehicle, condition: str, groups: set[str],
         problem = Problem(stage_segs, base, condition, free, values)
         values, sol = _solve(problem, f"{label} stage", tol)
         nfev += sol.nfev
-    stderr, corr, rms = _uncertainty(problem, sol)
+    stderr, corr, rms, windows = _uncertainty(problem, sol)
     for name in free_all:
         if not math.isfinite(stderr[name]):
             raise FitError(f"{name} is not determined by these logs (singular Jacobian): fly the "
@@ -196,7 +199,8 @@ def fit(segs: list[Segment], base: Vehicle, condition: str, groups: set[str],
                 < values[n] < PARAMETERS[n].hi - 1e-6 * PARAMETERS[n].scale]
     if at_bound:
         notes.append(f"at the edge of its physical range: {', '.join(at_bound)}")
-    interval = {n: (values[n] - Z95 * stderr[n], values[n] + Z95 * stderr[n]) for n in free_all}
+    q = float(student_t.ppf(0.975, max(windows - 1, 1)))
+    interval = {n: (values[n] - q * stderr[n], values[n] + q * stderr[n]) for n in free_all}
     held = {n: v for n, v in values.items() if n not in free_all}
     return FitResult(condition, free_all, values, stderr, interval, corr, held, used, rms,
                      nfev, sol.message, notes)
@@ -280,53 +284,40 @@ def surge_initial(segs: list[Segment], base: Vehicle, condition: str, free: list
     return guess
 
 
-def _uncertainty(problem: Problem, sol) -> tuple[dict[str, float], np.ndarray, dict[str, float]]:
-    """Newey-West standard errors at the solution, the correlation matrix, residual RMS."""
+def _uncertainty(problem: Problem, sol) -> tuple[dict[str, float], np.ndarray, dict[str, float], int]:
+    """Standard errors at the solution (delete-one-window jackknife), correlations, residual
+    RMS and the number of windows.
+
+    The residuals of one replay window share its start and the gusts and filter errors it
+    integrates, so the window is the unit that is left out: theta_(-w) - theta ~
+    (J'J - J_w'J_w)^-1 J_w' r_w (the linearised jackknife, CR3 of the cluster-robust family),
+    V = (G-1)/G sum_w (d_w - mean d)(d_w - mean d)'."""
     J = sol.jac
-    blocks = problem.residual_blocks(problem.values(sol.x))
-    scores = np.zeros((len(problem.free), len(problem.free)))
+    p = len(problem.free)
+    A = J.T @ J
     row = 0
-    rms = {}
-    for seg, res in zip(problem.segs, blocks):
+    rms: dict[str, list] = {}
+    pieces = []
+    for seg, (res, window) in zip(problem.segs, problem.residual_blocks(problem.values(sol.x))):
         n, m = res.shape
-        Jb = J[row:row + n * m].reshape(n, m, -1)
+        Jb = J[row:row + n * m].reshape(n, m, p)
         row += n * m
-        g = np.einsum("nm,nmp->np", res, Jb)          # score of each sample (channels summed)
-        lag = _bandwidth(res)
-        S = g.T @ g
-        for ell in range(1, min(lag, n - 1) + 1):
-            w = 1.0 - ell / (lag + 1.0)
-            G = g[ell:].T @ g[:-ell]
-            S += w * (G + G.T)
-        scores += S
+        for w in np.unique(window):
+            Jw = Jb[window == w].reshape(-1, p)
+            pieces.append((Jw.T @ Jw, Jw.T @ res[window == w].ravel()))
         for j, c in enumerate(CHANNELS[seg.kind]):
-            key = f"{seg.kind} {c}"
-            rms.setdefault(key, []).append(res[:, j] * SIGMA[c])
-    JtJ = J.T @ J
+            rms.setdefault(f"{seg.kind} {c}", []).append(res[:, j] * SIGMA[c])
+    rms_out = {k: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for k, v in rms.items()}
+    nan = dict.fromkeys(problem.free, math.nan), np.full((p, p), np.nan), rms_out, len(pieces)
+    if len(pieces) < 2 or not np.isfinite(A).all() or np.linalg.cond(A) > 1e14:
+        return nan
     try:
-        inv = np.linalg.inv(JtJ)
-        if not np.isfinite(inv).all() or np.linalg.cond(JtJ) > 1e14:
-            raise np.linalg.LinAlgError
-    except np.linalg.LinAlgError:
-        nan = {n: math.nan for n in problem.free}
-        return nan, np.full((len(nan), len(nan)), np.nan), {}
-    cov = inv @ scores @ inv * np.outer(problem.scale, problem.scale)
+        d = np.array([np.linalg.solve(A - Aw, sw) for Aw, sw in pieces])
+    except np.linalg.LinAlgError:          # one window alone determines a parameter
+        return nan
+    d -= d.mean(axis=0)
+    G = len(pieces)
+    cov = (G - 1) / G * (d.T @ d) * np.outer(problem.scale, problem.scale)
     se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
     corr = cov / np.outer(se, se) if (se > 0).all() else np.full_like(cov, np.nan)
-    rms_out = {k: float(np.sqrt(np.mean(np.concatenate(v) ** 2))) for k, v in rms.items()}
-    return dict(zip(problem.free, se.tolist())), corr, rms_out
-
-
-def _bandwidth(res: np.ndarray) -> int:
-    """Bartlett bandwidth: three times the lag where the residuals' autocorrelation first falls
-    below 1/e (their correlation time), at least 5 samples, at most a quarter of the series."""
-    n = len(res)
-    x = res - res.mean(axis=0)
-    var = (x * x).sum(axis=0)
-    var[var == 0.0] = 1.0
-    f = np.fft.rfft(x, 2 * n, axis=0)
-    acf = np.fft.irfft(f * np.conj(f), axis=0)[:n] / var
-    acf = acf.mean(axis=1)
-    below = np.flatnonzero(acf < math.exp(-1.0))
-    tau = int(below[0]) if len(below) else n
-    return int(min(max(5, 3 * tau), n // 4))
+    return dict(zip(problem.free, se.tolist())), corr, rms_out, G

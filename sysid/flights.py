@@ -30,24 +30,31 @@ ARM_GIVE_UP_S = 10.0
 
 @dataclass(frozen=True, slots=True)
 class Flight:
-    """One TEST manoeuvre from rest: ``test`` is accel | coast | zigzag | turn."""
+    """One TEST manoeuvre from rest: ``test`` is accel | coast | zigzag | turn; None keeps the
+    manoeuvre's default of ``usv-gcs test`` (autopilot.modes.TEST_DEFAULTS)."""
 
     test: str
     throttle: float = 1.0
-    duration_s: float | None = None     # None: the manoeuvre's default (autopilot.modes.TEST_DEFAULTS)
+    duration_s: float | None = None
     heading_deg: float = 0.0            # start heading (reciprocal runs: 0 and 180)
     tail_s: float = 0.0                 # logged HOLD (motors off) after the manoeuvre
-    zz_half_s: float = 7.0
-    coast_s: float = 40.0
+    zz_half_s: float | None = None
+    coast_s: float | None = None
     turn_dir: int = 1
 
     def params(self) -> dict[str, float]:
         values = {"TEST_TYPE": TEST_TYPES[self.test], **TEST_DEFAULTS[self.test],
-                  "TEST_THR": self.throttle, "TEST_ZZ_HALF": self.zz_half_s,
-                  "TEST_COAST": self.coast_s, "TEST_TURN_DIR": self.turn_dir}
-        if self.duration_s is not None:
-            values["TEST_DURATION"] = self.duration_s
+                  "TEST_THR": self.throttle, "TEST_TURN_DIR": self.turn_dir}
+        for name, value in (("TEST_DURATION", self.duration_s), ("TEST_ZZ_HALF", self.zz_half_s),
+                            ("TEST_COAST", self.coast_s)):
+            if value is not None:
+                values[name] = value
         return values
+
+    @property
+    def total_s(self) -> float:
+        values = self.params()
+        return values["TEST_DURATION"] + (values.get("TEST_COAST", 0.0) if self.test == "coast" else 0.0)
 
     def label(self) -> str:
         return f"{self.test} {self.throttle:g}" + (f" {self.duration_s:g}s" if self.duration_s else "")
@@ -86,8 +93,7 @@ def fly(flight: Flight, log_dir: str, *, seed: int = 0, condition: str = "lights
         accepted, reason = ap.set_mode(Mode.TEST, "sysid flight")
         if not accepted:
             raise RuntimeError(f"flight {flight.label()}: TEST refused: {reason}")
-        values = flight.params()
-        end = ap.status.t_s + values["TEST_DURATION"] + (values["TEST_COAST"] if flight.test == "coast" else 0.0)
+        end = ap.status.t_s + flight.total_s
         stack.loop.run(end + 0.5)
         if ap.mode != Mode.HOLD:
             raise RuntimeError(f"flight {flight.label()}: still in {ap.mode.name} after the manoeuvre")

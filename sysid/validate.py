@@ -31,17 +31,16 @@ from sysid.flights import Flight, fly
 from sysid.model import parameter_values, steady_speed_m_s
 from vessel import DEFAULT_VEHICLE_FILE, Vehicle, load_vehicle
 
-PLAN = (   # reciprocal runs on the north-south axis, then the yaw tests
-    Flight("accel", 0.4, heading_deg=0.0, tail_s=20.0),
-    Flight("accel", 0.6, heading_deg=180.0, tail_s=20.0),
-    Flight("accel", 0.8, heading_deg=0.0, tail_s=20.0),
-    Flight("accel", 1.0, heading_deg=180.0, tail_s=20.0),
+PLAN = (   # each surge test on reciprocal headings of a north-south lane, then the yaw tests
+    *(Flight("accel", thr, heading_deg=hdg, tail_s=20.0)
+      for thr in (0.4, 0.6, 0.8, 1.0) for hdg in (0.0, 180.0)),
     Flight("coast", 1.0, heading_deg=0.0),
+    Flight("coast", 1.0, heading_deg=180.0),
     Flight("zigzag", 1.0, tail_s=10.0),
     Flight("turn", 0.5, tail_s=10.0),
     Flight("turn", 1.0, turn_dir=-1, tail_s=10.0),
 )
-SURGE_PLAN = PLAN[:5]
+SURGE_PLAN = PLAN[:10]
 HOLDOUT_ZIGZAG = Flight("zigzag", 0.8, duration_s=60.0, zz_half_s=10.0)
 HOLDOUT_ACCEL = Flight("accel", 0.7, duration_s=60.0, heading_deg=90.0)
 STEADY_THROTTLES = (0.6, 0.7, 0.8, 0.9, 1.0)

@@ -44,7 +44,7 @@ def test_logs_without_the_needed_manoeuvres_name_what_is_missing():
         data.check_coverage(segs, ALL, notes)
     text = str(err.value)
     assert "no coast-down" in text
-    assert "one throttle only (1: saturated, full throttle)" in text
+    assert "straight runs at one throttle only (1: saturated, full throttle)" in text
     assert "no zig-zag or turning test" in text
     data.check_coverage(segs, {"lag"}, notes)                          # enough for the lag alone
 
