@@ -67,6 +67,15 @@ _fault = _checked_by(parse_fault)
 _plant_option = _checked_by(parse_plant_option)
 
 
+def _vessel_file(text: str) -> str:
+    from vessel import load_vehicle
+    try:
+        load_vehicle(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def _controller_names() -> list[str]:
     from autopilot.control import CONTROLLERS
     return list(CONTROLLERS)
@@ -130,6 +139,9 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calm", action="store_true", help="no wind, no current")
     p.add_argument("--feedback", choices=FEEDBACK, default="estimate")
     p.add_argument("--fault", type=_fault, action="append", default=[], metavar="KIND@T[:DURATION_S]")
+    p.add_argument("--vessel", type=_vessel_file, metavar="FILE",
+                   help="the controllers' nominal model from this vessel file (e.g. usv-sysid's); "
+                        "the simulated boat stays the packaged one")
     p.add_argument("--plant", type=_plant_option, action="append", default=[], metavar="KEY=VALUE",
                    help="simulated boat unlike the vessel file (repeatable; SCENARIOS.md 'Plant uncertainty')")
     n = p.add_argument_group("navigation scenarios")
@@ -168,7 +180,8 @@ def _options(a) -> RunOptions:
                       tow_drag_N=a.tow_drag, condition=a.condition, throttle=a.throttle, wind=a.wind,
                       current=a.current, calm=a.calm, feedback=a.feedback, faults=tuple(a.fault),
                       controller=getattr(a, "controller", None), guidance=getattr(a, "guidance", None),
-                      mission_file=a.mission, legs=a.legs, leg_length_m=a.leg_length, spacing_m=a.spacing)
+                      mission_file=a.mission, legs=a.legs, leg_length_m=a.leg_length, spacing_m=a.spacing,
+                      vessel_file=a.vessel)
 
 
 def _emit(doc: dict, path: str | None, text: str) -> None:

@@ -87,6 +87,7 @@ class RunOptions:
     legs: int | None = None            # survey: survey lines
     leg_length_m: float | None = None
     spacing_m: float | None = None
+    vessel_file: str | None = None     # the controllers' nominal model (the plant stays the packaged boat)
 
 
 @dataclass
@@ -192,7 +193,7 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
                     dt_s=opt.dt_s, psi0_rad=psi0, plant=opt.plant)
     pilot = StackPilot(sim, offset, controller=controller_name or DEFAULT_CONTROLLER, gains=opt.gains,
                        feedback=opt.feedback, faults=opt.faults, seed=opt.seed, under_way=sc.under_way,
-                       rate_hz=opt.control_rate_hz,
+                       rate_hz=opt.control_rate_hz, vessel_file=opt.vessel_file,
                        setpoint=setpoints(sc, psi0, 0.0) if sc.closed_loop else None,
                        manoeuvre=None if sc.closed_loop else manoeuvre(sc, opt.throttle))
     events: list[dict] = []
@@ -231,6 +232,8 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
     }
     if sc.closed_loop and opt.feedback == "estimate":
         doc["estimation"] = estimation
+    if opt.vessel_file is not None:
+        doc["vessel_file"] = opt.vessel_file
     return doc, tr
 
 
