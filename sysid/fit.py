@@ -13,7 +13,12 @@ estimate, weighted by a nominal noise level per channel:
 
 Stages, as identification on the water is done: (1) the surge parameters from the surge
 tests, (2) the yaw parameters from the yaw tests with the surge held, (3) all of them together
-from every test, started from (1) and (2); the uncertainty comes from stage (3).
+from every test, started from (1) and (2); the uncertainty comes from stage (3).  The water
+current is fitted in every stage, as far as its runs tell it (the surge stage: along the lane
+of reciprocal runs), the mean wind in (2) and (3): held at zero in the yaw stage, the current's
+0.1 m/s of drift turning round the body axes in a turn was read as wind from the opposite side
+(seed 0, full: wind_n -3.2 m/s against 6.0), and the joint stage then pulled the bollard
+thrust 21 % off to answer it.
 
 Uncertainty: the residuals are correlated in time - a replay integrates the gusts the model
 does not know, the navigation filter smooths its errors - so the plain Jacobian covariance
@@ -180,10 +185,14 @@ def fit(segs: list[Segment], base: Vehicle, condition: str, groups: set[str],
     wind = wind_components(used, notes) if "wind" in groups else []
     values = dict(start)
     values.update(surge_initial(surge, base, condition, free_surge, values))
-    stages = [(label, stage_segs, free) for label, stage_segs, free in
-              (("surge", surge, free_surge), ("yaw", yaw, free_yaw + wind)) if free]
+    # each stage fits the current its runs can tell: left out, the surge and yaw terms and the
+    # wind would absorb its drift (0.1 m/s over ground turning round the body axes in a turn)
+    surge_current = [c for c in current_components(surge, []) if c in current] if surge else []
+    stages = [(label, stage_segs, own + nuisance) for label, stage_segs, own, nuisance in
+              (("surge", surge, free_surge, surge_current), ("yaw", yaw, free_yaw, current + wind))
+              if own]
     free_all = free_surge + free_yaw + current + wind
-    if len(stages) > 1 or current or wind:
+    if len(stages) != 1 or set(stages[0][2]) != set(free_all):
         stages.append(("joint", used, free_all))
     nfev = 0
     for label, stage_segs, free in stages:
