@@ -4,7 +4,9 @@
    the estimate, each manoeuvre its own flight from rest with its own control log (or .tlog),
    in the trials' default environment unless told otherwise.
 2. Fit exactly as ``usv-sysid LOGS...`` does, from a start well away from the truth
-   (``START_FACTORS``: the fit is not started at the answer).
+   (``START_FACTORS``: the fit is not started at the answer).  What is not fitted (the sway
+   terms) is held at the vessel file's value, as ``usv-sysid`` holds it: held 50 % off, the
+   sway terms biased the yaw inertia 15 % low and the motor lag and bollard thrust high.
 3. Compare with the simulator's own values of the same parameters (``sysid.model
    .parameter_values`` of the packaged vessel file, the current and the mean wind): the
    steady speeds at throttles 0.6-1.0 and the bollard thrust of the fitted surge model
@@ -28,6 +30,7 @@ from sysid import data as sdata
 from sysid import fit as sfit
 from sysid import vesselfile
 from sysid.flights import Flight, fly
+from sysid.model import GROUPS as MODEL_GROUPS
 from sysid.model import parameter_values, steady_speed_m_s
 from vessel import DEFAULT_VEHICLE_FILE, Vehicle, load_vehicle
 
@@ -95,8 +98,9 @@ def validate(setup: Setup, progress=lambda text: None) -> tuple[dict, sfit.FitRe
     surge_only = setup.source == "tlog"
     groups = SURGE_GROUPS if surge_only else GROUPS
     truth = parameter_values(truth_vehicle, setup.condition, setup.env)
-    start = {n: truth[n] * START_FACTORS.get(n, 1.0) for n in truth}
-    start.update(START_VALUES)
+    fitted = {n for g in groups for n in MODEL_GROUPS[g]}
+    start = {n: (START_VALUES[n] if n in START_VALUES else truth[n] * START_FACTORS.get(n, 1.0))
+             if n in fitted else truth[n] for n in truth}
     with tempfile.TemporaryDirectory(prefix="usv-sysid-") as tmp:
         root = setup.keep or tmp
         progress(f"flying the identification plan ({setup.condition}, seed {setup.seed}) in {root}")

@@ -90,3 +90,21 @@ def test_a_fit_that_does_not_converge_says_so(boat, monkeypatch):
     monkeypatch.setattr(fit, "MAX_NFEV", 1)
     with pytest.raises(fit.FitError, match="did not converge"):
         fit.fit(segs, base, "lightship", {"drag"}, parameter_values(base, "lightship"), tol=EXACT)
+
+
+def test_yaw_fit_with_a_current_recovers_both(boat):
+    """The turns carry the current's drift round the body axes: the yaw stage must fit it."""
+    from sim.environment import CurrentSpec, Environment
+    base, vehicle, truth = boat
+    surge_known = vehicle_with(base, "lightship", {k: truth[k] for k in ("X_u", "X_uu", "T_jet_N", "k1",
+                                                                     "k2", "motor_tau_s")})
+    env = Environment(current=CurrentSpec(0.1, 345.0))
+    segs = segments_of(recording(manoeuvre(TEST_ZIGZAG, 1.0, 21.0), vehicle=vehicle, env=env),
+                       recording(manoeuvre(TEST_TURN, 0.5, 20.0), vehicle=vehicle, env=env))
+    start = dict(parameter_values(surge_known, "lightship"), current_n=0.0, current_e=0.0)
+    result = fit.fit(segs, surge_known, "lightship", {"yaw", "current"}, start, tol=EXACT)
+    assert result.free == ["N_r", "N_rr", "I_z", "current_n", "current_e"]
+    for name in ("N_r", "N_rr", "I_z"):
+        assert result.values[name] == pytest.approx(truth[name], rel=1e-3), name
+    assert result.values["current_n"] == pytest.approx(0.0966, abs=1e-4)
+    assert result.values["current_e"] == pytest.approx(-0.0259, abs=1e-4)
