@@ -42,13 +42,14 @@ def test_bad_usage_exits_2(capsys):
 def test_a_fit_that_does_not_converge_exits_1_and_leaves_the_old_file(tmp_path, capsys, monkeypatch):
     from sysid import fit
     boat = vehicle_with(load_vehicle(), "full", {"X_u": 44.0, "X_uu": -1.5})
-    log = write_control_log(recording(OpenLoopManoeuvre(TEST_COAST, 1.0, 20.0, 7.0, 0.0, coast_s=12.0),
-                                      vehicle=boat, condition="full"), str(tmp_path / "logs"))
+    logs = [write_control_log(recording(OpenLoopManoeuvre(kind, thr, 20.0, 7.0, 0.0, coast_s=12.0),
+                                        tail_s=tail, vehicle=boat, condition="full"), str(tmp_path / name))
+            for name, kind, thr, tail in (("a", TEST_ACCELERATION, 0.5, 12.0), ("b", TEST_COAST, 1.0, 0.0))]
     out = tmp_path / "fitted.toml"
     out.write_text("the previous fit\n")
     monkeypatch.setattr(fit, "MAX_NFEV", 1)
-    assert main([log, "--condition", "full", "--out", str(out), "--fit", "drag"]) == 1
+    assert main([*logs, "--condition", "full", "--out", str(out), "--fit", "drag"]) == 1
     err = capsys.readouterr().err
     assert err.startswith("usv-sysid: surge stage: the fit did not converge"), err
     assert out.read_text() == "the previous fit\n"
-    assert sorted(os.listdir(tmp_path)) == ["fitted.toml", "logs"]          # nothing half-written
+    assert sorted(os.listdir(tmp_path)) == ["a", "b", "fitted.toml"]        # nothing half-written
