@@ -46,8 +46,15 @@ class PacedClock(Clock):
         self._t0_sim = sim_clock.now()
         self._t0_wall: float | None = None
 
+    realtime = True
+
     def now(self) -> float:
         return self.sim_clock.now()
+
+    def wall_late_s(self, t_s: float) -> float:
+        if self._t0_wall is None:
+            return 0.0
+        return self.wall.now() - (self._t0_wall + (t_s - self._t0_sim) / self.speedup)
 
     def sleep_until(self, t_s: float) -> None:
         if self._t0_wall is None:

@@ -150,7 +150,7 @@ class Autopilot:
         self._diagnostics: dict[str, float] = {}
         self._motors_ok = True
         self.loop_stats = None      # set by the program: the FixedRateLoop's LoopStats
-        self.status = self._make_status(now)
+        self._make_status(now)
         for note in self.params.migrated:
             self._event("param", f"migrated {note}", now)
 
@@ -401,7 +401,8 @@ class Autopilot:
         self._write_motors(MOTORS_OFF)
 
     # ================================================================= the tick
-    def tick(self) -> VehicleStatus:
+    def tick(self) -> None:
+        """One loop tick; ``status`` then holds its outcome."""
         now = self.hal.clock.now()
         stalled = (self.last_tick_s is not None
                    and now - self.last_tick_s > self.params.get("FS_LOOP_TIMEOUT"))
@@ -415,8 +416,7 @@ class Autopilot:
             self._write_motors(MOTORS_OFF, armed=False)   # motors off, whatever the mode
         else:
             self._write_motors(MotorCommand(port, stbd))
-        self.status = self._make_status(now)
-        return self.status
+        self._make_status(now)
 
     def _poll_and_estimate(self, now: float) -> None:
         hal, m = self.hal, self.monitor
@@ -455,8 +455,8 @@ class Autopilot:
             ekf.update_gps(fix)
         for heading in headings:
             ekf.update_compass(heading)
-        self._estimate = ekf.estimate()
-        self._estimate_ok = ekf.healthy and _finite_estimate(self._estimate)
+        self._estimate = est = ekf.estimate()
+        self._estimate_ok = est.healthy and _finite_estimate(est)   # est.healthy: ekf.healthy now
         # the EKF failsafe watches a filter that has converged once (start-up is not a fault)
         self.monitor.ekf_healthy = self._estimate_ok or not ekf.converged
         self._update_nav_state(now)
@@ -687,30 +687,50 @@ class Autopilot:
         if self.log is not None:
             self.log.event(event)
 
-    def _make_status(self, now: float) -> VehicleStatus:
+    @property
+    def status(self) -> VehicleStatus:
+        """The vehicle status of the last tick (built when first read: a lockstep trial that
+        reads only the estimate does not pay for it)."""
+        if self._status is None:
+            self._status = self._build_status(*self._status_parts)
+        return self._status
+
+    @property
+    def estimate(self) -> Estimate | None:
+        """The navigation solution of the last tick (``status.estimate``)."""
+        return self._status_parts[3]
+
+    def _make_status(self, now: float) -> None:
+        """Take the last tick's status values (the mutable ones by value); ``status`` builds
+        the VehicleStatus from them when it is read."""
         m = self.monitor
         active = m.active
         port, stbd = self._output[0], self._output[1]
         if not self.armed:
             port = stbd = 0.0
+        health = (not active["imu"], not active["gps"], not active["compass"], m.rc_present(now),
+                  self._motors_ok and not active["motors"], not active["ahrs"])
+        self._status_parts = (
+            now, self.mode, self.armed, self._estimate, self.u_d_m_s, self.psi_d_rad, port, stbd,
+            getattr(self.hal.motors, "last_pulses_us", (0, 0)),
+            self._rc_frame.channels if self._rc_frame is not None else (),
+            health, m.active_names(), self._diagnostics, self.nav.home,
+            self.nav.status(self.mode), self._fence)
+        self._status = None
+
+    def _build_status(self, now, mode, armed, estimate, u_d, psi_d, port, stbd, pwm, rc, health,
+                      failsafes, diagnostics, home, nav, fence) -> VehicleStatus:
         return VehicleStatus(
-            t_s=now, mode=self.mode, armed=self.armed, estimate=self._estimate,
-            u_d_m_s=self.u_d_m_s, psi_d_rad=self.psi_d_rad, motor_port=port, motor_stbd=stbd,
-            pwm_us=getattr(self.hal.motors, "last_pulses_us", (0, 0)),
-            rc_channels=self._rc_frame.channels if self._rc_frame is not None else (),
-            health=SensorHealth(imu=not active["imu"], gps=not active["gps"],
-                                compass=not active["compass"], rc=m.rc_present(now),
-                                motors=self._motors_ok and not active["motors"],
-                                ahrs=not active["ahrs"]),
-            failsafes=m.active_names(), controller=self.controller.name,
-            diagnostics=self._diagnostics, home=self.nav.home,
-            nav=self.nav.status(self.mode), fence=self._fence)
+            t_s=now, mode=mode, armed=armed, estimate=estimate, u_d_m_s=u_d, psi_d_rad=psi_d,
+            motor_port=port, motor_stbd=stbd, pwm_us=pwm, rc_channels=rc,
+            health=SensorHealth(*health), failsafes=failsafes, controller=self.controller.name,
+            diagnostics=diagnostics, home=home, nav=nav, fence=fence)
 
     def write_log_row(self) -> None:
         """One control-log row of the last tick (a loop task at the log rate)."""
         if self.log is None:
             return
-        now = self.status.t_s
+        now = self._status_parts[0]          # the last tick's time
         truth = self.truth() if self.truth is not None else None
         true6 = ((truth.north_m, truth.east_m, truth.psi_rad, truth.u_m_s, truth.v_m_s,
                   truth.r_rad_s) if truth is not None else _NAN6)

@@ -2,8 +2,15 @@
 
 Tick k is due at ``t0 + k * period``: deadlines are computed from the start time, never
 from "now + period", so rounding and wake-up latency never accumulate into drift.  When a
-tick runs past one or more later deadlines, those ticks are skipped (counted as overruns)
-and the loop waits for the next deadline still ahead: it never bursts to catch up.
+tick runs past one or more later deadlines, those ticks are skipped and the loop waits for
+the next deadline still ahead: it never bursts to catch up.
+
+Overruns are counted against the wall clock, where the loop runs in real time (the
+vehicle, a paced SITL; ``Clock.realtime``): a tick whose work ends past the next tick's
+deadline, so that the next tick cannot start on time.  In lockstep SITL the simulated
+clock waits for the loop, so nothing can be late and nothing is counted (a simulated
+loop stall still skips its deadlines).  Jitter is the wake-up lateness, on the wall clock
+where there is one.
 
 Tasks run at the loop rate or at an integer divisor of it (sub-rate tasks: telemetry,
 logging, failsafe checks).  An exception in a task is caught, counted per task and handed
@@ -66,11 +73,11 @@ class RingStats:
 @dataclass
 class LoopStats:
     ticks: int = 0
-    overruns: int = 0          # ticks that ran past the next deadline
-    skipped: int = 0           # deadlines skipped because of overruns
+    overruns: int = 0          # ticks that ran past the next deadline on the wall clock
+    skipped: int = 0           # deadlines skipped because a tick ran past them
     task_errors: int = 0
     cost_s: RingStats = field(default_factory=RingStats)     # compute time per tick
-    jitter_s: RingStats = field(default_factory=RingStats)   # wake-up minus deadline
+    jitter_s: RingStats = field(default_factory=RingStats)   # wake-up minus deadline (wall)
 
     def summary(self) -> dict[str, float]:
         return {
@@ -121,7 +128,7 @@ class FixedRateLoop:
 
     def run(self, until_s: float = math.inf) -> LoopStats:
         """Run ticks until the clock reaches ``until_s`` (a tick due at until_s still runs)."""
-        clock = self.clock
+        clock, stats, timer, realtime = self.clock, self.stats, self.cost_timer, self.clock.realtime
         if self._t0 is None:
             self._t0 = clock.now()
         self._stop = False
@@ -130,20 +137,22 @@ class FixedRateLoop:
             if deadline > until_s + 1e-9:
                 break
             clock.sleep_until(deadline)
-            woke = clock.now()
-            start = self.cost_timer()
+            late = clock.wall_late_s(deadline) if realtime else clock.now() - deadline
+            start = timer()
             self._run_tasks()
-            self.stats.cost_s.add(self.cost_timer() - start)
-            self.stats.jitter_s.add(max(0.0, woke - deadline))
-            self.stats.ticks += 1
+            stats.cost_s.add(timer() - start)
+            stats.jitter_s.add(late if late > 0.0 else 0.0)
+            stats.ticks += 1
             self._k += 1
+            if realtime and clock.wall_late_s(self._t0 + self._k * self.period_s) > 0.0:
+                stats.overruns += 1       # the next tick cannot start on time
             self._skip_missed(clock.now())
         return self.stats
 
     def _run_tasks(self) -> None:
         k = self._k
         for task in self.tasks:
-            if (k - task.phase) % task.every_n_ticks:
+            if task.every_n_ticks > 1 and (k - task.phase) % task.every_n_ticks:
                 continue
             try:
                 task.fn()
@@ -161,6 +170,5 @@ class FixedRateLoop:
         if now <= next_deadline:
             return
         missed = int((now - next_deadline) // self.period_s) + 1
-        self.stats.overruns += 1
         self.stats.skipped += missed
         self._k += missed

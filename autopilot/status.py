@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 
 class Mode(enum.IntEnum):
@@ -22,8 +23,7 @@ class Mode(enum.IntEnum):
     TEST = 20    # open-loop manoeuvres of the paper: acceleration and zig-zag tests
 
 
-@dataclass(frozen=True, slots=True)
-class Estimate:
+class Estimate(NamedTuple):
     """Navigation solution (EKF), local north-east frame from the configured origin."""
 
     t_s: float

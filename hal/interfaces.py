@@ -17,6 +17,7 @@ from __future__ import annotations
 import abc
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 GYRO_LIMIT_RAD_S = math.radians(2000.0)   # the widest MEMS gyro range (MTi-G: 300..1000 deg/s)
 ACCEL_LIMIT_M_S2 = 200.0                  # about 20 g (MTi 600/700 series: 16..20 g)
@@ -27,8 +28,7 @@ _HALF_PI = 0.5 * math.pi
 
 
 # --------------------------------------------------------------------------- values
-@dataclass(frozen=True, slots=True)
-class ImuSample:
+class ImuSample(NamedTuple):
     """Inertial sample of the XSENS MTi-G (body axes x fwd, y stbd, z down)."""
 
     t_s: float
@@ -60,8 +60,7 @@ class ImuSample:
                                            and abs(self.yaw_rad) <= _TWO_PI)
 
 
-@dataclass(frozen=True, slots=True)
-class GpsFix:
+class GpsFix(NamedTuple):
     """Position/velocity fix (from MTi-G MTData2 or from NMEA GGA/RMC/VTG)."""
 
     t_s: float
@@ -87,8 +86,7 @@ class GpsFix:
         return not self.vel_ok or (-v <= self.vel_north_m_s <= v and -v <= self.vel_east_m_s <= v)
 
 
-@dataclass(frozen=True, slots=True)
-class CompassHeading:
+class CompassHeading(NamedTuple):
     """Tilt-compensated compass heading (true, clockwise from north)."""
 
     t_s: float
@@ -99,8 +97,7 @@ class CompassHeading:
         return -_TWO_PI <= self.heading_rad <= _TWO_PI and math.isfinite(self.t_s)
 
 
-@dataclass(frozen=True, slots=True)
-class RcFrame:
+class RcFrame(NamedTuple):
     """One decoded RC receiver frame (SBUS raw channel values, 0..2047)."""
 
     t_s: float
@@ -166,7 +163,13 @@ class StreamStats:
 
 # --------------------------------------------------------------------------- backends
 class Clock(abc.ABC):
-    """Monotonic time source.  SITL advances the simulation inside ``sleep_until``."""
+    """Monotonic time source.  SITL advances the simulation inside ``sleep_until``.
+
+    ``realtime``: ``sleep_until`` waits for the wall clock (the vehicle, a paced SITL); then
+    ``wall_late_s(t_s)`` says how far the wall clock is past the moment of clock time
+    ``t_s``.  A lockstep simulated clock has no wall clock to be late against."""
+
+    realtime = False
 
     @abc.abstractmethod
     def now(self) -> float:
@@ -175,6 +178,10 @@ class Clock(abc.ABC):
     @abc.abstractmethod
     def sleep_until(self, t_s: float) -> None:
         """Return at (not before) ``t_s``; return at once if ``t_s`` has passed."""
+
+    def wall_late_s(self, t_s: float) -> float:
+        """Wall-clock seconds since clock time ``t_s`` fell due (negative: still ahead)."""
+        return 0.0
 
 
 class ImuGps(abc.ABC):

@@ -33,6 +33,7 @@ turns it into its motor-output failsafe.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from hal.interfaces import AuxOutput, MotorCommand, MotorOutput, MotorOutputError
 from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
@@ -92,8 +93,7 @@ class PulseLimits:
         return min(1.0, max(0.0, (pulse_us - self.idle_us) / (self.max_us - self.idle_us)))
 
 
-@dataclass(frozen=True, slots=True)
-class SetTarget:
+class SetTarget(NamedTuple):
     channel: int
     target_qus: int           # quarter-microseconds
 
@@ -108,8 +108,10 @@ def encode_set_target(channel: int, pulse_us: float, crc: bool = False) -> bytes
     target = int(round(pulse_us * 4.0))
     if not 0 <= target < 1 << 14:
         raise ValueError(f"pulse {pulse_us} us outside the Maestro's 14-bit target range")
-    command = bytes((SET_TARGET, channel, target & 0x7F, (target >> 7) & 0x7F))
-    return command + bytes((crc7(command),)) if crc else command
+    lo, hi = target & 0x7F, (target >> 7) & 0x7F
+    if not crc:
+        return bytes((SET_TARGET, channel, lo, hi))
+    return bytes((SET_TARGET, channel, lo, hi, _CRC7[_CRC7[_CRC7[_CRC7[SET_TARGET] ^ channel] ^ lo] ^ hi]))
 
 
 def parse_set_target(frame: bytes, crc: bool = False) -> SetTarget:
@@ -118,12 +120,16 @@ def parse_set_target(frame: bytes, crc: bool = False) -> SetTarget:
         raise bad_frame(MaestroParseError, f"not a {size}-byte Set Target command: {frame.hex()}")
     if (frame[1] | frame[2] | frame[3]) & 0x80:
         raise bad_frame(MaestroParseError, "Set Target data byte with the high bit set")
-    if crc and frame[4] != crc7(frame[:4]):
+    if crc and frame[4] != _CRC7[_CRC7[_CRC7[_CRC7[frame[0]] ^ frame[1]] ^ frame[2]] ^ frame[3]]:   # crc7(frame[:4])
         raise bad_frame(MaestroParseError, f"Set Target CRC 0x{frame[4]:02X}, expected "
                         f"0x{crc7(frame[:4]):02X}")
     if frame[1] > MAX_CHANNEL:
         raise bad_frame(MaestroParseError, f"Set Target channel {frame[1]} > {MAX_CHANNEL}", 4)
     return SetTarget(frame[1], frame[2] | (frame[3] << 7))
+
+
+def _parse_set_target_crc(frame: bytes) -> SetTarget:
+    return parse_set_target(frame, True)
 
 
 class MaestroDecoder(FrameReader):
@@ -137,7 +143,7 @@ class MaestroDecoder(FrameReader):
         super().__init__(stream)
         self._length = 5 if crc else 4
         if crc:
-            self.parse = lambda frame: parse_set_target(frame, crc=True)
+            self.parse = _parse_set_target_crc
 
     def frame_length(self, buf: bytearray, start: int) -> int | None:
         return self._length

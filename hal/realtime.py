@@ -13,9 +13,13 @@ from hal.interfaces import Clock
 
 class MonotonicClock(Clock):
     SPIN_S = 0.0015   # the kernel's sleep granularity and wake-up latency, with margin
+    realtime = True
 
     def now(self) -> float:
         return time.monotonic()
+
+    def wall_late_s(self, t_s: float) -> float:
+        return time.monotonic() - t_s
 
     def sleep_until(self, t_s: float) -> None:
         remaining = t_s - time.monotonic()

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from hal.interfaces import Clock, RcFrame, RcInput
 import serial
@@ -44,8 +45,7 @@ class SbusParseError(FrameError):
     """The only exception the SBUS parser raises: bad header, flags or footer."""
 
 
-@dataclass(frozen=True, slots=True)
-class SbusFrame:
+class SbusFrame(NamedTuple):
     channels: tuple[int, ...]     # 16 proportional channels, 0..2047
     ch17: bool = False
     ch18: bool = False

@@ -107,6 +107,7 @@ class FrameReader(abc.ABC):
 
     def _extract(self) -> list[tuple[bytes, Any]]:
         buf, stats, out = self._buf, self.stats, []
+        by_type = stats.by_type
         sync, frame_length, parse, kind = self.SYNC, self.frame_length, self.parse, self.kind
         size = len(buf)      # the buffer does not change inside the scan
         pos = good_end = skipped = 0   # scan position; end of the last good frame; bytes skipped
@@ -134,11 +135,19 @@ class FrameReader(abc.ABC):
                 continue
             skipped += start - good_end
             out.append((frame, message))
-            stats.count_ok(kind(message))
+            name = kind(message)
+            if name in by_type:                 # StreamStats.count_ok, inline (every frame)
+                stats.frames_ok += 1
+                by_type[name] += 1
+            else:
+                stats.count_ok(name)
             pos = good_end = start + length
-        stats.bytes_skipped += skipped + pos - good_end
+        skipped += pos - good_end
+        if skipped:
+            stats.bytes_skipped += skipped
         del buf[:pos]
-        self._bad_until = max(0, self._bad_until - pos)
+        if self._bad_until:
+            self._bad_until = max(0, self._bad_until - pos)
         if len(buf) > self.MAX_BUFFER:
             dropped = len(buf) - self.MAX_BUFFER
             stats.bytes_skipped += dropped

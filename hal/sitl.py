@@ -292,6 +292,7 @@ class SitlHal:
         self.jet_pulses = self.jet_pulses_out_of_range = 0
         self.xsens_device = XbusDevice(self.links["xsens"].device)
         self._motor_decoder = MaestroDecoder(self.links["motors"].device, crc=True)
+        self._rc_device = self.links["rc"].device
         for link in self.links.values():
             link.on_device = self._device_changed
         self._ptys = tuple(link.pty for link in self.links.values() if link.pty is not None)
@@ -384,10 +385,13 @@ class SitlHal:
                 self.pty_sync_timeouts += 1
 
     def _apply_motor_bytes(self) -> None:
+        received = self._motor_decoder.poll()
+        if not received:
+            return
         cmd = list(self.sim.cmd)
         channels = self.bundle.motors.channels
         lim = self.motor_limits
-        for _raw, target in self._motor_decoder.poll():
+        for _raw, target in received:
             if target.channel in channels:
                 self.jet_pulses += 1
                 if not lim.off_us <= target.pulse_us <= lim.max_us:
@@ -445,7 +449,9 @@ class SitlHal:
     def _device_changed(self, link: Link) -> None:
         """A line's device end went away or (the driver having reopened it) came back."""
         self._ptys = tuple(k.pty for k in self.links.values() if k.pty is not None)
-        if link.name == "xsens":
+        if link.name == "rc":
+            self._rc_device = link.device
+        elif link.name == "xsens":
             self.xsens_device.attach(link.device)    # powered again: measures with its stored setup
         elif link.name == "motors":
             self._motor_decoder.stream = link.device
@@ -455,17 +461,18 @@ class SitlHal:
             self._update_faults(t_s)
         self.xsens_device.service()
         k = self._kinematics(t_s)
-        if self._gps.due(t_s):
+        soon = t_s + 1e-9           # a schedule is due once sim time reaches it (_Schedule.due)
+        if soon >= self._gps.next_s and self._gps.due(t_s):
             self._gps_sample(t_s, k)
         if self._late:
             self._deliver_due(t_s)
-        if self._imu.due(t_s):
+        if soon >= self._imu.next_s and self._imu.due(t_s):
             self._imu_frame(t_s, k)
-        if self._compass.due(t_s):
+        if soon >= self._compass.next_s and self._compass.due(t_s):
             self._compass_sentence(t_s, k.psi_rad)
-        if self._rc.due(t_s) and self.rc_signal != "cut":
-            signal = "failsafe" if self._fault("rc-loss") else self.rc_signal
-            self.links["rc"].device.write(self._rc_frames[signal])
+        if soon >= self._rc.next_s and self._rc.due(t_s) and self.rc_signal != "cut":
+            signal = "failsafe" if "rc-loss" in self._active_kinds else self.rc_signal
+            self._rc_device.write(self._rc_frames[signal])
             self.frames_sent["rc"] += 1
 
     def _kinematics(self, t_s: float) -> Kinematics:
@@ -524,12 +531,13 @@ class SitlHal:
         if not self.xsens_device.measuring:
             return
         self._packet_counter += 1
-        status = STATUS_SELFTEST if self._fault("imu-filter-invalid") else STATUS_SELFTEST | STATUS_FILTER_VALID
-        if not self._fault("gps-loss"):
+        faults = self._active_kinds
+        status = STATUS_SELFTEST if "imu-filter-invalid" in faults else STATUS_SELFTEST | STATUS_FILTER_VALID
+        if "gps-loss" not in faults:
             status |= STATUS_GNSS_FIX
         gnss, self._pending_gnss = self._pending_gnss, None
         stf = int(round(t_s * 10000.0))
-        if self._fault("imu-stale"):
+        if "imu-stale" in faults:
             if gnss is None:
                 return
             frame = encode_mtdata2_elements([
@@ -540,13 +548,12 @@ class SitlHal:
                 (DataId.ALTITUDE_ELLIPSOID | FLOAT64, struct.pack(">d", gnss[2])),
                 (DataId.VELOCITY_XYZ, struct.pack(">3f", gnss[4], gnss[3], 0.0))])
         else:
-            e = self.errors
-            p, q, r = e.gyro(0.0, 0.0, s.r_rad_s)                        # body FRD
-            fx, fy, fz = e.accel(s.u_dot_m_s2 - s.r_rad_s * s.v_m_s,     # specific force FRD
-                                 s.v_dot_m_s2 + s.r_rad_s * s.u_m_s, -G_M_S2)
-            roll, pitch, heading = e.attitude_deg(0.0, 0.0, math.degrees(s.psi_rad))
+            r_true, u, v = s.r_rad_s, s.u_m_s, s.v_m_s
+            p, q, r, fx, fy, fz, roll, pitch, heading = self.errors.imu(  # body FRD, specific force
+                r_true, s.u_dot_m_s2 - r_true * v, s.v_dot_m_s2 + r_true * u, -G_M_S2,
+                math.degrees(s.psi_rad))
             euler_enu = (roll, -pitch, (90.0 - heading + 180.0) % 360.0 - 180.0)
-            if self._fault("nan-imu"):
+            if "nan-imu" in faults:
                 r = math.nan
             frame = encode_mtdata2(self._packet_counter, stf, euler_enu, (p, -q, -r), (fx, -fy, -fz),
                                    status, None if gnss is None else gnss[:2],

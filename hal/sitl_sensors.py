@@ -203,25 +203,24 @@ class SensorErrors:
         return quantise(math.degrees(heading_rad) + m.compass_noise_deg * self.normal(),
                         m.compass_resolution_deg) % 360.0
 
-    def gyro(self, p: float, q: float, r: float) -> tuple[float, float, float]:
-        """Body FRD rates in, measured FRD rates out (noise, bias, quantisation)."""
+    def imu(self, r_rad_s: float, f_x: float, f_y: float, f_z: float, heading_deg: float
+            ) -> tuple[float, float, float, float, float, float, float, float, float]:
+        """One inertial sample of a level boat yawing at ``r_rad_s`` (body FRD, specific force
+        f in m/s^2, true heading in degrees): the measured rates p, q, r (noise, bias,
+        quantisation), specific force and roll, pitch, heading in degrees (the MTi's own
+        estimate: noise and its yaw offset).  Nine draws per sample, in that order."""
         sigma, step = self._gyro_sigma_step
         bx, by, bz = self.gyro_bias_rad_s
-        n0, n1, n2 = self.normal.take(3)
-        return (quantise(p + bx + sigma * n0, step), quantise(q + by + sigma * n1, step),
-                quantise(r + bz + sigma * n2, step))
-
-    def accel(self, fx: float, fy: float, fz: float) -> tuple[float, float, float]:
-        s = self.model.accel_noise_m_s2
-        bx, by, bz = self.accel_bias_m_s2
-        n0, n1, n2 = self.normal.take(3)
-        return fx + bx + s * n0, fy + by + s * n1, fz + bz + s * n2
-
-    def attitude_deg(self, roll_deg: float, pitch_deg: float, heading_deg: float) -> tuple[float, float, float]:
-        m = self.model
-        n0, n1, n2 = self.normal.take(3)
-        return (roll_deg + m.attitude_noise_deg * n0, pitch_deg + m.attitude_noise_deg * n1,
-                heading_deg + self.mti_yaw_offset_deg + m.mti_yaw_noise_deg * n2)
+        ax, ay, az = self.accel_bias_m_s2
+        s, s_att, m = self.model.accel_noise_m_s2, self.model.attitude_noise_deg, self.model
+        g0, g1, g2, a0, a1, a2, n0, n1, n2 = self.normal.take(9)
+        if step > 0.0:
+            p, q, r = (round((bx + sigma * g0) / step) * step, round((by + sigma * g1) / step) * step,
+                       round((r_rad_s + bz + sigma * g2) / step) * step)
+        else:
+            p, q, r = bx + sigma * g0, by + sigma * g1, r_rad_s + bz + sigma * g2
+        return (p, q, r, f_x + ax + s * a0, f_y + ay + s * a1, f_z + az + s * a2,
+                s_att * n0, s_att * n1, heading_deg + self.mti_yaw_offset_deg + m.mti_yaw_noise_deg * n2)
 
 
 class LineNoise:

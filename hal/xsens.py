@@ -43,6 +43,7 @@ import math
 import operator
 import struct
 from collections.abc import Sequence
+from typing import NamedTuple
 from dataclasses import dataclass
 
 from hal.geodesy import wrap_pi
@@ -181,9 +182,9 @@ class XbusReader(FrameReader):
 
 
 # --------------------------------------------------------------------------- MTData2
-@dataclass(frozen=True, slots=True)
-class MtData2:
-    """Decoded MTData2 in the device's conventions (see module docstring); None = absent."""
+class MtData2(NamedTuple):
+    """Decoded MTData2 in the device's conventions (see module docstring); None = absent.
+    (A named tuple: one is built per frame, 100 times a second.)"""
 
     packet_counter: int | None = None
     sample_time_fine: int | None = None
@@ -319,7 +320,7 @@ class _Layout:
         return MtData2(*args)
 
 
-_FIELD_POS = {name: i for i, name in enumerate(MtData2.__dataclass_fields__)}   # positional order
+_FIELD_POS = {name: i for i, name in enumerate(MtData2._fields)}   # positional order
 _LAYOUTS: dict[int, _Layout] = {}   # by data length: the layouts seen on the wire
 _MAX_LAYOUTS = 32
 

@@ -7,7 +7,7 @@ controller.  Inputs are the two jet commands 0..1; ``step()`` advances one ``dt_
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,9 +17,10 @@ from sim.plant import PlantVariation
 from sim.thrust import WaterjetTruth
 from sim.vessel import VesselDynamics
 
+_TWO_PI = 2.0 * math.pi
 
-@dataclass(frozen=True, slots=True)
-class TrueState:
+
+class TrueState(NamedTuple):
     t_s: float
     north_m: float
     east_m: float
@@ -69,6 +70,7 @@ class Simulator:
                     if self.env.tow else None)
         self._events = sorted(self.env.payload_events, key=lambda e: e.t_s)
         self._tow_attached = False
+        self._lag_decay: tuple = (None, 1.0)      # ((dt, T_m), exp(-dt/T_m)) of the motor lag
         self._x_dot = None
         self._state: TrueState | None = None    # built at most once per step, on demand
         if u0_m_s:   # start under way: jets already at the speed's trim command
@@ -212,13 +214,17 @@ class Simulator:
     def step(self) -> None:
         """One RK4 step of dt_s (environment loads and motor state held over the step)."""
         dt = self.dt_s
-        self._apply_events()
+        if self._events or (self.tow and not self._tow_attached):
+            self._apply_events()
+        applied, cmd = self.applied, self.cmd
         if self.tau_motor_s > 0.0:
-            a = math.exp(-dt / self.tau_motor_s)
-            self.applied[0] = self.cmd[0] + (self.applied[0] - self.cmd[0]) * a
-            self.applied[1] = self.cmd[1] + (self.applied[1] - self.cmd[1]) * a
+            if self._lag_decay[0] != (dt, self.tau_motor_s):     # exp(-dt/T_m), once per (dt, T_m)
+                self._lag_decay = ((dt, self.tau_motor_s), math.exp(-dt / self.tau_motor_s))
+            a = self._lag_decay[1]
+            applied[0] = cmd[0] + (applied[0] - cmd[0]) * a
+            applied[1] = cmd[1] + (applied[1] - cmd[1]) * a
         else:
-            self.applied[0], self.applied[1] = self.cmd
+            applied[0], applied[1] = cmd
         self._hold_jets()
         if self.wind:
             self.wind.step(dt)
@@ -231,8 +237,8 @@ class Simulator:
         k3 = f(psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5], ext)
         k4 = f(psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5], ext)
         # the step's mean slope: reported as the state's rates (no extra evaluation per step)
-        slope = [(a1 + 2.0 * a2 + 2.0 * a3 + a4) / 6.0 for a1, a2, a3, a4 in zip(k1, k2, k3, k4)]
-        self.x = [n + dt * slope[0], e + dt * slope[1], (psi + dt * slope[2]) % (2.0 * math.pi),
+        slope = [(k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0 for i in range(6)]
+        self.x = [n + dt * slope[0], e + dt * slope[1], (psi + dt * slope[2]) % _TWO_PI,
                   u + dt * slope[3], v + dt * slope[4], r + dt * slope[5]]
         self._x_dot = slope
         self._state = None

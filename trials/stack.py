@@ -132,7 +132,7 @@ class StackPilot:
         self._accumulate()
 
     def _accumulate(self) -> None:
-        e = self.ap.status.estimate
+        e = self.ap.estimate
         if e is None:
             return
         s = self.sitl.truth

@@ -10,10 +10,10 @@ from __future__ import annotations
 import abc
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class ControlInput:
+class ControlInput(NamedTuple):
     t_s: float
     dt_s: float            # time since the previous call (the control period)
     u_m_s: float           # surge speed (body x), over ground

@@ -88,6 +88,7 @@ class Navigator:
         self._following = False               # the last setpoints came from the follower
         self._station = False                 # ... or from the station keeper (maybe idle)
         self._target_deg: tuple = (None, (_NAN, _NAN))    # cached lat/lon of the target point
+        self._idle_status: tuple = (None, None)           # (key, NavStatus) while no leg is flown
         params.on_change(self._param_changed)
 
     # ------------------------------------------------------------------ configuration
@@ -343,8 +344,10 @@ class Navigator:
                         MISSION_MODE_SUSPENDED if ex.state in ("active", "paused") else
                         MISSION_MODE_UNKNOWN)
         if not (self._following or self._station) or self.frame is None:
-            return NavStatus(ex.current_seq, len(ex.mission), ex.mission_state, mission_mode,
-                             ex.reached_seq, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN)
+            key = (ex.current_seq, len(ex.mission), ex.mission_state, mission_mode, ex.reached_seq)
+            if key != self._idle_status[0]:       # idle navigation: the same status tick after tick
+                self._idle_status = (key, NavStatus(*key, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN))
+            return self._idle_status[1]
         _, n, e, *_ = self._state
         if self._following:
             leg = self.follower.leg

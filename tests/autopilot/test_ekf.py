@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -265,7 +265,7 @@ def test_stale_prediction_grows_covariance_more_than_imu_prediction(frame):
     for ekf, sample in ((ekf_imu, imu), (ekf_stale, None)):
         ekf.predict(0.0, sample)
         for k in range(1, 51):
-            ekf.predict(k * 0.02, sample if sample is None else replace(sample, t_s=k * 0.02))
+            ekf.predict(k * 0.02, sample if sample is None else sample._replace(t_s=k * 0.02))
     init_var = EkfParams().init_vel_sigma_m_s ** 2
     assert ekf_stale.P[U, U] - init_var > 10 * (ekf_imu.P[U, U] - init_var) > 0.0
     assert not ekf_stale.imu_ok and ekf_imu.imu_ok

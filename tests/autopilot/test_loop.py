@@ -8,7 +8,9 @@ from hal.interfaces import Clock
 
 
 class SteppedClock(Clock):
-    """A clock that only moves when slept on or when work 'takes' time (``spend``)."""
+    """A wall clock that only moves when slept on or when work 'takes' time (``spend``)."""
+
+    realtime = True
 
     def __init__(self, t0=0.0, wake_latency_s=0.0):
         self.t = t0
@@ -25,6 +27,9 @@ class SteppedClock(Clock):
 
     def spend(self, dt_s):
         self.t += dt_s
+
+    def wall_late_s(self, t_s):
+        return self.t - t_s
 
 
 def test_absolute_deadlines_do_not_drift():

@@ -38,7 +38,7 @@ def test_loop_stall_holds_one_wake_up_back_by_its_duration():
     stack.run(5.0)
     stats = stack.loop.stats
     assert stats.jitter_s.max == pytest.approx(0.2, abs=1e-6)       # once, that late
-    assert stats.skipped == 10 and stats.overruns == 1
+    assert stats.skipped == 10 and stats.overruns == 0     # lockstep: no wall clock to overrun
     assert ap.mode == Mode.GUIDED and not failsafes(ap)              # below FS_LOOP_TIMEOUT
     stack.close()
 
