@@ -14,11 +14,18 @@ sitl_realtime_factor           simulated / wall seconds of the full stack (byte-
 link_us_median / link_us_p99   the MAVLink link's update per tick (not in the tick figures):
                                one ground station on UDP sending a heartbeat per second,
                                the default telemetry streamed to it, 60 s lockstep
+tick_link_us_median / _p99     the whole tick with that link attached and streaming (every
+                               vehicle task of the tick: autopilot, log, link; not the
+                               ground station's own tasks)
 jitter_us_p99 / overruns       wake-up lateness on the wall clock at 50 Hz in real time
-                               (SITL paced 1:1), and ticks later than one period; under
-                               SCHED_FIFO where the system allows it (as the unit file)
+                               (SITL paced 1:1), and the loop's overruns on the wall clock
+                               (ticks whose work ended past the next tick's deadline, so the
+                               next could not start on time); under SCHED_FIFO where the
+                               system allows it (as the unit file)
 startup_s                      `usv-sitl` process start to its first tick done
 rss_mb                         peak resident memory of this process
+load_average_1min              the machine's load at the end (timing figures taken on a busy
+                               machine are pessimistic)
 With ``--json -`` the JSON document goes to standard output and the table to standard error.
 """
 from __future__ import annotations
@@ -40,7 +47,7 @@ from autopilot.config import AutopilotConfig, LogConfig  # noqa: E402
 from autopilot.status import Mode  # noqa: E402
 from trials.scenarios import SCENARIOS, RunOptions, resolve  # noqa: E402
 
-TARGETS = {"tick_us_median": 150.0, "tick_us_p99": 400.0, "sitl_realtime_factor": 100.0,
+TARGETS = {"tick_us_median": 150.0, "tick_us_p99": 400.0, "sitl_realtime_factor": 200.0,
            "jitter_us_p99": 1000.0, "overruns": 0}
 SPEED_M_S, HEADING_DEG = 1.0, 150.0
 RT_PRIORITY = 50          # as CPUSchedulingPriority in deploy/usv-autopilot.service
@@ -143,23 +150,41 @@ def link_figures(seed: int, seconds: float = 60.0) -> dict:
     heartbeat = mav.MAVLink_heartbeat_message(mav.MAV_TYPE_GCS, mav.MAV_AUTOPILOT_INVALID,
                                               0, 0, 0, 4)
     costs: list[float] = []
+    gcs_s = [0.0]                    # the ground station's tasks in the current tick
 
     def timed_update():
         start = time.perf_counter()
         link.update()
         costs.append(time.perf_counter() - start)
+
+    def ground_station(fn):
+        def timed():
+            start = time.perf_counter()
+            fn()
+            gcs_s[0] += time.perf_counter() - start
+        return timed
     next(t for t in stack.loop.tasks if t.name == "mavlink").fn = timed_update
-    stack.add_task(1.0, lambda: gcs.transport._sock.sendto(heartbeat.pack(gcs.mav), vehicle),
-                   "gcs-heartbeat")
-    stack.add_task(stack.loop.rate_hz, gcs.receive, "gcs-read")
+    stack.add_task(1.0, ground_station(lambda: gcs.transport._sock.sendto(heartbeat.pack(gcs.mav),
+                                                                          vehicle)), "gcs-heartbeat")
+    stack.add_task(stack.loop.rate_hz, ground_station(gcs.receive), "gcs-read")
+    ticks: list[float] = []
+
+    def vehicle_tick_cost():         # the tick's cost less the ground station's share
+        ticks.append(stack.loop.stats.cost_s.last - gcs_s[0])
+        gcs_s[0] = 0.0
     try:
-        stack.run(seconds)
+        while stack.autopilot.status.t_s < seconds - 1e-9:
+            stack.run(stack.autopilot.status.t_s + 1.0 / stack.loop.rate_hz)
+            vehicle_tick_cost()
     finally:
         stack.close()
         gcs.close()
     costs_us = [c * 1e6 for c in costs]
+    ticks_us = [c * 1e6 for c in ticks[1:]]
     return {"link_us_median": round(percentile(costs_us, 50), 1),
-            "link_us_p99": round(percentile(costs_us, 99), 1)}
+            "link_us_p99": round(percentile(costs_us, 99), 1),
+            "tick_link_us_median": round(percentile(ticks_us, 50), 1),
+            "tick_link_us_p99": round(percentile(ticks_us, 99), 1)}
 
 
 def realtime_scheduling() -> str:
@@ -177,17 +202,19 @@ def realtime_figures(seed: int, seconds: float) -> dict:
         stack, _ = scenario_stack(log_dir, seed, speedup=1.0, lateness=lateness)
         policy = realtime_scheduling()
         lateness.clear()
+        overruns0, ticks0 = stack.loop.stats.overruns, stack.loop.stats.ticks
         try:
             stack.run(stack.autopilot.status.t_s + seconds)
         finally:
             if policy == "fifo":
                 os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+        stats = stack.loop.stats
         stack.close()
-    period_s = 1.0 / 50.0
     late_us = [x * 1e6 for x in lateness]
     return {"jitter_us_p99": round(percentile(late_us, 99), 1),
             "jitter_us_max": round(max(late_us), 1),
-            "overruns": sum(1 for x in lateness if x > period_s),
+            "overruns": stats.overruns - overruns0,     # on the wall clock (the loop's count)
+            "realtime_ticks": stats.ticks - ticks0,
             "realtime_s": seconds, "scheduling": policy}
 
 
@@ -213,7 +240,8 @@ def main(argv: list[str] | None = None) -> int:
                **link_figures(args.seed),
                **realtime_figures(args.seed, args.realtime_s),
                "startup_s": startup_seconds(),
-               "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)}
+               "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
+               "load_average_1min": round(os.getloadavg()[0], 2)}     # other work on the machine
     figures["targets"] = TARGETS
     figures["met"] = {
         "tick_us_median": figures["tick_us_median"] <= TARGETS["tick_us_median"],
