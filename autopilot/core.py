@@ -405,7 +405,7 @@ class Autopilot:
         """One loop tick; ``status`` then holds its outcome."""
         now = self.hal.clock.now()
         stalled = (self.last_tick_s is not None
-                   and now - self.last_tick_s > self.params.get("FS_LOOP_TIMEOUT"))
+                   and now - self.last_tick_s > self.params.view["FS_LOOP_TIMEOUT"])
         if stalled:
             self.monitor.fault(now, "loop", f"loop stalled {now - self.last_tick_s:.2f} s")
         self.last_tick_s = now
@@ -489,7 +489,7 @@ class Autopilot:
     def _check_fence(self, now: float) -> None:
         """Breach -> FENCE_ACTION in this same tick; clears FENCE_MARGIN back inside."""
         p, f = self.params, self._fence
-        enabled = p.get_bool("FENCE_ENABLE")
+        enabled = p.view["FENCE_ENABLE"] != 0.0
         present = self.nav.fence_present
         if not (enabled and present and self._nav_state_ok):
             self._fence = FenceStatus(enabled, present, f.breached and enabled, f.breach_count,
@@ -632,7 +632,7 @@ class Autopilot:
                     self._output = (0.0, 0.0, 0.0, 0.0, False)
                     return 0.0, 0.0
                 self.u_d_m_s, self.psi_d_rad = setpoint
-            self.u_d_m_s = min(self.u_d_m_s, self.params.get("SPEED_MAX"))   # any source
+            self.u_d_m_s = min(self.u_d_m_s, self.params.view["SPEED_MAX"])   # any source
             u, v, r, psi, u_dot = self._feedback_state()
             out = self.controller.update(ControlInput(now, dt_s, u, v, r, psi,
                                                       self.u_d_m_s, self.psi_d_rad, u_dot))

@@ -129,19 +129,20 @@ class FailsafeMonitor:
         if self.rc_flag:
             return self._rc_flag_since
         if self.last_rc_s is None:
-            return self.t0_s if self.params.get_bool("ARMING_RC_REQ") else None
-        lost_at = self.last_rc_s + self.params.get("FS_RC_TIMEOUT")
+            return self.t0_s if self.params.view["ARMING_RC_REQ"] != 0.0 else None
+        lost_at = self.last_rc_s + self.params.view["FS_RC_TIMEOUT"]
         return lost_at if now > lost_at else None
 
     def _gcs_lost_since(self, now: float) -> float | None:
-        if not self.params.get_bool("FS_GCS_ENABLE") or self.last_gcs_s is None:
+        view = self.params.view
+        if view["FS_GCS_ENABLE"] == 0.0 or self.last_gcs_s is None:
             return None
-        lost_at = self.last_gcs_s + self.params.get("FS_GCS_TIMEOUT")
+        lost_at = self.last_gcs_s + view["FS_GCS_TIMEOUT"]
         return lost_at if now > lost_at else None
 
     def update(self, now: float) -> list[Transition]:
         """Evaluate every condition at ``now``; returns the transitions (usually none)."""
-        get = self.params.get
+        get = self.params.view.__getitem__
         rc_since = self._rc_lost_since(now) if get("FS_THR_ENABLE") else None
         gcs_since = self._gcs_lost_since(now)
         delay_s = get("FS_TIMEOUT")

@@ -35,6 +35,7 @@ import os
 import re
 import stat
 import tempfile
+import types
 from dataclasses import dataclass
 from typing import Callable, Iterable, Iterator, Mapping
 
@@ -105,6 +106,8 @@ class ParamRegistry:
         self._validators: list[Callable[[str, float], None]] = []
         self._foreign: dict[str, float] = {}    # kept from a loaded file, not used here
         self.migrated: list[str] = []           # legacy names translated on load
+        # live read-only view of the values: view[NAME] is ``get`` without a Python call (the tick)
+        self.view: Mapping[str, float] = types.MappingProxyType(self._values)
         for spec in specs:
             self.register(spec)
 

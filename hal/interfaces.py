@@ -50,14 +50,12 @@ class ImuSample(NamedTuple):
         """Finite and within the physical limits (NaN fails every comparison); the
         orientation is checked only when the device says it is valid."""
         g, a = GYRO_LIMIT_RAD_S, ACCEL_LIMIT_M_S2
-        if not (abs(self.gyro_x_rad_s) <= g and abs(self.gyro_y_rad_s) <= g
-                and abs(self.gyro_z_rad_s) <= g and abs(self.accel_x_m_s2) <= a
-                and abs(self.accel_y_m_s2) <= a and abs(self.accel_z_m_s2) <= a
-                and math.isfinite(self.t_s)):
+        t_s, roll, pitch, yaw, gx, gy, gz, ax, ay, az, _, _, orientation_ok = self
+        if not (-g <= gx <= g and -g <= gy <= g and -g <= gz <= g and -a <= ax <= a
+                and -a <= ay <= a and -a <= az <= a and math.isfinite(t_s)):
             return False
-        return not self.orientation_ok or (abs(self.roll_rad) <= math.pi
-                                           and abs(self.pitch_rad) <= _HALF_PI
-                                           and abs(self.yaw_rad) <= _TWO_PI)
+        return not orientation_ok or (-math.pi <= roll <= math.pi and -_HALF_PI <= pitch <= _HALF_PI
+                                      and -_TWO_PI <= yaw <= _TWO_PI)
 
 
 class GpsFix(NamedTuple):

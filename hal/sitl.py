@@ -221,7 +221,7 @@ class SimClock(Clock):
         self._hal = hal
 
     def now(self) -> float:
-        return self._hal.t_s
+        return self._hal._t
 
     def sleep_until(self, t_s: float) -> None:
         self._hal.advance_to(t_s)

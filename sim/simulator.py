@@ -39,6 +39,56 @@ class TrueState(NamedTuple):
     tow_tension_N: float
 
 
+def _kernel(k: tuple, current_ne: tuple[float, float]):
+    """``Simulator.derivatives`` with the coefficients of one condition bound once (the
+    kernel runs four times per physics step; unpacking 30 coefficients each time cost
+    more than some of its terms)."""
+    (m, m11, neg_m11, X_udot, cs, Y_vdot, k_a, hb, B, Yv_k, Yr_k, Y_vv, Y_vr, Y_rv, Y_rr,
+     Nv_k, Nr_k, N_vv, N_vr, N_rv, N_rr, X_u, X_uu, u_max, d_max, slope_max,
+     i11, i12, i21, i22) = k
+    cn, ce = current_ne
+
+    def f(psi: float, u: float, v: float, r: float, ext: tuple[float, float, float],
+          jets: tuple) -> tuple[float, ...]:
+        c, s = math.cos(psi), math.sin(psi)
+        uc, vc = cn * c + ce * s, -cn * s + ce * c
+        ur, vr = u - uc, v - vc
+        # waterjets: T = T_max c - k1 u_a sqrt(c) - k2 u_a |u_a|, clipped to [0, T_max c]
+        # (times the plant's thrust factor of each jet)
+        ts_p, sq_p, ts_s, sq_s, k1, k2, f_p, f_s = jets
+        ua = ur + r * hb
+        t_port = 0.0 if sq_p is None else ts_p - k1 * ua * sq_p - k2 * ua * abs(ua)
+        t_port = 0.0 if t_port < 0.0 else f_p * (ts_p if t_port > ts_p else t_port)
+        ua = ur - r * hb
+        t_stbd = 0.0 if sq_s is None else ts_s - k1 * ua * sq_s - k2 * ua * abs(ua)
+        t_stbd = 0.0 if t_stbd < 0.0 else f_s * (ts_s if t_stbd > ts_s else t_stbd)
+        # eq. (8): Coriolis and centripetal forces (x_G = y_G = 0, scaled C_A(1,3), C_A(3,1))
+        c13a = cs * (Y_vdot * vr + k_a * r)
+        cx, cy, cnm = (m * vr - c13a) * r, neg_m11 * ur * r, c13a * ur - X_udot * ur * vr
+        # eqs. (9)-(11): sway and yaw damping
+        U = math.sqrt(ur * ur + vr * vr)
+        av, ar = abs(vr), abs(r)
+        dy = (Yv_k * av * vr + Yr_k * U * r
+              + (Y_vv * av + Y_vr * ar) * vr + (Y_rv * av + Y_rr * ar) * r)
+        dnm = (Nv_k * U * vr + Nr_k * U * r
+               + (N_vv * av + N_vr * ar) * vr + (N_rv * av + N_rr * ar) * r)
+        # eqs. (12)-(14), (17): surge drag of each pontoon (port hull at y = -B/2)
+        a = abs(ur + r * hb)
+        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
+        d_port = 0.5 * (d if ur + r * hb >= 0.0 else -d)
+        a = abs(ur - r * hb)
+        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
+        d_stbd = 0.5 * (d if ur - r * hb >= 0.0 else -d)
+        # eq. (15) + environment, then eq. (3) for nu_r_dot
+        fx = t_port + t_stbd + ext[0] + cx + -(d_port + d_stbd)
+        fy = 0.0 + ext[1] + cy + dy
+        fn = (t_port - t_stbd) * 0.5 * B + ext[2] + cnm + dnm + (d_stbd - d_port) * hb
+        du, dv, dr = fx / m11, i11 * fy + i12 * fn, i21 * fy + i22 * fn
+        # eq. (6)
+        return u * c - v * s, u * s + v * c, r, du + r * vc, dv - r * uc, dr
+    return f
+
+
 class Simulator:
     def __init__(self, vehicle: Vehicle | None = None, condition: str = "lightship",
                  env: Environment | None = None, seed: int = 0, dt_s: float = 0.01,
@@ -60,10 +110,10 @@ class Simulator:
         self.tau_motor_s = self.plant.motor_lag(veh.motor_tau_s) if motor_lag else 0.0
         self.cmd = [0.0, 0.0]       # commanded
         self.applied = [0.0, 0.0]   # after the motor lag
-        self._set_condition(condition)
         cur = self.env.current
         self.current_ne = ((cur.speed_m_s * math.cos(math.radians(cur.toward_deg)),
                             cur.speed_m_s * math.sin(math.radians(cur.toward_deg))) if cur else (0.0, 0.0))
+        self._set_condition(condition)
         self.wind = (Wind(self.env.wind, veh.windage, veh.rho_air_kg_m3, veh.L_oa_m, self.rng)
                      if self.env.wind and self.env.wind.speed_m_s > 0 else None)
         self.tow = (TowedBody(self.env.tow.drag_at_1_m_s_N, veh.tow["line_length_m"], veh.tow["tow_point_from_cg_m"])
@@ -107,6 +157,7 @@ class Simulator:
                    hy.Nv_k, hy.Nr_k, hy.N_vv, hy.N_vr, hy.N_rv, hy.N_rr,
                    hy.X_u, hy.X_uu, u_max, hy.X_uu * u_max * u_max + hy.X_u * u_max,
                    2.0 * hy.X_uu * u_max + hy.X_u, *dyn.Mi)
+        self._f = _kernel(self._k, self.current_ne)
 
     def _hold_jets(self) -> None:
         """Per-jet thrust coefficients of the applied commands, held over a step:
@@ -159,46 +210,7 @@ class Simulator:
         * eq. (3) solved with the inverse mass matrix (``VesselDynamics.nu_r_dot``);
         * eq. (6), eta_dot = J(psi) nu, and nu_dot = nu_r_dot + d(nu_c)/dt in body axes.
         """
-        (m, m11, neg_m11, X_udot, cs, Y_vdot, k_a, hb, B, Yv_k, Yr_k, Y_vv, Y_vr, Y_rv, Y_rr,
-         Nv_k, Nr_k, N_vv, N_vr, N_rv, N_rr, X_u, X_uu, u_max, d_max, slope_max,
-         i11, i12, i21, i22) = self._k
-        c, s = math.cos(psi), math.sin(psi)
-        cn, ce = self.current_ne
-        uc, vc = cn * c + ce * s, -cn * s + ce * c
-        ur, vr = u - uc, v - vc
-        # waterjets: T = T_max c - k1 u_a sqrt(c) - k2 u_a |u_a|, clipped to [0, T_max c]
-        # (times the plant's thrust factor of each jet)
-        ts_p, sq_p, ts_s, sq_s, k1, k2, f_p, f_s = self._jets
-        ua = ur + r * hb
-        t_port = 0.0 if sq_p is None else ts_p - k1 * ua * sq_p - k2 * ua * abs(ua)
-        t_port = 0.0 if t_port < 0.0 else f_p * (ts_p if t_port > ts_p else t_port)
-        ua = ur - r * hb
-        t_stbd = 0.0 if sq_s is None else ts_s - k1 * ua * sq_s - k2 * ua * abs(ua)
-        t_stbd = 0.0 if t_stbd < 0.0 else f_s * (ts_s if t_stbd > ts_s else t_stbd)
-        # eq. (8): Coriolis and centripetal forces (x_G = y_G = 0, scaled C_A(1,3), C_A(3,1))
-        c13a = cs * (Y_vdot * vr + k_a * r)
-        cx, cy, cnm = (m * vr - c13a) * r, neg_m11 * ur * r, c13a * ur - X_udot * ur * vr
-        # eqs. (9)-(11): sway and yaw damping
-        U = math.sqrt(ur * ur + vr * vr)
-        av, ar = abs(vr), abs(r)
-        dy = (Yv_k * av * vr + Yr_k * U * r
-              + (Y_vv * av + Y_vr * ar) * vr + (Y_rv * av + Y_rr * ar) * r)
-        dnm = (Nv_k * U * vr + Nr_k * U * r
-               + (N_vv * av + N_vr * ar) * vr + (N_rv * av + N_rr * ar) * r)
-        # eqs. (12)-(14), (17): surge drag of each pontoon (port hull at y = -B/2)
-        a = abs(ur + r * hb)
-        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
-        d_port = 0.5 * (d if ur + r * hb >= 0.0 else -d)
-        a = abs(ur - r * hb)
-        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
-        d_stbd = 0.5 * (d if ur - r * hb >= 0.0 else -d)
-        # eq. (15) + environment, then eq. (3) for nu_r_dot
-        fx = t_port + t_stbd + ext[0] + cx + -(d_port + d_stbd)
-        fy = 0.0 + ext[1] + cy + dy
-        fn = (t_port - t_stbd) * 0.5 * B + ext[2] + cnm + dnm + (d_stbd - d_port) * hb
-        du, dv, dr = fx / m11, i11 * fy + i12 * fn, i21 * fy + i22 * fn
-        # eq. (6)
-        return u * c - v * s, u * s + v * c, r, du + r * vc, dv - r * uc, dr
+        return self._f(psi, u, v, r, ext, self._jets)
 
     def _env_loads(self) -> tuple[float, float, float]:
         X = Y = N = 0.0
@@ -229,13 +241,13 @@ class Simulator:
         if self.wind:
             self.wind.step(dt)
         ext = self._env_loads()
-        f, h = self.derivatives, 0.5 * dt
+        f, h, jets = self._f, 0.5 * dt, self._jets
         n, e, psi, u, v, r = self.x
         # the stages need psi and nu only (x_dot does not depend on N, E)
-        k1 = f(psi, u, v, r, ext)
-        k2 = f(psi + h * k1[2], u + h * k1[3], v + h * k1[4], r + h * k1[5], ext)
-        k3 = f(psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5], ext)
-        k4 = f(psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5], ext)
+        k1 = f(psi, u, v, r, ext, jets)
+        k2 = f(psi + h * k1[2], u + h * k1[3], v + h * k1[4], r + h * k1[5], ext, jets)
+        k3 = f(psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5], ext, jets)
+        k4 = f(psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5], ext, jets)
         # the step's mean slope: reported as the state's rates (no extra evaluation per step)
         slope = [(k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0 for i in range(6)]
         self.x = [n + dt * slope[0], e + dt * slope[1], (psi + dt * slope[2]) % _TWO_PI,
