@@ -201,7 +201,8 @@ class MavlinkLink:
 
     def broadcast(self, msg) -> None:
         for channel in self.channels:
-            channel.send(msg)
+            if channel.listened_to:
+                channel.send(msg)
 
     def notify(self, text: str, severity: int = mav.MAV_SEVERITY_INFO) -> None:
         """Queue a STATUSTEXT to every link (sent at the end of this update)."""
@@ -312,9 +313,11 @@ class MavlinkLink:
                  for msg in self._statustext_chunks(text, severity)]
         self._statustext = []
         for channel in self.channels:
+            due = self._streams[channel].due(now_s)
+            if not channel.listened_to:                # no client yet: nothing to build or pack
+                continue
             for msg in texts:
                 channel.send(msg)
-            due = self._streams[channel].due(now_s)
             if not due:
                 continue
             ctx = self._context(now_s, channel)

@@ -277,6 +277,12 @@ class Channel:
         self.mav.expected_length = mavlink2.HEADER_LEN_V1 + 2
         self.mav.have_prefix_error = False
 
+    @property
+    def listened_to(self) -> bool:
+        """Something receives what is sent: a peer (a ``udpin`` link has none until a ground
+        station is heard), a serial line (a radio may listen at any time) or the tlog."""
+        return self._packet_hook is not None or bool(getattr(self.transport, "peers", True))
+
     def send(self, msg) -> None:
         packet = msg.pack(self.mav)
         self.mav.seq = (self.mav.seq + 1) % 256      # as MAVLink.send does after pack
