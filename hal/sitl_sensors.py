@@ -214,7 +214,7 @@ class SensorErrors:
         ax, ay, az = self.accel_bias_m_s2
         s, s_att, m = self.model.accel_noise_m_s2, self.model.attitude_noise_deg, self.model
         g0, g1, g2, a0, a1, a2, n0, n1, n2 = self.normal.take(9)
-        if step > 0.0:
+        if step > 0.0:                      # quantise(), inline (100 Hz)
             p, q, r = (round((bx + sigma * g0) / step) * step, round((by + sigma * g1) / step) * step,
                        round((r_rad_s + bz + sigma * g2) / step) * step)
         else:
