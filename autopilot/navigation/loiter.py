@@ -42,12 +42,16 @@ from downstream at low speed, in phases:
   turning it round under way would take a jet and carry it on past P.
 
 A heading change of more than 60 deg (psi_up far from the heading after ``sense``) is flown
-in one direction, slowly (a heading 40 deg ahead of the bow, u_d = 0): with forward-only jets
-a slow turn is a tight one.  psi_up learns only while the boat holds its heading (in a turn
-the hull's own sway is not drift).
+in one direction at the heading loop's full rate (a heading 90 deg ahead of the bow, u_d = 0).
+The turn takes one jet, so the boat runs on at about 0.5 m/s whatever u_d says, and a slower
+turn (a heading 40 deg ahead) runs as far and drifts for longer: on the loiter scenario, seeds
+0-2, its loiter_p95_m was 6.2 m against 2.0 m (truth) and 4.0 m against 4.8 m (estimate;
+both measured before the drift phase's farthest-point rule below).  psi_up learns only while the
+boat holds its heading (in a turn the hull's own sway is not drift).
 
 Where the drift does not bring the boat back (``drift`` for DRIFT_PATIENCE_S without getting
-0.3 m nearer P: the drift has changed, or was misread), the keeper senses again.
+0.3 m nearer P than the farthest it has been since -- a boat still running on from a turn
+first goes further: the drift has changed, or was misread), the keeper senses again.
 
 * ``calm`` -- no drift to speak of (slower than DRIFT_MIN_M_S): nothing pushes the boat, and
   nothing would bring it back either.  The jets idle while the boat is within LOIT_RADIUS of P
@@ -158,6 +162,8 @@ class StationKeeper:
                 self._drift_ref = (t, along)
             elif along > self._drift_ref[1] + DRIFT_PROGRESS_M:
                 self._drift_ref = (t, along)
+            elif along < self._drift_ref[1]:     # carried further off (still turning, a gust):
+                self._drift_ref = (self._drift_ref[0], along)   # progress counts from here
             elif t - self._drift_ref[0] > DRIFT_PATIENCE_S:
                 self._resense()                  # the drift does not bring it back
                 self.idle, self.psi_d, self.u_d = True, psi % (2.0 * math.pi), 0.0

@@ -70,3 +70,15 @@ def test_drifting_back_that_gets_no_nearer_senses_again():
         if i == 0:
             assert k.phase == DRIFT and k.idle
     assert k.phase == SENSE and k.idle
+
+
+def test_drifting_back_after_being_carried_further_off_is_progress_not_a_reason_to_sense_again():
+    k, t = sensed(drift_ne=(-0.2, 0.0), point=(0.0, 0.0))          # bow north, P behind below
+    # entering DRIFT 2 m north of P, the boat first runs on to 4 m (its own way), then the drift
+    # brings it back at 0.1 m/s: that is progress from the farthest point, not a stall
+    n, steps = 2.0, int((DRIFT_PATIENCE_S + 10.0) / DT)
+    for i in range(steps):
+        n += DT * (0.2 if i * DT < 10.0 else -0.1)
+        k.update(t + i * DT, n, 0.0, 0.0, 0.0, 0.0, 0.0, DT)
+        assert k.phase == DRIFT, f"{k.phase} at {i * DT:.1f} s, {n:.2f} m north of P"
+    assert n < 3.0
