@@ -42,7 +42,7 @@ How Delta and the gains follow from the boat (parameters NAV_*, autopilot/params
    (5.1 m, margin 46 deg) at 1.5 m/s, in proportion to U so the margin holds at every speed,
    never under one boat length.  (Without the lead the same margin needs Delta >= 12 m: on the
    survey, truth feedback, seeds 0-2, the best lookahead without it, 3 boat lengths, holds the
-   line at 0.27 m RMS, 1.2 boat lengths weaves at 0.51 m; with the lead, 0.16 m.)
+   line at 0.28 m RMS, 1.2 boat lengths weaves at 0.50 m; with the lead, 0.16 m.)
 3. The adaptation gain from the current to be rejected.  The measured drift carries the
    current; the adaptation must only remove a bias, slower than the LOS loop (crossover
    U/Delta = 0.29 rad/s) and than the gusts (5 s): the cross-track pair
@@ -58,7 +58,7 @@ it during this leg), or -- when the next leg turns -- at the wheel-over point.
 
 Turns with forward-only differential thrust.  Turning takes thrust, and thrust pushes the
 boat on: at the heading loop's 8 deg/s a one-jet turn runs at about 0.6 m/s (NAV_TURN_SPEED,
-the speed turns sharper than 20 deg are flown at), a 4.5 m circle.  So a turn is planned, not
+the speed turns sharper than 20 deg are flown at), a 4.3 m radius.  So a turn is planned, not
 found: the boat brakes into it (TURN_DECEL_M_S2, keeping way on: in a current a brisk turn
 drifts less than a slow one), and at the wheel-over point the heading is stepped to the next
 leg's (its crab included) -- ``wheel_over_m``: the boat keeps closing the new line for

@@ -11,8 +11,8 @@ navigator flies.  What each mode flies:
            or keep station at its last point;
 * RTL      a straight leg from where RTL began to the nearest rally point or home (RTL_SPEED,
            the same guidance), then RTL_DONE_BEHAVE: keep station there or HOLD;
-* LOITER   keep station at the point where the boat can stop (its position plus the braking
-           distance along its velocity at NAV_DECEL);
+* LOITER   keep station at the point where the boat can stop (its position plus the coasting
+           distance along its velocity, NAV_BRAKE_TC times the speed);
 * GUIDED   with a position target (``go_to``): a leg to it, then keep station there.
 """
 from __future__ import annotations
@@ -258,7 +258,6 @@ class Navigator:
             return n, e
         c, s = math.cos(psi), math.sin(psi)
         vn, ve = u * c - v * s, u * s + v * c
-        speed = math.hypot(vn, ve)
         k = self.params.get("NAV_BRAKE_TC")       # coasting distance T_b u, along the velocity
         return n + vn * k, e + ve * k
 
