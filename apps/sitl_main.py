@@ -2,8 +2,12 @@
 
 Runs in real time by default (the simulated clock paced against the wall clock),
 ``--speedup N`` times faster, or ``--fast`` (as fast as the computer can).  The vehicle
-starts at rest, disarmed, in HOLD, with the RC transmitter's switch at AUTO; a ground
-station (MAVLink) or ``--arm --mode auto --speed 1.0 --heading 150`` flies it.
+starts at rest, disarmed, in HOLD, with the RC transmitter's switch at AUTO.  A ground station
+(MAVLink: missions, fences and rally points uploaded, AUTO, RTL, LOITER, GUIDED) flies it, or
+the command line: ``--arm --mode guided --speed 1.0 --heading 150`` holds a speed and heading,
+``--mission FILE --arm --mode auto`` flies a mission file (QGC WPL 110 ``.waypoints`` or a
+QGroundControl ``.plan``, its fence and rally points included; AUTO is the mission and is
+refused without one), ``--mode rtl`` / ``--mode loiter`` return home / keep station.
 """
 from __future__ import annotations
 
@@ -16,6 +20,7 @@ from typing import Sequence
 
 from apps.stack import Stack, build_stack
 from ground import link as ground_link
+from ground import mission_file
 from autopilot.config import AutopilotConfig, ControlConfig, LogConfig, load_config
 from autopilot.errors import ConfigError
 from autopilot.status import Mode
@@ -112,6 +117,8 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--record-sensors", metavar="DIR",
                         help="write the bytes every simulated sensor sends to DIR/<link>.log")
     parser.add_argument("--log-dir", help="write the control log here")
+    parser.add_argument("--mission", metavar="FILE", help="upload this mission file (QGC WPL 110 "
+                        ".waypoints / .plan: mission, fence, rally points) before arming")
     parser.add_argument("--arm", action="store_true", help="arm once the pre-arm checks pass")
     parser.add_argument("--mode", choices=[m.name.lower() for m in Mode], help="mode after arming")
     parser.add_argument("--speed", type=float, metavar="M_S", help="speed setpoint")
@@ -143,6 +150,23 @@ def sitl_config(args: argparse.Namespace) -> AutopilotConfig:
         config = dataclasses.replace(config, log=dataclasses.replace(config.log, enabled=True,
                                                                      dir=args.log_dir))
     return dataclasses.replace(config, sensors=dataclasses.replace(config.sensors, sitl=True))
+
+
+def upload_plan(stack: Stack, path: str) -> str:
+    """Upload a mission file's fence, rally points and mission; the error text, or ""."""
+    try:
+        plan = mission_file.load(path)
+    except mission_file.MissionFileError as exc:
+        return f"--mission {path}: {exc}"
+    ap = stack.autopilot
+    for name, items, upload in (("fence", plan.fence, ap.upload_fence),
+                                ("rally points", plan.rally, ap.upload_rally),
+                                ("mission", plan.mission, ap.upload_mission)):
+        if items:
+            ok, reason = upload(items)
+            if not ok:
+                return f"--mission {path}: {name} refused: {reason}"
+    return ""
 
 
 class Operator:
@@ -202,6 +226,12 @@ def main(argv: list[str] | None = None) -> int:
         except (ConfigError, ValueError) as exc:
             stack.close()
             print(f"usv-sitl: {exc}", file=sys.stderr)
+            return 2
+    if args.mission:
+        error = upload_plan(stack, args.mission)
+        if error:
+            stack.close()
+            print(f"usv-sitl: {error}", file=sys.stderr)
             return 2
     operator = Operator(stack, args)
     stack.add_task(10.0, operator.step, "operator")

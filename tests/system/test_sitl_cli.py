@@ -112,3 +112,22 @@ def test_unit_file_passes_systemd_analyze_verify(tmp_path):
     result = run(["systemd-analyze", "verify", str(unit)])
     assert result.returncode == 0, result.stderr
     assert result.stderr.strip() == "", result.stderr
+
+
+def test_usv_sitl_flies_a_mission_file_in_auto_and_refuses_a_bad_one(tmp_path):
+    from tests.system.missions import write_mission
+    path = tmp_path / "two.waypoints"
+    write_mission(path, [(25.0, 0.0), (25.0, 10.0)])
+    result = run(program("usv-sitl", "apps.sitl_main") + [
+        "--fast", "--duration", "70", "--mission", str(path), "--arm", "--mode", "auto",
+        "--status-every", "0", "--no-mavlink"])
+    assert result.returncode == 0, result.stderr
+    assert result.stderr == ""                      # AUTO accepted: the mission was stored
+    events = result.stdout
+    assert "reached item 1" in events and "reached item 2" in events and "Mission Complete" in events
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\tnan\t-80.0\t0\t1\n")
+    result = run(program("usv-sitl", "apps.sitl_main") + ["--fast", "--duration", "1", "--mission",
+                                                          str(bad), "--no-mavlink"])
+    assert result.returncode == 2 and result.stdout == ""
+    assert result.stderr.count("\n") == 1 and "bad.waypoints:2" in result.stderr and "nan" in result.stderr
