@@ -107,6 +107,8 @@ def test_valid_mission_and_flyability():
     (lambda items: items + [wp(len(items), hold=-1.0)], "hold time"),
     (lambda items: items + [do(len(items), it.DO_SET_SERVO, 9, 3000)], "pulse"),
     (lambda items: items[:1] + [make_item(1, it.NAV_WAYPOINT, LAT0, LON0, frame=1)], "frame 1"),
+    (lambda items: items[:1] + [dataclasses.replace(items[1], x=math.nan)], "x, y must be integers"),
+    (lambda items: items[:1] + [dataclasses.replace(items[1], y=math.nan)], "x, y must be integers"),
 ])
 def test_bad_missions_are_refused_naming_the_item(bad, message):
     good = [wp(0), wp(1, 100.0)]

@@ -179,3 +179,42 @@ def test_mission_current_and_start(boat):
     assert ap.arm()[0] and ap.start_mission() == (True, "AUTO")
     stack.run(1.2)
     assert ap.mode == Mode.AUTO and ap.status.nav.mission_seq == 1
+
+
+@pytest.mark.parametrize("behave", [0, 1])
+def test_done_behaviour_of_a_mission_and_of_rtl(boat, behave):
+    """MIS_DONE_BEHAVE / RTL_DONE_BEHAVE: 0 HOLD (jets idle, nothing navigated), 1 keep station
+    at the last waypoint / at home (calm water: the keeper idles within LOIT_RADIUS too)."""
+    stack, sitl, ap = boat
+    stack.params.set_many({"MIS_DONE_BEHAVE": behave, "RTL_DONE_BEHAVE": behave})
+    assert ap.upload_mission(waypoints(sitl.frame, [(15.0, 0.0)], speed_m_s=1.0))[0]
+    assert ap.arm()[0] and ap.set_mode(Mode.AUTO)[0]
+    jets = []
+    stack.add_task(10, lambda: jets.append((ap.status.t_s, ap.status.motor_port + ap.status.motor_stbd)),
+                   "jets")
+
+    def run_until(detail, limit_s):
+        while not any(e.detail == detail for e in ap.events):
+            assert ap.status.t_s < limit_s, f"no {detail!r} by {limit_s} s"
+            stack.run(ap.status.t_s + 1.0)
+        return next(e.t_s for e in ap.events if e.detail == detail)
+
+    def kept_point():
+        nav = ap.status.nav
+        if behave == 0:
+            assert math.isnan(nav.wp_dist_m) and math.isnan(nav.target_lat_deg)
+            assert max(j for t, j in jets if t > jets[-1][0] - 4.0) == 0.0      # idle
+            return None
+        return sitl.frame.to_ned(nav.target_lat_deg, nav.target_lon_deg)[:2]
+
+    done = run_until("Mission Complete", 60.0)
+    stack.run(done + 5.0)
+    assert ap.mode == Mode.AUTO and ap.status.nav.mission_state == 5          # COMPLETE
+    point = kept_point()
+    assert point is None or math.hypot(point[0] - 15.0, point[1]) < 0.1   # the last waypoint
+    assert ap.set_mode(Mode.RTL)[0]
+    home = run_until("reached destination", done + 80.0)
+    stack.run(home + 5.0)
+    point, home_ne = kept_point(), sitl.frame.to_ned(*ap.status.home)[:2]
+    assert point is None or math.dist(point, home_ne) < 0.1                # home
+    assert math.dist((sitl.truth.north_m, sitl.truth.east_m), home_ne) < 6.0
