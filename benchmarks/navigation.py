@@ -31,7 +31,7 @@ from typing import Callable
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from autopilot.navigation.guidance import DEFAULT_LAW  # noqa: E402
-from trials.navigation import run  # noqa: E402
+from trials.navigation import TURN_REGION_M, run  # noqa: E402
 from trials.scenarios import RunOptions  # noqa: E402
 
 # (scenario, feedback, guidance or None for the default)
@@ -110,6 +110,7 @@ CHECKS = [
     Check(("launch", T, None), "launch release_error_m", "<= 3.0", _le(3.0), metric("release_error_m")),
     Check(("launch", T, None), "launch xtrack_max after drop", "<= 1.5", _le(1.5), metric("xtrack_max_after_release_m")),
     Check(("launch", T, None), "launch stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
+    Check(("launch", T, None), "launch home_error_m", "-", lambda v: True, metric("home_error_m")),
     Check(("launch", E, None), "launch(est) release_error_m", "<= 3.0", _le(3.0), metric("release_error_m")),
     Check(("launch", E, None), "launch(est) stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
     Check(("loiter", T, None), "loiter loiter_p95_m", "<= 2.0", _le(2.0), metric("loiter_p95_m")),
@@ -121,6 +122,7 @@ CHECKS = [
     Check(("rtl", E, None), "rtl(est) stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
     Check(("fence", T, None), "fence fence_action_delay_s", "<= 1.0", _le(1.0), metric("fence_action_delay_s")),
     Check(("fence", T, None), "fence stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
+    Check(("fence", T, None), "fence home_error_m", "-", lambda v: True, metric("home_error_m")),
     Check(("fence", T, None), "fence arming refused outside", "1 (all seeds)", _all,
           flag("arming_refused_outside_fence")),
     Check(("fence", E, None), "fence(est) action_delay_s", "<= 1.0", _le(1.0), metric("fence_action_delay_s")),
@@ -130,8 +132,31 @@ CHECKS = [
 
 def fly(job: tuple[str, str, str | None, int]) -> tuple[tuple, dict]:
     name, feedback, guidance, seed = job
-    doc, _, _ = run(name, RunOptions(seed=seed, feedback=feedback, guidance=guidance))
+    doc, trace, _ = run(name, RunOptions(seed=seed, feedback=feedback, guidance=guidance))
+    if feedback == "estimate":
+        doc["estimate_xtrack_error_rms_m"] = estimate_error_across_legs(trace)
     return job, doc
+
+
+def estimate_error_across_legs(tr) -> float:
+    """RMS of (true - estimated) position across the leg flown, over the samples that
+    ``xtrack_rms_m`` counts (legs beyond their first TURN_REGION_M): the part of the true
+    cross-track error that the path following cannot see, the estimate's (mostly GPS) error."""
+    total, count = 0.0, 0
+    for i, k in enumerate(tr.leg):
+        if k < 0 or not math.isfinite(tr.est_north[i]):
+            continue
+        an, ae, bn, be = tr.legs[k][:4]
+        length = math.hypot(bn - an, be - ae)
+        if length < 1e-6:
+            continue
+        c, s = (bn - an) / length, (be - ae) / length
+        if (tr.north[i] - an) * c + (tr.east[i] - ae) * s < TURN_REGION_M:
+            continue
+        across = -(tr.north[i] - tr.est_north[i]) * s + (tr.east[i] - tr.est_east[i]) * c
+        total += across * across
+        count += 1
+    return math.sqrt(total / count) if count else math.nan
 
 
 def command(run_key: tuple[str, str, str | None]) -> str:
@@ -165,8 +190,8 @@ def main(argv: list[str] | None = None) -> int:
             good = c.ok(mean)
         failed += not good
         seeds_text = ", ".join(f"{v:.3f}" for v in per_seed)
-        print(f"{c.name:32} {mean:9.3f}  {seeds_text:28} {c.target:14} {'ok' if good else 'MISSED'}",
-              file=out)
+        verdict = "" if c.target == "-" else "ok" if good else "MISSED"
+        print(f"{c.name:32} {mean:9.3f}  {seeds_text:28} {c.target:14} {verdict}", file=out)
         rows.append({"figure": c.name, "command": command(c.run), "mean": mean, "per_seed": per_seed,
                      "target": c.target, "met": good})
     los = _mean(docs, ("survey", T, "los"), a.seeds, "xtrack_rms_m")
@@ -183,10 +208,13 @@ def main(argv: list[str] | None = None) -> int:
                  "target": ">= 50", "met": good})
     est = [docs[("survey", E, None, s)] for s in range(a.seeds)]
     gps = sum(d["estimation"]["position_rms_m"] for d in est) / len(est)
-    print(f"survey(est): EKF position error RMS {gps:.3f} m (true minus estimated, whole run)", file=out)
+    across = [d["estimate_xtrack_error_rms_m"] for d in est]
+    print(f"survey(est): EKF position error RMS {gps:.3f} m (true minus estimated, whole run); "
+          f"across the legs where xtrack_rms_m is counted {sum(across) / len(across):.3f} m "
+          f"({', '.join(f'{v:.3f}' for v in across)})", file=out)
     if a.json_path:
         doc = {"seeds": a.seeds, "figures": rows, "survey_estimate_position_rms_m": gps,
-               "missed": failed}
+               "survey_estimate_error_across_legs_rms_m": across, "missed": failed}
         if a.json_path == "-":
             json.dump(doc, sys.stdout, indent=2)
             print()
