@@ -137,8 +137,10 @@ def dask_client(scheduler: str | None, workers: int | None):
 
 
 def fly(todo: list[Run], store, meta: dict, client, scheduler: str | None = None,
-        stream=sys.stderr) -> dict:
-    """Fly ``todo`` on the client's cluster, recording each run as it finishes; returns the session."""
+        stream=None) -> dict:
+    """Fly ``todo`` on the client's cluster, recording each run as it finishes; returns the session.
+
+    ``stream``: the progress bar's (default: sys.stderr at the call, not at import)."""
     from distributed import as_completed
     from trials.campaign_run import failure, fly as fly_run
     workers = len(client.scheduler_info()["workers"])
@@ -148,7 +150,7 @@ def fly(todo: list[Run], store, meta: dict, client, scheduler: str | None = None
     by_key = {f"usv-run-{r.run_id}": r for r in todo}
     futures = client.map(fly_run, [r.argv for r in todo], [r.time_limit_s for r in todo], key=list(by_key),
                          pure=False)
-    progress = Progress(len(todo), stream)
+    progress = Progress(len(todo), sys.stderr if stream is None else stream)
     wall0 = time.monotonic()
     last_flush = -math.inf              # the first record goes to disk at once
     batch: list[dict] = []
