@@ -89,11 +89,11 @@ class GcsError(Exception):
 class GroundStation:
     """Link to one vehicle: tracks its state and sends commands with retries."""
 
-    def __init__(self, connect: str, key: bytes | None = None, out=sys.stdout):
+    def __init__(self, connect: str, key: bytes | None = None, out=None):
         self.channel = Channel(parse_endpoint(connect), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
         if key is not None:
             signing.enable(self.channel.mav, key, 0, time.time())
-        self.out = out
+        self.out = sys.stdout if out is None else out      # the stdout of the call, not of the import
         self.target = (1, 1)
         self.last: dict[str, object] = {}          # newest message of each type
         self.values: dict[str, float] = {}         # NAMED_VALUE_FLOAT
