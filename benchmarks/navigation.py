@@ -35,10 +35,11 @@ from trials.navigation import TURN_REGION_M, run  # noqa: E402
 from trials.scenarios import RunOptions  # noqa: E402
 
 # (scenario, feedback, guidance or None for the default)
-RUNS = [("survey", "truth", None), ("survey", "estimate", None), ("survey", "truth", "los"), ("transit", "truth", None), ("transit", "estimate", None),
-        ("launch", "truth", None), ("launch", "estimate", None), ("loiter", "truth", None),
-        ("loiter", "estimate", None), ("rtl", "truth", None), ("rtl", "estimate", None),
-        ("fence", "truth", None), ("fence", "estimate", None)]
+RUNS = [("survey", "truth", None), ("survey", "estimate", None), ("survey", "truth", "los"),
+        ("transit", "truth", None), ("transit", "estimate", None), ("launch", "truth", None),
+        ("launch", "estimate", None), ("loiter", "truth", None), ("loiter", "estimate", None),
+        ("rtl", "truth", None), ("rtl", "estimate", None), ("fence", "truth", None),
+        ("fence", "estimate", None)]
 
 
 @dataclass(frozen=True)
@@ -84,49 +85,49 @@ def spins(doc: dict) -> float:
     return abs(_num(doc["metrics"]["net_rotation_deg"])) / 360.0
 
 
-def _le(limit: float) -> Callable[[float], bool]:
-    return lambda v: v <= limit
-
-
-def _all(v: float) -> bool:
-    return v == 1.0
-
-
 T, E = "truth", "estimate"
+ALL = ("1 (all seeds)", lambda v: v == 1.0)      # a property of every run, judged per seed
+INFO = ("-", lambda v: True)                      # reported, no target
+
+
+def at_most(limit: float) -> tuple[str, Callable[[float], bool]]:
+    return f"<= {limit}", lambda v: v <= limit
+
+
 CHECKS = [
-    Check(("survey", T, None), "survey all waypoints + complete", "1 (all seeds)", _all, all_reached),
-    Check(("survey", T, None), "survey xtrack_rms_m", "<= 0.3", _le(0.3), metric("xtrack_rms_m")),
-    Check(("survey", T, None), "survey xtrack_max_m", "<= 1.0", _le(1.0), metric("xtrack_max_m")),
-    Check(("survey", T, None), "survey turn_xtrack_max_m", "<= 1.5", _le(1.5), metric("turn_xtrack_max_m")),
-    Check(("survey", T, None), "survey yaw beyond turns deg", "<= 90", _le(90.0), yaw_excess),
-    Check(("survey", E, None), "survey(est) nav_xtrack_rms_m", "<= 0.3", _le(0.3), metric("nav_xtrack_rms_m")),
-    Check(("survey", E, None), "survey(est) xtrack_rms_m", "<= 1.3", _le(1.3), metric("xtrack_rms_m")),
-    Check(("survey", E, None), "survey(est) all + complete", "1 (all seeds)", _all, all_reached),
-    Check(("transit", T, None), "transit complete", "1 (all seeds)", _all, all_reached),
-    Check(("transit", T, None), "transit final_wp_error_m", "<= 2.0", _le(2.0), metric("final_wp_error_m")),
-    Check(("transit", T, None), "transit leg_speed_error_mps", "<= 0.05", _le(0.05), metric("leg_speed_error_mps")),
-    Check(("transit", E, None), "transit(est) complete", "1 (all seeds)", _all, all_reached),
-    Check(("transit", E, None), "transit(est) leg_speed_err", "<= 0.05", _le(0.05), metric("leg_speed_error_mps")),
-    Check(("launch", T, None), "launch release_error_m", "<= 3.0", _le(3.0), metric("release_error_m")),
-    Check(("launch", T, None), "launch xtrack_max after drop", "<= 1.5", _le(1.5), metric("xtrack_max_after_release_m")),
-    Check(("launch", T, None), "launch stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
-    Check(("launch", T, None), "launch home_error_m", "-", lambda v: True, metric("home_error_m")),
-    Check(("launch", E, None), "launch(est) release_error_m", "<= 3.0", _le(3.0), metric("release_error_m")),
-    Check(("launch", E, None), "launch(est) stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
-    Check(("loiter", T, None), "loiter loiter_p95_m", "<= 2.0", _le(2.0), metric("loiter_p95_m")),
-    Check(("loiter", T, None), "loiter net turns", "< 1", lambda v: v < 1.0, spins),
-    Check(("loiter", E, None), "loiter(est) loiter_p95_m", "<= 3.5", _le(3.5), metric("loiter_p95_m")),
-    Check(("loiter", E, None), "loiter(est) net turns", "< 1", lambda v: v < 1.0, spins),
-    Check(("rtl", T, None), "rtl home_error_m", "<= 3.0", _le(3.0), metric("home_error_m")),
-    Check(("rtl", T, None), "rtl stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
-    Check(("rtl", E, None), "rtl(est) stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
-    Check(("fence", T, None), "fence fence_action_delay_s", "<= 1.0", _le(1.0), metric("fence_action_delay_s")),
-    Check(("fence", T, None), "fence stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
-    Check(("fence", T, None), "fence home_error_m", "-", lambda v: True, metric("home_error_m")),
-    Check(("fence", T, None), "fence arming refused outside", "1 (all seeds)", _all,
-          flag("arming_refused_outside_fence")),
-    Check(("fence", E, None), "fence(est) action_delay_s", "<= 1.0", _le(1.0), metric("fence_action_delay_s")),
-    Check(("fence", E, None), "fence(est) stopped at home", "1 (all seeds)", _all, flag("stopped_at_home")),
+    Check(("survey", T, None), "survey all waypoints + complete", *ALL, all_reached),
+    Check(("survey", T, None), "survey xtrack_rms_m", *at_most(0.3), metric("xtrack_rms_m")),
+    Check(("survey", T, None), "survey xtrack_max_m", *at_most(1.0), metric("xtrack_max_m")),
+    Check(("survey", T, None), "survey turn_xtrack_max_m", *at_most(1.5), metric("turn_xtrack_max_m")),
+    Check(("survey", T, None), "survey yaw beyond turns deg", *at_most(90.0), yaw_excess),
+    Check(("survey", E, None), "survey(est) nav_xtrack_rms_m", *at_most(0.3), metric("nav_xtrack_rms_m")),
+    Check(("survey", E, None), "survey(est) xtrack_rms_m", *at_most(1.3), metric("xtrack_rms_m")),
+    Check(("survey", E, None), "survey(est) all + complete", *ALL, all_reached),
+    Check(("transit", T, None), "transit complete", *ALL, all_reached),
+    Check(("transit", T, None), "transit final_wp_error_m", *at_most(2.0), metric("final_wp_error_m")),
+    Check(("transit", T, None), "transit leg_speed_error_mps", *at_most(0.05), metric("leg_speed_error_mps")),
+    Check(("transit", E, None), "transit(est) complete", *ALL, all_reached),
+    Check(("transit", E, None), "transit(est) leg_speed_err", *at_most(0.05), metric("leg_speed_error_mps")),
+    Check(("launch", T, None), "launch release_error_m", *at_most(3.0), metric("release_error_m")),
+    Check(("launch", T, None), "launch xtrack_max after drop", *at_most(1.5),
+          metric("xtrack_max_after_release_m")),
+    Check(("launch", T, None), "launch stopped at home", *ALL, flag("stopped_at_home")),
+    Check(("launch", T, None), "launch home_error_m", *INFO, metric("home_error_m")),
+    Check(("launch", E, None), "launch(est) release_error_m", *at_most(3.0), metric("release_error_m")),
+    Check(("launch", E, None), "launch(est) stopped at home", *ALL, flag("stopped_at_home")),
+    Check(("loiter", T, None), "loiter loiter_p95_m", *at_most(2.0), metric("loiter_p95_m")),
+    Check(("loiter", T, None), "loiter net turns", "< 1 (all seeds)", lambda v: v < 1.0, spins),
+    Check(("loiter", E, None), "loiter(est) loiter_p95_m", *at_most(3.5), metric("loiter_p95_m")),
+    Check(("loiter", E, None), "loiter(est) net turns", "< 1 (all seeds)", lambda v: v < 1.0, spins),
+    Check(("rtl", T, None), "rtl home_error_m", *at_most(3.0), metric("home_error_m")),
+    Check(("rtl", T, None), "rtl stopped at home", *ALL, flag("stopped_at_home")),
+    Check(("rtl", E, None), "rtl(est) stopped at home", *ALL, flag("stopped_at_home")),
+    Check(("fence", T, None), "fence fence_action_delay_s", *at_most(1.0), metric("fence_action_delay_s")),
+    Check(("fence", T, None), "fence stopped at home", *ALL, flag("stopped_at_home")),
+    Check(("fence", T, None), "fence home_error_m", *INFO, metric("home_error_m")),
+    Check(("fence", T, None), "fence arming refused outside", *ALL, flag("arming_refused_outside_fence")),
+    Check(("fence", E, None), "fence(est) action_delay_s", *at_most(1.0), metric("fence_action_delay_s")),
+    Check(("fence", E, None), "fence(est) stopped at home", *ALL, flag("stopped_at_home")),
 ]
 
 
@@ -180,18 +181,18 @@ def main(argv: list[str] | None = None) -> int:
             docs[job] = doc
     out = sys.stderr if a.json_path == "-" else sys.stdout
     rows, failed = [], 0
-    print(f"{'figure':32} {'mean':>9}  {'per seed':28} {'target':14} verdict", file=out)
+    print(f"{'figure':32} {'mean':>9}  {'per seed':28} {'target':16} verdict", file=out)
     for c in CHECKS:
         per_seed = [c.value(docs[(*c.run, s)]) for s in range(a.seeds)]
         mean = sum(per_seed) / len(per_seed)
-        if c.target.endswith("(all seeds)") or c.name.endswith("net turns"):
+        if c.target.endswith("(all seeds)"):
             good = all(c.ok(v) for v in per_seed)       # a property of every run, not of the mean
         else:
             good = c.ok(mean)
         failed += not good
         seeds_text = ", ".join(f"{v:.3f}" for v in per_seed)
         verdict = "" if c.target == "-" else "ok" if good else "MISSED"
-        print(f"{c.name:32} {mean:9.3f}  {seeds_text:28} {c.target:14} {verdict}", file=out)
+        print(f"{c.name:32} {mean:9.3f}  {seeds_text:28} {c.target:16} {verdict}", file=out)
         rows.append({"figure": c.name, "command": command(c.run), "mean": mean, "per_seed": per_seed,
                      "target": c.target, "met": good})
     los = _mean(docs, ("survey", T, "los"), a.seeds, "xtrack_rms_m")
@@ -200,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     good = reduction >= 50.0
     failed += not good
     print(f"{'compare ' + DEFAULT_LAW + ' vs los xtrack_rms':32} {reduction:8.1f}%  "
-          f"{'%s %.3f m, los %.3f m' % (DEFAULT_LAW, default, los):28} {'>= 50 % lower':14} "
+          f"{'%s %.3f m, los %.3f m' % (DEFAULT_LAW, default, los):28} {'>= 50 % lower':16} "
           f"{'ok' if good else 'MISSED'}", file=out)
     rows.append({"figure": f"compare survey {DEFAULT_LAW} vs los xtrack_rms reduction percent",
                  "command": f"usv-sim compare survey --guidances {DEFAULT_LAW},los --feedback truth",
