@@ -17,7 +17,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from run import write_json  # noqa: E402  (benchmarks/run.py)
+from benchmarks.figures import write_json  # noqa: E402
 from trials import faults  # noqa: E402
 
 

@@ -36,7 +36,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from flood import free_udp_port  # noqa: E402  (benchmarks/flood.py)
-from run import write_json  # noqa: E402  (benchmarks/run.py)
+from benchmarks.figures import write_json  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GROWTH_TARGET_MB_PER_H = 1.0
