@@ -39,7 +39,8 @@ from autopilot.modes import OpenLoopManoeuvre, mix_differential
 from autopilot.navigation.items import MissionItem
 from autopilot.navigation.navigator import NAV_MODES, Navigator
 from autopilot.params import (FENCE_ACTION_HOLD, FENCE_ACTION_LOITER, FENCE_ACTION_REPORT,
-                              FENCE_ACTION_RTL, RC_CHANNELS, ParamRegistry, default_registry)
+                              FENCE_ACTION_RTL, RC_CHANNELS, SPEED_SETPOINTS, ParamRegistry,
+                              default_registry)
 from autopilot.status import Estimate, FenceStatus, Mode, SensorHealth, VehicleStatus
 from hal.geodesy import LocalFrame
 from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, RcFrame
@@ -153,6 +154,7 @@ class Autopilot:
         self.status = self._make_status(now)
         for note in self.params.migrated:
             self._event("param", f"migrated {note}", now)
+        self._clamp_speed_setpoints()     # a file may have lowered SPEED_MAX under them
 
     # ================================================================= commands
     def arm(self, force: bool = False) -> tuple[bool, str]:
@@ -575,6 +577,31 @@ class Autopilot:
     def _param_changed(self, name: str, _value: float) -> None:
         if name in RC_PARAMS:
             self._rc_map = None
+        if name == "SPEED_MAX":
+            self._clamp_speed_setpoints()
+
+    def _clamp_speed_setpoints(self) -> None:
+        """SPEED_MAX (lowered): the speed setpoints held now are clamped to it -- GUIDED's,
+        the one waiting for GUIDED, a go-to's, the mission's DO_CHANGE_SPEED -- and the
+        setpoint parameters above it fly at it (they keep their values); one event says what
+        (STATUSTEXT).  The tick clamps whatever else comes, from any source."""
+        limit = self.params.get("SPEED_MAX")
+        nav, notes = self.nav, []
+
+        def clamped(what: str, u_m_s: float | None) -> float | None:
+            if u_m_s is None or u_m_s <= limit:
+                return u_m_s
+            notes.append(f"{what} {u_m_s:.2f} -> {limit:.2f}")
+            return limit
+        if self.mode == Mode.GUIDED:
+            self.u_d_m_s = clamped("GUIDED", self.u_d_m_s)
+        self._pending_speed = clamped("next GUIDED", self._pending_speed)
+        nav.guided_speed = clamped("go-to", nav.guided_speed)
+        nav.executor.speed_m_s = clamped("DO_CHANGE_SPEED", nav.executor.speed_m_s)
+        notes += [f"{name} {self.params.get(name):g} flies at {limit:g}"
+                  for name in SPEED_SETPOINTS if self.params.get(name) > limit]
+        if notes:
+            self._event("param", f"SPEED_MAX {limit:g} m/s: {', '.join(notes)}")
 
     def _follow_rc_switch(self) -> None:
         """The RC/auto switch selects MANUAL or AUTO when it moves (and at the first frame),

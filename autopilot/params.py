@@ -17,7 +17,11 @@ Values must also agree with each other (:func:`consistency_problem`, checked on 
 and on every file or boot value set): each ``X_MIN <= X_TRIM <= X_MAX`` present with
 ``X_MIN < X_MAX`` (ArduPilot's rule for RCn_*: a switch or a throttle that rests at one end
 has its trim there), a dead zone ``X_DZ`` under half of ``X_MAX - X_MIN``, distinct RC
-channels, CRUISE_SPEED within SPEED_MAX.
+channels, and no speed setpoint parameter (CRUISE_SPEED, WP_SPEED, RTL_SPEED) raised above
+SPEED_MAX.  SPEED_MAX itself may be lowered below them, alone or in a file or set that gives
+it: it is the operator's limit, and a setpoint parameter above it flies at SPEED_MAX (the
+autopilot clamps every setpoint, from any source, and says so); a file saved after such a
+change loads again.
 
 Renamed parameters are migrated, not aliased: the single RC calibration of earlier versions
 (RC_MIN, RC_TRIM, RC_MAX, RC_DZ) became per-channel RCn_MIN / RCn_TRIM / RCn_MAX / RCn_DZ
@@ -46,7 +50,7 @@ NAME_RE = re.compile(rf"[A-Z][A-Z0-9_]{{0,{NAME_MAX_CHARS - 1}}}")
 KINDS = ("float", "int", "bool")
 RANGE_SUFFIXES = ("_MIN", "_TRIM", "_MAX")         # X_MIN <= X_TRIM <= X_MAX, X_MIN < X_MAX
 CHANNEL_PREFIX, MODE_CHANNEL = "RCMAP_", "MODE_CH"  # RC functions: one channel each
-SPEED_SETPOINTS = ("CRUISE_SPEED",)                # each <= SPEED_MAX
+SPEED_SETPOINTS = ("CRUISE_SPEED", "WP_SPEED", "RTL_SPEED")   # not set above SPEED_MAX
 
 
 @dataclass(frozen=True, slots=True)
@@ -172,12 +176,14 @@ class ParamRegistry:
         stored."""
         checked = {name: self.spec(name).check(value) for name, value in values.items()}
         changed = {name: v for name, v in checked.items() if v != self._values[name]}
-        self._check_consistent(changed)
+        self._check_consistent(changed, given=checked)
         for name, value in changed.items():
             self._store(name, value)
 
-    def _check_consistent(self, changed: dict[str, float]) -> None:
-        problem = consistency_problem({**self._values, **changed}, changed)
+    def _check_consistent(self, changed: dict[str, float], given=()) -> None:
+        """``changed`` values with the others; the rules of every name changed or ``given``
+        (a file that states SPEED_MAX lowers it, even to the value it already has)."""
+        problem = consistency_problem({**self._values, **changed}, {*changed, *given})
         if problem:
             raise ParameterError(problem)
 
@@ -317,10 +323,11 @@ def consistency_problem(values: Mapping[str, float], changed: Iterable[str]) -> 
                 if channel in owner:
                     return f"{owner[channel]} and {name} both on RC channel {channel:g}"
                 owner[channel] = name
-    if changed & {"SPEED_MAX", *SPEED_SETPOINTS} and "SPEED_MAX" in values:
+    if "SPEED_MAX" in values and "SPEED_MAX" not in changed:    # lowering it: they fly at it
         for name in SPEED_SETPOINTS:
-            if name in values and values[name] > values["SPEED_MAX"]:
-                return f"{name} {values[name]:g} m/s above SPEED_MAX {values['SPEED_MAX']:g} m/s"
+            if name in changed and values.get(name, 0.0) > values["SPEED_MAX"]:
+                return (f"{name} {values[name]:g} m/s above SPEED_MAX {values['SPEED_MAX']:g}"
+                        f" m/s (raise SPEED_MAX first)")
     return ""
 
 

@@ -217,7 +217,7 @@ class CommandServer:
             return denied(f"angle {angle_deg} deg outside {lo:g}..360")
         if relative == 1.0:
             sign = -1.0 if direction == -1.0 else 1.0
-            psi_d = self.autopilot.status.psi_d_rad + sign * math.radians(angle_deg)
+            psi_d = self.autopilot.psi_d_rad + sign * math.radians(angle_deg)
         else:
             psi_d = math.radians(angle_deg)
         return _outcome(self.autopilot.set_heading(psi_d % (2.0 * math.pi)))
@@ -253,7 +253,7 @@ class CommandServer:
         if not (math.isnan(flags) or is_integer(flags, 0, UINT32_MAX)):
             return denied(f"flags {flags}: a bit mask")
         change_mode = not math.isnan(flags) and int(flags) & mav.MAV_DO_REPOSITION_FLAGS_CHANGE_MODE
-        if self.autopilot.status.mode != Mode.GUIDED and not change_mode:
+        if self.autopilot.mode != Mode.GUIDED and not change_mode:
             return denied("not in GUIDED (set MAV_DO_REPOSITION_FLAGS_CHANGE_MODE to switch)")
         position, reason = position_of(msg, p)
         if position is None:
@@ -303,7 +303,7 @@ class CommandServer:
         return _outcome(self.link.set_parameter(FENCE_ENABLE, p[0]))
 
     def get_home_position(self, channel, p, msg) -> Outcome:
-        messages = telemetry.home_position(self.autopilot.status, self.link.context())
+        messages = telemetry.home_position(self.autopilot.status, self.link.context(channel))
         if not messages:
             return denied("no home position yet")
         for message in messages:
@@ -314,7 +314,7 @@ class CommandServer:
     def request_message(self, channel, p, msg) -> Outcome:
         if not is_integer(p[0], 0, MAX_MSG_ID):
             return denied(f"message id {p[0]}: required, a message number")
-        messages = self.link.messages_for(int(p[0]), p[1])
+        messages = self.link.messages_for(channel, int(p[0]), p[1])
         if messages is None:
             return Outcome(mav.MAV_RESULT_UNSUPPORTED)
         if not messages:

@@ -18,6 +18,9 @@ Control input mapping (documented for ground-station users):
   SET_ATTITUDE_TARGET gives heading = yaw of q and speed = thrust * guided_full_thrust_m_s.
   A setpoint with a NaN or infinite velocity or yaw, a yaw beyond +-2 pi, a position off the
   globe or an unsupported frame is ignored as a whole (STATUSTEXT at most once a second).
+  Setpoints count in GUIDED only, judged by the autopilot's mode when the message is handled
+  (``Autopilot.mode``, not the last tick's status): a setpoint sent with the switch to
+  GUIDED, in the same update, is taken.
 
 Every field a handler uses is validated (``ground.commands``, ``ground.mission``,
 ``ground.item_check``); should a handler still raise, the error is counted in
@@ -185,7 +188,7 @@ class MavlinkLink:
         if self.params is not None:
             self.params.pump(self.send)
         self._forward_events()
-        self._send_changes(now_s)
+        self._send_changes()
         self._send_telemetry(now_s)
         if self.tlog is not None:
             self.tlog.flush()
@@ -215,8 +218,15 @@ class MavlinkLink:
             self._warned_at[key] = self._now_s
             self.notify(text, mav.MAV_SEVERITY_WARNING)
 
-    def context(self) -> telemetry.TelemetryContext:
-        return self._context(self._now_s, None)
+    def context(self, channel: Channel | None = None) -> telemetry.TelemetryContext:
+        """What the telemetry builders need now; with ``channel``, its bad packets
+        (SYS_STATUS errors_comm, drop_rate_comm), periodic or requested alike."""
+        stats = channel.stats if channel is not None else None
+        bad = stats.frames_bad if stats is not None else 0
+        total = bad + (stats.frames_ok if stats is not None else 0)
+        return telemetry.TelemetryContext(
+            int((self._now_s - self._t0_s) * 1000.0), self._wall_time_s(), bad,
+            int(10000 * bad / total) if total else 0)
 
     def set_parameter(self, name: str, value: float) -> tuple[bool, str]:
         """Set a parameter as PARAM_SET does (the new value broadcast as PARAM_VALUE)."""
@@ -229,14 +239,15 @@ class MavlinkLink:
         self.broadcast(self.params.value_message(name))
         return True, f"{name} = {value:g}"
 
-    def messages_for(self, msg_id: int, param2: float = 0.0):
-        """Messages answering REQUEST_MESSAGE ``msg_id`` (None: not a message we send)."""
+    def messages_for(self, channel: Channel, msg_id: int, param2: float = 0.0):
+        """Messages answering REQUEST_MESSAGE ``msg_id`` on ``channel`` (None: not a message
+        we send), built as the periodic ones are (SYS_STATUS: that link's errors_comm)."""
         if msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return [autopilot_version()]
         builder = telemetry.BUILDERS.get(msg_id)
         if builder is None:
             return None
-        ctx = self._context(self._now_s, None)
+        ctx = self.context(channel)
         if msg_id == mav.MAVLINK_MSG_ID_AVAILABLE_MODES:
             index = int(param2) if math.isfinite(param2) else 0
             return telemetry.available_modes(self.autopilot.status, ctx, index)
@@ -255,14 +266,6 @@ class MavlinkLink:
         return True
 
     # ------------------------------------------------------------------ internals
-    def _context(self, now_s: float, channel: Channel | None) -> telemetry.TelemetryContext:
-        stats = channel.stats if channel is not None else None
-        bad = stats.frames_bad if stats is not None else 0
-        total = bad + (stats.frames_ok if stats is not None else 0)
-        return telemetry.TelemetryContext(
-            int((now_s - self._t0_s) * 1000.0), self._wall_time_s(), bad,
-            int(10000 * bad / total) if total else 0)
-
     def _follow_signing_time(self) -> None:
         """Outgoing signing timestamps never behind the vehicle's signing time (wall clock)."""
         stamp = self._replay.now()
@@ -287,7 +290,7 @@ class MavlinkLink:
         return target_system in (0, self.options.system_id) \
             and target_component in (0, COMPONENT_ID)
 
-    def _send_changes(self, now_s: float) -> None:
+    def _send_changes(self) -> None:
         """MISSION_ITEM_REACHED, MISSION_CURRENT (seq, total, state, mode) and HOME_POSITION as
         soon as they change."""
         status = self.autopilot.status
@@ -303,7 +306,7 @@ class MavlinkLink:
                 self.broadcast(telemetry.mission_current_message(status))
         if status.home != self._home:
             self._home = status.home
-            for msg in telemetry.home_position(status, self._context(now_s, None)):
+            for msg in telemetry.home_position(status, self.context()):
                 self.broadcast(msg)
 
     def _send_telemetry(self, now_s: float) -> None:
@@ -317,7 +320,7 @@ class MavlinkLink:
             due = self._streams[channel].due(now_s)
             if not due:
                 continue
-            ctx = self._context(now_s, channel)
+            ctx = self.context(channel)
             for msg_id in due:
                 for msg in telemetry.BUILDERS[msg_id](status, ctx):
                     channel.send(msg)
@@ -411,7 +414,7 @@ class MavlinkLink:
         self.autopilot.manual_input(throttle, steering, source="rc_override")
 
     def _on_position_target(self, channel, msg) -> None:
-        if self.autopilot.status.mode != Mode.GUIDED:
+        if self.autopilot.mode != Mode.GUIDED:
             return
         frame = msg.coordinate_frame
         if frame not in LOCAL_FRAMES and frame not in BODY_FRAMES:
@@ -421,7 +424,7 @@ class MavlinkLink:
         self._velocity_yaw_target(msg, body=frame in BODY_FRAMES)
 
     def _on_position_target_global(self, channel, msg) -> None:
-        if self.autopilot.status.mode != Mode.GUIDED:
+        if self.autopilot.mode != Mode.GUIDED:
             return
         if msg.coordinate_frame not in GLOBAL_FRAMES:
             self.warn("position target frame", f"SET_POSITION_TARGET_GLOBAL_INT ignored: frame "
@@ -464,7 +467,7 @@ class MavlinkLink:
             self.autopilot.set_heading(course % (2.0 * math.pi))
 
     def _on_attitude_target(self, channel, msg) -> None:
-        if self.autopilot.status.mode != Mode.GUIDED:
+        if self.autopilot.mode != Mode.GUIDED:
             return
         mask = msg.type_mask
         if not mask & mav.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE:

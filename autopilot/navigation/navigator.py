@@ -210,6 +210,9 @@ class Navigator:
         return self.params.get("WP_RADIUS")
 
     def fly_leg(self, origin, dest, speed_m_s, radius_m, next_dest, key) -> bool:
+        """Follow the leg origin -> dest at ``speed_m_s``, at most SPEED_MAX (a leg planned
+        at the speed it is flown); True when dest is reached."""
+        speed_m_s = min(speed_m_s, self.params.get("SPEED_MAX"))
         t, n, e, psi, u, v, r, dt = self._state
         follower = self.follower
         if key != self._key:

@@ -151,8 +151,8 @@ def test_file_survives_sigkill_during_writes(tmp_path):
     ("RC3_DZ 900\n", "RC3_DZ 900 must be under half of RC3_MAX - RC3_MIN (1639)"),
     ("RCMAP_STEER 3\n", "RCMAP_THROTTLE and RCMAP_STEER both on RC channel 3"),
     ("MODE_CH 1\n", "RCMAP_STEER and MODE_CH both on RC channel 1"),
-    ("CRUISE_SPEED 2.9\n", "CRUISE_SPEED 2.9 m/s above SPEED_MAX 2.8 m/s"),
-    ("SPEED_MAX 0.5\n", "CRUISE_SPEED 1 m/s above SPEED_MAX 0.5 m/s"),
+    ("CRUISE_SPEED 2.9\n", "CRUISE_SPEED 2.9 m/s above SPEED_MAX 2.8 m/s (raise SPEED_MAX first)"),
+    ("WP_SPEED 2.9\n", "WP_SPEED 2.9 m/s above SPEED_MAX 2.8 m/s"),
 ])
 def test_bad_names_values_and_disagreeing_values_refused_at_load(tmp_path, text, fragment):
     path = tmp_path / "p.parm"
@@ -171,7 +171,7 @@ def test_bad_names_values_and_disagreeing_values_refused_at_load(tmp_path, text,
     ("RC3_MAX", 100, "RC3_MIN 172 must be below RC3_MAX 100"),
     ("RCMAP_THROTTLE", 1, "both on RC channel 1"),
     ("CRUISE_SPEED", 2.9, "above SPEED_MAX"),
-    ("SPEED_MAX", 0.5, "CRUISE_SPEED 1 m/s above SPEED_MAX 0.5 m/s"),
+    ("RTL_SPEED", 3.0, "RTL_SPEED 3 m/s above SPEED_MAX 2.8 m/s"),
 ])
 def test_a_change_that_disagrees_with_another_parameter_is_refused(name, value, fragment):
     reg = default_registry()
@@ -179,6 +179,27 @@ def test_a_change_that_disagrees_with_another_parameter_is_refused(name, value, 
     with pytest.raises(ParameterError, match=fragment):
         reg.set(name, value)
     assert reg.get(name) == old
+
+
+def test_speed_max_may_be_lowered_below_the_speed_setpoints_and_that_state_loads(tmp_path):
+    """SPEED_MAX is the operator's limit: lowering it is accepted (the autopilot then flies
+    the setpoint parameters at it), raising a setpoint above it is refused, and the state
+    saved after lowering it loads again, whatever SPEED_MAX's value."""
+    reg = default_registry()
+    reg.set("CRUISE_SPEED", 1.5)
+    assert reg.set("SPEED_MAX", 0.5) == 0.5 and reg.get("CRUISE_SPEED") == 1.5
+    with pytest.raises(ParameterError, match=r"CRUISE_SPEED 1.6 m/s above SPEED_MAX 0.5 m/s"):
+        reg.set("CRUISE_SPEED", 1.6)
+    assert reg.set("CRUISE_SPEED", 0.4) == 0.4
+    reg.set_many({"SPEED_MAX": 3.0, "CRUISE_SPEED": 2.9})
+    reg.set("SPEED_MAX", 2.8)                         # lowered to its default
+    reg.save_parm(tmp_path / "p.parm")
+    fresh = default_registry()
+    assert fresh.load_parm(tmp_path / "p.parm") > 0
+    assert (fresh.get("SPEED_MAX"), fresh.get("CRUISE_SPEED")) == (2.8, 2.9)
+    path = tmp_path / "lowered.parm"
+    path.write_text("SPEED_MAX 0.5\n")
+    assert fresh.load_parm(path) == 1 and fresh.get("SPEED_MAX") == 0.5
 
 
 def test_values_that_agree_only_together_load_from_one_file(tmp_path):

@@ -52,12 +52,8 @@ class Rig:
         self.autopilot = Autopilot(AutopilotConfig(), hal)
         self.gcs = Channel(parse_endpoint("udpin:127.0.0.1:0"), GCS_SYSTEM_ID, GCS_COMPONENT_ID)
         self.sent = 0                     # datagrams the GCS sent to the vehicle
-        write = self.gcs.transport.write
-
-        def counted_write(data: bytes) -> bool:
-            self.sent += 1
-            return write(data)
-        self.gcs.transport.write = counted_write
+        self.vehicle_sent = 0             # ... and the vehicle to the GCS (its only peer)
+        self.gcs.transport.write = self._counted(self.gcs.transport.write, "sent")
         endpoint = f"udpout:127.0.0.1:{self.gcs.transport.local_port}"
         options = options or LinkOptions()
         if options.handle_budget_s == LinkOptions().handle_budget_s:    # not the test's choice
@@ -66,6 +62,8 @@ class Rig:
             options = dataclasses.replace(options, secure_endpoints=(endpoint,))
         self.link = MavlinkLink(self.autopilot, [endpoint], clock=self.clock,
                                 params=self.autopilot.params, options=options)
+        vehicle = self.link.channels[0].transport
+        vehicle.write = self._counted(vehicle.write, "vehicle_sent")
         self.received: list = []          # everything the GCS got
         self._inbox: list = []            # not yet taken by wait_for
         self.wait_for("HEARTBEAT")        # the GCS learns the vehicle's address
@@ -118,22 +116,41 @@ class Rig:
         self._inbox = [m for m in self._inbox if m.get_type() != kind]
         return self.wait_for(kind, pred, advance_s)
 
+    def _counted(self, write, counter: str):
+        """``write`` that adds each datagram it sent to ``self.<counter>``."""
+        def counted_write(data: bytes) -> bool:
+            sent = write(data)
+            setattr(self, counter, getattr(self, counter) + int(sent))
+            return sent
+        return counted_write
+
+    def settled(self) -> bool:
+        """Every datagram either side sent has been read by the other."""
+        return (self.link.channels[0].datagrams_in >= self.sent
+                and self.gcs.datagrams_in >= self.vehicle_sent)
+
     def quiet(self, kind: str, rounds: int = 3) -> list:
         """Pump without advancing time until the vehicle has read every datagram the GCS
-        sent (it answers within that update), then ``rounds`` more; every ``kind`` message
-        that came back.  A condition, not a time: "nothing came back" means nothing."""
+        sent (it answers within that update) and the GCS every answer, then ``rounds`` more
+        updates, each settled so; every ``kind`` message that came back, taken from the
+        inbox.  Conditions, not times: "nothing came back" means nothing, however loaded the
+        machine (loopback delivery may wait for a busy CPU's softirq)."""
         got = []
-        vehicle = self.link.channels[0]
         deadline = time.monotonic() + WAIT_S
-        while vehicle.datagrams_in < self.sent:
-            if time.monotonic() > deadline:
-                raise AssertionError(f"the vehicle read {vehicle.datagrams_in} of {self.sent} "
-                                     f"datagrams within {WAIT_S} s")
-            self.link.update()
-            got += [m for m in self.poll() if m.get_type() == kind]
-        for _ in range(rounds):
-            self.link.update()
-            got += [m for m in self.poll() if m.get_type() == kind]
+        for round_no in range(rounds + 1):
+            if round_no:
+                self.link.update()
+            while True:
+                got += [m for m in self.poll() if m.get_type() == kind]
+                if self.settled():
+                    break
+                if time.monotonic() > deadline:
+                    raise AssertionError(
+                        f"within {WAIT_S} s the vehicle read {self.link.channels[0].datagrams_in}"
+                        f" of {self.sent} datagrams, the GCS {self.gcs.datagrams_in} of "
+                        f"{self.vehicle_sent}")
+                self.link.update()
+        self._inbox = [m for m in self._inbox if not any(m is g for g in got)]
         return got
 
     def send(self, msg) -> None:

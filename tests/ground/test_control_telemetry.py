@@ -57,7 +57,6 @@ def select_mode(rig, mode, force=False):
             .result == mav.MAV_RESULT_ACCEPTED
     assert rig.command(mav.MAV_CMD_DO_SET_MODE, mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
                        mode).result == mav.MAV_RESULT_ACCEPTED
-    rig.step()                                   # the link reads the mode from the status
 
 
 def fly(rig, seconds):
@@ -88,6 +87,78 @@ def test_guided_from_set_position_target_local_ned(sitl_rig):
     speed, psi_d = setpoints(rig)
     assert speed == pytest.approx(1.0)
     assert (psi_d - heading - 90.0 + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=1.0)
+
+
+def set_mode_message(mode):
+    return mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_DO_SET_MODE, 0,
+                                            mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode,
+                                            0, 0, 0, 0, 0)
+
+
+@pytest.mark.parametrize("setpoint,expected", [
+    (position_target(0.0, 1.1), (1.1, 90.0)),
+    (attitude_target(math.radians(200.0), 0.6), (1.5, 200.0)),
+    (mav.MAVLink_set_position_target_global_int_message(
+        0, 1, 1, mav.MAV_FRAME_GLOBAL_INT, IGNORE_ALL_BUT_VELOCITY | YAW_IGNORE
+        | mav.POSITION_TARGET_TYPEMASK_X_IGNORE | mav.POSITION_TARGET_TYPEMASK_Y_IGNORE,
+        0, 0, 0, -0.7, 0.0, 0, 0, 0, 0, 0, 0), (0.7, 180.0)),
+])
+def test_a_setpoint_right_after_the_switch_to_guided_is_taken(sitl_rig, setpoint, expected):
+    """A ground station sends the mode switch and the first setpoint together: the link
+    reads them in one update, before any tick has put GUIDED into the status."""
+    rig = sitl_rig
+    assert rig.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mav.MAV_RESULT_ACCEPTED
+    assert rig.autopilot.status.mode == Mode.HOLD
+    rig.send(set_mode_message(Mode.GUIDED))
+    rig.send(setpoint)
+    rig.quiet("COMMAND_ACK")                     # both handled, no tick yet
+    assert rig.autopilot.status.mode == Mode.HOLD and rig.autopilot.mode == Mode.GUIDED
+    assert setpoints(rig) == (pytest.approx(expected[0]), pytest.approx(expected[1]))
+    assert rig.autopilot.status.mode == Mode.GUIDED
+
+
+def test_commands_right_after_the_switch_to_guided_see_guided(sitl_rig):
+    """A relative CONDITION_YAW and a DO_REPOSITION without the change-mode flag in the same
+    update as the switch: judged by the mode and the heading setpoint the switch has set."""
+    rig = sitl_rig
+    select_mode(rig, Mode.GUIDED)
+    rig.autopilot.set_heading(rig.autopilot.status.estimate.psi_rad + math.radians(120.0))
+    rig.step()
+    select_mode(rig, Mode.HOLD)                  # the status keeps the old setpoint ...
+    rig.step()
+    old = math.degrees(rig.autopilot.status.psi_d_rad)
+    heading = math.degrees(rig.autopilot.status.estimate.psi_rad)
+    rig.send(set_mode_message(Mode.GUIDED))      # ... GUIDED starts on the present heading
+    rig.send(mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_CONDITION_YAW, 0,
+                                              30, 0, 1, 1, 0, 0, 0))      # 30 deg to starboard
+    acks = rig.quiet("COMMAND_ACK")
+    assert [a.result for a in acks] == [mav.MAV_RESULT_ACCEPTED] * 2
+    assert rig.autopilot.status.mode == Mode.HOLD             # no tick yet
+    psi_d = math.degrees(rig.autopilot.psi_d_rad)
+    assert (psi_d - heading - 30.0 + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=0.5)
+    assert abs((psi_d - old - 30.0 + 180.0) % 360.0 - 180.0) > 60.0
+    select_mode(rig, Mode.HOLD)
+    rig.step()
+    lat, lon = SITL_START[0] + 0.0005, SITL_START[1]
+    rig.send(set_mode_message(Mode.GUIDED))
+    rig.send(mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_DO_REPOSITION, 0,
+                                              -1, 0, 0, 0, lat, lon, 0))
+    acks = rig.quiet("COMMAND_ACK")
+    assert [(a.command, a.result) for a in acks] == [
+        (mav.MAV_CMD_DO_SET_MODE, mav.MAV_RESULT_ACCEPTED),
+        (mav.MAV_CMD_DO_REPOSITION, mav.MAV_RESULT_ACCEPTED)]
+    assert rig.autopilot.nav.guided_target == (pytest.approx(lat), pytest.approx(lon))
+
+
+def test_relative_yaw_counts_from_the_present_setpoint(sitl_rig):
+    rig = sitl_rig
+    select_mode(rig, Mode.GUIDED)
+    start = math.degrees(rig.autopilot.psi_d_rad)
+    for _ in range(2):                             # two commands in one update: 60 deg
+        rig.send(mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_CONDITION_YAW, 0,
+                                                  30, 0, 1, 1, 0, 0, 0))
+    speed, psi_d = setpoints(rig)
+    assert (psi_d - start - 60.0 + 180.0) % 360.0 - 180.0 == pytest.approx(0.0, abs=1e-6)
 
 
 def test_guided_from_set_attitude_target(sitl_rig):
@@ -195,6 +266,20 @@ def test_sys_status_health_bits_follow_the_sensors(sitl_rig):
     assert sys_status(rig).onboard_control_sensors_health & ~GEOFENCE == every
     rig.gcs.transport.write(b"\xfd\x09garbage")      # a bad packet on this link
     assert sys_status(rig).errors_comm == 1
+
+
+def test_requested_sys_status_carries_the_links_error_counts(rig):
+    """REQUEST_MESSAGE SYS_STATUS is built as the streamed one: errors_comm and drop_rate_comm
+    of the link it is asked on."""
+    for _ in range(3):
+        rig.gcs.transport.write(b"\xfd\x09garbage")      # bad packets on this link
+    rig.drain()
+    streamed = sys_status(rig)
+    assert (streamed.errors_comm, streamed.drop_rate_comm) == (3, 10000)    # nothing good yet
+    assert rig.command(mav.MAV_CMD_REQUEST_MESSAGE, mav.MAVLINK_MSG_ID_SYS_STATUS).result == \
+        mav.MAV_RESULT_ACCEPTED
+    requested = rig.wait_for("SYS_STATUS")
+    assert (requested.errors_comm, requested.drop_rate_comm) == (3, 7500)  # 3 bad, 1 good
 
 
 def test_sys_status_without_sensors(rig):

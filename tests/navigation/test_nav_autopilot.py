@@ -62,7 +62,7 @@ def test_speed_setpoints_stay_within_speed_max_from_every_source(boat):
     assert ap.status.u_d_m_s == 1.0
     stack.run(40.0)
     assert sitl.truth.u_m_s < 1.1
-    # AUTO: a DO_CHANGE_SPEED above SPEED_MAX (CRUISE_SPEED above it the registry refuses)
+    # AUTO: a DO_CHANGE_SPEED item above SPEED_MAX (CRUISE_SPEED raised above it is refused)
     with pytest.raises(ParameterError):
         p.set("CRUISE_SPEED", 2.5)
     assert ap.upload_mission(mission_items(sitl.frame, [Step(it.NAV_WAYPOINT, 150.0, 0.0),
