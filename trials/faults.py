@@ -32,8 +32,9 @@ a mission scenario of ``trials.navigation`` that ends with "Mission Complete" (s
 transit) uploads its mission, is flown in AUTO until complete, and after an interruption the
 operator selects AUTO again (the mission goes on from its current item); its errors are
 against the speed and heading the navigation commands, and the mission must complete.
-Errors are taken only where the commanded heading has been steady (within 2 deg over 5 s:
-on a leg, not in a turn).  Adding a scenario of either kind is one line of
+Errors are taken only on the legs: where the commanded heading has been steady (within 2 deg
+over 5 s) and the boat turns at under 2 deg/s (a heading step at a wheel-over point is steady
+while the boat still turns to it).  Adding a scenario of either kind is one line of
 ``SCENARIO_FAULT_T_S``.
 """
 from __future__ import annotations
@@ -69,7 +70,9 @@ ARM_RETRY_S = 0.1
 FLOOD_RATE_HZ = 20000.0        # datagrams per simulated second
 FLOOD_SYSTEM_ID = 42
 SYNC_TIMEOUT_S = 5.0           # wall-clock bound of every wait on the loopback socket
-STEADY_HEADING = (5.0, 2.0)    # errors count where psi_d moved less than 2 deg in 5 s
+STEADY_HEADING = (5.0, 2.0)    # errors count where psi_d moved less than 2 deg in 5 s ...
+TURNING_DEG_S = 2.0            # ... and the boat turns slower than this (a quarter of the
+                               # heading step's NAV_TURN_RATE): on its leg, not turning to it
 
 
 @dataclass(frozen=True, slots=True)
@@ -304,14 +307,18 @@ class Trace:
     speed_err: list[float] = field(default_factory=list)     # |u - u_d|, m/s (truth)
     heading_err: list[float] = field(default_factory=list)   # |wrap(psi - psi_d)|, deg
     psi_d: list[float] = field(default_factory=list)         # rad
+    r: list[float] = field(default_factory=list)             # yaw rate, deg/s (truth)
 
 
 def window_errors(tr: Trace, t_from: float) -> tuple[float | None, float | None]:
-    """Mean errors from ``t_from`` on, where the commanded heading was steady."""
+    """Mean errors from ``t_from`` on, on the legs: where the commanded heading was steady
+    and the boat was not turning (a heading step at a wheel-over point holds steady while
+    the boat turns to it, and that turn is not a leg)."""
     lag = int(round(STEADY_HEADING[0] / (tr.t[1] - tr.t[0]))) if len(tr.t) > 1 else 0
     steady = math.radians(STEADY_HEADING[1])
     sel = [i for i, t in enumerate(tr.t) if t >= t_from and i >= lag
-           and abs(wrap_pi(tr.psi_d[i] - tr.psi_d[i - lag])) < steady]
+           and abs(wrap_pi(tr.psi_d[i] - tr.psi_d[i - lag])) < steady
+           and abs(tr.r[i]) < TURNING_DEG_S]
     if len(sel) < 50:            # under a second of samples: no figure
         return None, None
     return (sum(tr.speed_err[i] for i in sel) / len(sel),
@@ -382,6 +389,7 @@ def fly(scenario: str, fault: Fault | None, seed: int = 0, end_s: float | None =
                 tr.speed_err.append(abs(s.u_m_s - u_d))
                 tr.heading_err.append(abs(math.degrees(wrap_pi(s.psi_rad - psi_d))))
                 tr.psi_d.append(psi_d)
+                tr.r.append(math.degrees(s.r_rad_s))
             k += 1
     except Exception:                                          # noqa: BLE001 (what we count)
         record["crash"] = traceback.format_exc(limit=4)
