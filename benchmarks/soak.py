@@ -15,8 +15,9 @@ the boat to HOLD, the next action brings it back.
 
 Measured: RSS (VmRSS of /proc/PID/status) every wall second against simulated time (the
 vehicle's SYSTEM_TIME), loop cost from the status line (median / p99 tick, ``loop=``),
-overruns, commands acknowledged.  ``growth_mb_per_h`` is the least-squares slope of RSS over
-simulated time after the first ``--warmup-min`` (10) simulated minutes; the target is at
+overruns, commands acknowledged (and those unanswered, by command).  ``growth_mb_per_h``
+is the least-squares slope of RSS over simulated time after the first ``--warmup-min`` (10)
+simulated minutes; the target is at
 most 1 MB per simulated hour, judged when at least 30 simulated minutes follow the warm-up
 (the quick check shows its slope, still warming up, without judging it).  Also counted: the vehicle's events by kind (its closing list,
 the last 10,000) and the distinct loop-task errors among them.  Exit status 1 if the target is
@@ -97,6 +98,7 @@ class Client:
         self.sim_t_s = 0.0                 # the vehicle's time since boot (SYSTEM_TIME)
         self.mode, self.armed = None, False
         self.acks = {"sent": 0, "accepted": 0, "denied": 0}
+        self.unanswered: collections.Counter = collections.Counter()   # command -> no ack yet
         self.messages = 0
         self.mission: list | None = None   # items being uploaded
         self.missions_uploaded = 0
@@ -127,6 +129,7 @@ class Client:
                 self.armed = bool(msg.base_mode & ml.MAV_MODE_FLAG_SAFETY_ARMED)
             elif kind == "COMMAND_ACK":
                 self.acks["accepted" if msg.result == ml.MAV_RESULT_ACCEPTED else "denied"] += 1
+                self.unanswered[msg.command] -= 1
             elif kind == "PARAM_VALUE":
                 self.params_read += 1
             elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and self.mission:
@@ -140,6 +143,7 @@ class Client:
         p = list(params) + [0.0] * (7 - len(params))
         self.mav.command_long_send(1, 1, command, 0, *p)
         self.acks["sent"] += 1
+        self.unanswered[command] += 1
 
     def start(self) -> None:
         ml = self.mavutil.mavlink
@@ -272,6 +276,8 @@ def soak(hours: float, speedup: float, every_min: float, warmup_min: float) -> d
         "loop_us_p50": [p[1] for p in status[:1] + status[-1:]],
         "loop_us_p99": [p[2] for p in status[:1] + status[-1:]],
         "acks": client.acks, "missions_uploaded": client.missions_uploaded,
+        "unanswered": {client.mavutil.mavlink.enums["MAV_CMD"][c].name: n
+                       for c, n in client.unanswered.items() if n},
         "params_read": client.params_read, "messages_received": client.messages,
         "event_kinds": dict(collections.Counter(line.split()[1] for line in events)),
         "errors": sorted({line.split(None, 2)[2] for line in events if line.split()[1] == "error"})[:5],
