@@ -3,6 +3,7 @@
 them).  In process, without running them (each has a ``__main__`` guard)."""
 import importlib.util
 import pathlib
+import sys
 
 import pytest
 
@@ -14,5 +15,6 @@ def test_a_benchmark_command_imports(path, monkeypatch):
     monkeypatch.syspath_prepend(str(BENCHMARKS))        # as ``python benchmarks/X.py`` has it
     spec = importlib.util.spec_from_file_location(f"benchmark_{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, module)  # as an imported module (dataclasses)
     spec.loader.exec_module(module)
     assert path.stem == "figures" or callable(module.main)
