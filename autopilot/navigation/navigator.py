@@ -11,8 +11,8 @@ navigator flies.  What each mode flies:
            or keep station at its last point;
 * RTL      a straight leg from where RTL began to the nearest rally point or home (RTL_SPEED,
            the same guidance), then RTL_DONE_BEHAVE: keep station there or HOLD;
-* LOITER   keep station at the point where the boat can stop (its position plus the braking
-           distance along its velocity at NAV_DECEL);
+* LOITER   keep station at the point where the boat can stop (its position plus the coasting
+           distance along its velocity, NAV_BRAKE_TC times the speed);
 * GUIDED   with a position target (``go_to``): a leg to it, then keep station there.
 """
 from __future__ import annotations
@@ -88,6 +88,7 @@ class Navigator:
         self._following = False               # the last setpoints came from the follower
         self._station = False                 # ... or from the station keeper (maybe idle)
         self._target_deg: tuple = (None, (_NAN, _NAN))    # cached lat/lon of the target point
+        self._idle_status: tuple = (None, None)           # (key, NavStatus) while no leg is flown
         params.on_change(self._param_changed)
 
     # ------------------------------------------------------------------ configuration
@@ -210,6 +211,9 @@ class Navigator:
         return self.params.get("WP_RADIUS")
 
     def fly_leg(self, origin, dest, speed_m_s, radius_m, next_dest, key) -> bool:
+        """Follow the leg origin -> dest at ``speed_m_s``, at most SPEED_MAX (a leg planned
+        at the speed it is flown); True when dest is reached."""
+        speed_m_s = min(speed_m_s, self.params.get("SPEED_MAX"))
         t, n, e, psi, u, v, r, dt = self._state
         follower = self.follower
         if key != self._key:
@@ -258,7 +262,6 @@ class Navigator:
             return n, e
         c, s = math.cos(psi), math.sin(psi)
         vn, ve = u * c - v * s, u * s + v * c
-        speed = math.hypot(vn, ve)
         k = self.params.get("NAV_BRAKE_TC")       # coasting distance T_b u, along the velocity
         return n + vn * k, e + ve * k
 
@@ -343,8 +346,10 @@ class Navigator:
                         MISSION_MODE_SUSPENDED if ex.state in ("active", "paused") else
                         MISSION_MODE_UNKNOWN)
         if not (self._following or self._station) or self.frame is None:
-            return NavStatus(ex.current_seq, len(ex.mission), ex.mission_state, mission_mode,
-                             ex.reached_seq, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN)
+            key = (ex.current_seq, len(ex.mission), ex.mission_state, mission_mode, ex.reached_seq)
+            if key != self._idle_status[0]:       # idle navigation: the same status tick after tick
+                self._idle_status = (key, NavStatus(*key, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN))
+            return self._idle_status[1]
         _, n, e, *_ = self._state
         if self._following:
             leg = self.follower.leg
