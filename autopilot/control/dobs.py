@@ -134,17 +134,17 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
 
    condition    lag   heading: fixed 0.2 s   start 0.5 s          estimated            speed: estimated
    light 1.5    0.1   61 ms, -4.2/+12.6 dB   19 ms, -4.7/+7.2 dB  55 ms, -3.9/+12.9 dB  1.06 s
-   light 1.5    0.2   56 ms, -4.0/+12.9 dB   31 ms, -4.7/+8.9 dB  46 ms, -3.7/+12.5 dB  1.02 s
-   light 1.5    0.4   unstable               51 ms, -4.4/+12.0 dB 51 ms, -3.3/+12.0 dB  1.01 s
-   light 1.5    0.6   unstable               61 ms, -3.1/+14.3 dB 49 ms, -2.8/+11.9 dB  1.02 s
+   light 1.5    0.2   56 ms, -4.0/+12.9 dB   31 ms, -4.7/+8.9 dB  42 ms, -3.6/+12.3 dB  1.02 s
+   light 1.5    0.4   unstable               51 ms, -4.4/+12.0 dB 48 ms, -2.9/+11.6 dB  1.00 s
+   light 1.5    0.6   unstable               61 ms, -3.1/+14.3 dB 46 ms, -2.3/+11.5 dB  1.01 s
    light 1.0    0.1   91 ms, -5.9/+15.3 dB   31 ms, -6.6/+9.7 dB  87 ms, -5.6/+16.2 dB  1.04 s
-   light 1.0    0.2   88 ms, -5.6/+16.1 dB   48 ms, -6.5/+11.6 dB 80 ms, -5.4/+15.4 dB  1.00 s
-   light 1.0    0.4   43 ms, -3.1/+17.9 dB   79 ms, -6.0/+15.0 dB 79 ms, -5.2/+15.0 dB  0.98 s
-   light 1.0    0.6   unstable               96 ms, -5.1/+17.4 dB 76 ms, -4.9/+14.9 dB  0.99 s
+   light 1.0    0.2   88 ms, -5.6/+16.1 dB   48 ms, -6.5/+11.6 dB 76 ms, -5.4/+15.2 dB  0.99 s
+   light 1.0    0.4   43 ms, -3.1/+17.9 dB   79 ms, -6.0/+15.0 dB 75 ms, -5.1/+14.6 dB  0.97 s
+   light 1.0    0.6   unstable               96 ms, -5.1/+17.4 dB 72 ms, -4.5/+14.4 dB  0.97 s
    full 1.0     0.1   124 ms, -2.0/+16.8 dB  45 ms, -2.7/+11.3 dB 95 ms, -1.6/+17.3 dB  1.14 s
-   full 1.0     0.2   98 ms, -1.6/+17.2 dB   65 ms, -2.6/+13.1 dB 78 ms, -1.4/+16.7 dB  1.10 s
-   full 1.0     0.4   unstable               95 ms, -2.1/+16.3 dB 58 ms, -1.0/+16.3 dB  1.07 s
-   full 1.0     0.6   unstable               60 ms, -0.9/+18.6 dB 42 ms, -0.6/+16.1 dB  1.07 s
+   full 1.0     0.2   98 ms, -1.6/+17.2 dB   65 ms, -2.6/+13.1 dB 68 ms, -1.4/+16.5 dB  1.09 s
+   full 1.0     0.4   unstable               95 ms, -2.1/+16.3 dB 39 ms, -0.7/+15.9 dB  1.06 s
+   full 1.0     0.6   unstable               60 ms, -0.9/+18.6 dB 11 ms, -0.2/+15.7 dB  1.05 s
 
    The speed loop keeps about 1 s of delay margin and no gain limit everywhere (the fixed
    0.2 s lead fails in yaw, not in surge).  Sensor latency is not in the linear model: the
