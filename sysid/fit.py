@@ -18,7 +18,9 @@ current is fitted in every stage, as far as its runs tell it (the surge stage: a
 of reciprocal runs), the mean wind in (2) and (3): held at zero in the yaw stage, the current's
 0.1 m/s of drift turning round the body axes in a turn was read as wind from the opposite side
 (seed 0, full: wind_n -3.2 m/s against 6.0), and the joint stage then pulled the bollard
-thrust 21 % off to answer it.
+thrust 21 % off to answer it.  The yaw stage starts its wind from the best of a coarse grid of
+winds (``wind_start``: calm and eight directions at two speeds, one model run each), not from
+calm: the wind's cost has a minimum on each side, and from calm seed 2 found the wrong one.
 
 Uncertainty: the residuals are correlated in time - a replay integrates the gusts the model
 does not know, the navigation filter smooths its errors - so the plain Jacobian covariance
@@ -196,6 +198,9 @@ def fit(segs: list[Segment], base: Vehicle, condition: str, groups: set[str],
         stages.append(("joint", used, free_all))
     nfev = 0
     for label, stage_segs, free in stages:
+        if label == "yaw" and wind:
+            values, runs = wind_start(Problem(stage_segs, base, condition, free, values))
+            nfev += runs
         problem = Problem(stage_segs, base, condition, free, values)
         values, sol = _solve(problem, f"{label} stage", tol)
         nfev += sol.nfev
@@ -247,6 +252,29 @@ def wind_components(segs: list[Segment], notes: list[str]) -> list[str]:
     notes.append("wind not fitted (held at zero): it needs turning tests (every heading); "
                  "fly the identification in calm weather")
     return []
+
+
+WIND_START_SPEEDS_M_S = (3.0, 6.0)
+WIND_START_DIRECTIONS = 8
+
+
+def wind_start(problem: Problem) -> tuple[dict[str, float], int]:
+    """The yaw stage's start for the mean wind: calm, or one of ``WIND_START_DIRECTIONS``
+    directions at each of ``WIND_START_SPEEDS_M_S``, whichever fits the yaw tests best (one
+    model run each).  The wind's cost is not convex in its direction: started calm, the yaw
+    stage settled on a wind from the opposite side (seed 2: wind_n -4.2 m/s against +6.0),
+    and the joint stage then put its surge force into the thrust and its fall-off.
+    Returns the start and the number of model runs."""
+    candidates = [(0.0, 0.0)] + [
+        (speed * math.cos(a), speed * math.sin(a)) for speed in WIND_START_SPEEDS_M_S
+        for a in np.arange(WIND_START_DIRECTIONS) * 2.0 * math.pi / WIND_START_DIRECTIONS]
+    best, best_cost = problem.start, math.inf
+    for wind_n, wind_e in candidates:
+        values = dict(problem.start, wind_n=wind_n, wind_e=wind_e)
+        cost = float(sum(np.sum(res ** 2) for res, _ in problem.residual_blocks(values)))
+        if cost < best_cost:
+            best, best_cost = values, cost
+    return best, len(candidates)
 
 
 SURGE_TERMS = ("T_jet_N", "k1", "k2", "X_uu", "X_u")

@@ -108,3 +108,31 @@ def test_yaw_fit_with_a_current_recovers_both(boat):
         assert result.values[name] == pytest.approx(truth[name], rel=1e-3), name
     assert result.values["current_n"] == pytest.approx(0.0966, abs=1e-4)
     assert result.values["current_e"] == pytest.approx(-0.0259, abs=1e-4)
+
+
+def test_yaw_stage_starts_the_wind_in_its_basin(boat):
+    """The wind's cost is not convex in its direction: the start grid must pick a start on the
+    true wind's side, and the fit from there gives the wind back."""
+    import math
+
+    from sim.environment import Environment, WindSpec
+    base, vehicle, truth = boat
+    surge_known = vehicle_with(base, "lightship", {k: truth[k] for k in ("X_u", "X_uu", "T_jet_N", "k1",
+                                                                     "k2", "motor_tau_s")})
+    env = Environment(wind=WindSpec(6.4, 70.0, gusts=False))        # toward 250 deg
+    segs = segments_of(recording(manoeuvre(TEST_ZIGZAG, 1.0, 21.0), vehicle=vehicle, env=env),
+                       recording(manoeuvre(TEST_TURN, 0.5, 40.0), vehicle=vehicle, env=env))
+    assert fit.wind_components(segs, []) == ["wind_n", "wind_e"]     # the turn sees every heading
+    true_wind = parameter_values(surge_known, "lightship", env)
+    start = dict(parameter_values(surge_known, "lightship"), wind_n=0.0, wind_e=0.0)
+    problem = fit.Problem(segs, surge_known, "lightship", ["N_r", "N_rr", "I_z", "wind_n", "wind_e"], start)
+    picked, runs = fit.wind_start(problem)
+    assert runs == 1 + len(fit.WIND_START_SPEEDS_M_S) * fit.WIND_START_DIRECTIONS
+    assert math.hypot(picked["wind_n"], picked["wind_e"]) > 0.0                 # not the calm start
+    off = math.atan2(picked["wind_e"], picked["wind_n"]) - math.atan2(true_wind["wind_e"], true_wind["wind_n"])
+    assert abs(math.remainder(off, 2.0 * math.pi)) <= math.radians(45.0)
+    result = fit.fit(segs, surge_known, "lightship", {"yaw", "wind"}, start, tol=EXACT)
+    assert result.values["wind_n"] == pytest.approx(true_wind["wind_n"], abs=1e-3)
+    assert result.values["wind_e"] == pytest.approx(true_wind["wind_e"], abs=1e-3)
+    for name in ("N_r", "N_rr", "I_z"):
+        assert result.values[name] == pytest.approx(truth[name], rel=1e-3), name
