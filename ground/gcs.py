@@ -73,9 +73,13 @@ MISSION_TYPES = {"mission": nav.MISSION_TYPE_MISSION, "fence": nav.MISSION_TYPE_
                  "rally": nav.MISSION_TYPE_RALLY}
 DRIVE_RATE_HZ = 10.0
 DRIVE_STEP = 0.1
-IDENTIFICATION_RATE_HZ = 10.0      # `test`: what usv-sysid reads from a .tlog, at this rate
-IDENTIFICATION_STREAMS = (mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mav.MAVLINK_MSG_ID_ATTITUDE,
-                          mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mav.MAVLINK_MSG_ID_VFR_HUD)
+# `test`: what usv-sysid reads from a .tlog, message -> rate, Hz.  The jet commands at the loop's
+# 50 Hz: the fit times each command step from them (at 10 Hz, +-0.05 s, a 0.2 s motor lag came
+# out 0.12-0.13 s; at 50 Hz 0.17-0.18 s); the states at 10 Hz (all of them at 50 Hz moved the
+# bollard thrust by under 0.1 point).  About 3.6 kB/s: a 57600-baud radio carries it, a tlog_dir on the
+# vehicle records it without the radio.
+IDENTIFICATION_STREAMS = {mav.MAVLINK_MSG_ID_GLOBAL_POSITION_INT: 10.0, mav.MAVLINK_MSG_ID_ATTITUDE: 10.0,
+                          mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW: 50.0, mav.MAVLINK_MSG_ID_VFR_HUD: 10.0}
 RC_CALIBRATE_S = 20.0
 RC_CALIBRATE_HZ = 10.0
 RC_MIN_TRAVEL = 200      # SBUS counts a channel must move to be calibrated (full travel ~1300)
@@ -238,8 +242,8 @@ class GroundStation:
             values["TEST_DURATION"] = duration_s
         for param, value in values.items():
             self.param_set(param, value)
-        for msg_id in IDENTIFICATION_STREAMS:
-            self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / IDENTIFICATION_RATE_HZ)
+        for msg_id, rate_hz in IDENTIFICATION_STREAMS.items():
+            self.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / rate_hz)
         self.set_mode("TEST")
 
     def manual(self, throttle: float, steering: float) -> None:

@@ -17,7 +17,7 @@ from autopilot.config import AutopilotConfig, LogConfig, LoopConfig
 from autopilot.logs import log_files
 from autopilot.modes import TEST_DEFAULTS, TEST_NAMES
 from autopilot.status import Mode
-from ground.gcs import IDENTIFICATION_RATE_HZ, IDENTIFICATION_STREAMS
+from ground.gcs import IDENTIFICATION_STREAMS
 from ground.link import LinkOptions, MavlinkLink
 from sim.environment import Environment
 from sim.simulator import Simulator
@@ -80,8 +80,8 @@ def fly(flight: Flight, log_dir: str, *, seed: int = 0, condition: str = "lights
                            options=LinkOptions(tlog_path=tlog))
         stack.add_task(stack.loop.rate_hz, link.update, "mavlink")
         stack.on_close(link.close)
-        for msg_id in IDENTIFICATION_STREAMS:
-            link.set_interval(link.channels[0], msg_id, 1e6 / IDENTIFICATION_RATE_HZ)
+        for msg_id, rate_hz in IDENTIFICATION_STREAMS.items():
+            link.set_interval(link.channels[0], msg_id, 1e6 / rate_hz)
     try:
         t = 0.0
         while not ap.arm()[0]:

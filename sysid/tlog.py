@@ -88,7 +88,7 @@ def tlog_recording(path: str, pwm: tuple[float, float] = (1100.0, 1900.0)) -> Re
     if rate < MIN_COMMAND_HZ:
         raise DataError(f"{name}: jet commands at {rate:.1f} Hz only ({'SERVO_OUTPUT_RAW' if servo else 'VFR_HUD'}): "
                         f"their steps are known to +-{0.5 / rate:.2f} s; stream SERVO_OUTPUT_RAW at "
-                        f"{MIN_COMMAND_HZ:g} Hz or more (usv-gcs `test` asks for 10 Hz)")
+                        f"{MIN_COMMAND_HZ:g} Hz or more (usv-gcs `test` asks for 50 Hz)")
     t0 = max(gpi[0][0], att[0][0], commands[0][0])
     t1 = min(gpi[-1][0], att[-1][0])
     t = np.arange(t0, t1, 1.0 / GRID_HZ)
