@@ -277,27 +277,27 @@ class Autopilot:
     # ---------------------------------------------------------------- navigation commands
     def upload_mission(self, items: Sequence[MissionItem]) -> tuple[bool, str]:
         """A complete mission (item 0 home); validated as a whole, swapped in atomically."""
-        ok, reason = self.nav.upload_mission(items)
-        self._event("mission", reason if ok else f"mission refused: {reason}")
-        return ok, reason
+        return self._uploaded("mission", "mission", self.nav.upload_mission(items))
+
+    def _uploaded(self, kind: str, what: str, result: tuple[bool, str]) -> tuple[bool, str]:
+        """The event of an upload's verdict; the verdict."""
+        ok, reason = result
+        self._event(kind, reason if ok else f"{what} refused: {reason}")
+        return result
 
     @property
     def mission_items(self) -> tuple[MissionItem, ...]:
         return self.nav.executor.mission.items
 
     def upload_fence(self, items: Sequence[MissionItem]) -> tuple[bool, str]:
-        ok, reason = self.nav.upload_fence(items)
-        self._event("fence", reason if ok else f"fence refused: {reason}")
-        return ok, reason
+        return self._uploaded("fence", "fence", self.nav.upload_fence(items))
 
     @property
     def fence_items(self) -> tuple[MissionItem, ...]:
         return self.nav.fence.items
 
     def upload_rally(self, items: Sequence[MissionItem]) -> tuple[bool, str]:
-        ok, reason = self.nav.upload_rally(items)
-        self._event("mission", reason if ok else f"rally points refused: {reason}")
-        return ok, reason
+        return self._uploaded("mission", "rally points", self.nav.upload_rally(items))
 
     @property
     def rally_items(self) -> tuple[MissionItem, ...]:

@@ -67,13 +67,12 @@ _fault = _checked_by(parse_fault)
 _plant_option = _checked_by(parse_plant_option)
 
 
-def _vessel_file(text: str) -> str:
+def _load_vehicle(path: str):
     from vessel import load_vehicle
-    try:
-        load_vehicle(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    return text
+    return load_vehicle(path)
+
+
+_vessel_file = _checked_by(_load_vehicle)
 
 
 def _controller_names() -> list[str]:
