@@ -11,6 +11,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+try:                # the plant kernel, compiled once per machine (numba caches it on disk)
+    from numba import njit
+except ImportError:  # pragma: no cover - no numba for this Python: the same kernel, interpreted
+    def njit(**_options):
+        return lambda fn: fn
+
 from vessel import Vehicle, hydro_for, load_vehicle
 from sim.environment import Environment, PayloadEvent, TowedBody, Wind
 from sim.plant import PlantVariation
@@ -39,54 +45,87 @@ class TrueState(NamedTuple):
     tow_tension_N: float
 
 
-def _kernel(k: tuple, current_ne: tuple[float, float]):
-    """``Simulator.derivatives`` with the coefficients of one condition bound once (the
-    kernel runs four times per physics step; unpacking 30 coefficients each time cost
-    more than some of its terms)."""
+@njit(cache=True)
+def derivatives(k: tuple, jets: tuple, current_ne: tuple, ext: tuple,
+                psi: float, u: float, v: float, r: float) -> tuple:
+    """x_dot for x = [N, E, psi, u, v, r] (a function of psi and nu only).
+
+    ``k``: the coefficients of one condition (``Simulator._set_condition``), ``jets``: the
+    jet coefficients held over a step (``Simulator._hold_jets``), ``current_ne``: the
+    current in NED, ``ext``: the environment loads (X, Y, N) held over the step.  The
+    kernel of ``sim.vessel`` and ``sim.thrust`` inlined (it runs four times per physics
+    step; compiled with numba):
+
+    * nu_c in body axes, nu_r = nu - nu_c (eq. 3);
+    * jet thrust at its inflow speed u_r +- r B/2 (IV.A.1, ``WaterjetTruth.thrust_N``);
+    * tau of eq. (15); -C(nu_r) nu_r of eq. (8) (``VesselDynamics.coriolis``);
+    * -D(nu_r) nu_r of eqs. (9)-(11) (``VesselDynamics.damping``);
+    * per-hull drag of eqs. (12)-(14) with eq. (17) (``VesselDynamics.hull_drag``);
+    * eq. (3) solved with the inverse mass matrix (``VesselDynamics.nu_r_dot``);
+    * eq. (6), eta_dot = J(psi) nu, and nu_dot = nu_r_dot + d(nu_c)/dt in body axes.
+    """
     (m, m11, neg_m11, X_udot, cs, Y_vdot, k_a, hb, B, Yv_k, Yr_k, Y_vv, Y_vr, Y_rv, Y_rr,
      Nv_k, Nr_k, N_vv, N_vr, N_rv, N_rr, X_u, X_uu, u_max, d_max, slope_max,
      i11, i12, i21, i22) = k
     cn, ce = current_ne
+    c, s = math.cos(psi), math.sin(psi)
+    uc, vc = cn * c + ce * s, -cn * s + ce * c
+    ur, vr = u - uc, v - vc
+    # waterjets: T = T_max c - k1 u_a sqrt(c) - k2 u_a |u_a|, clipped to [0, T_max c]
+    # (times the plant's thrust factor of each jet; a jet at c = 0 clips to 0)
+    ts_p, sq_p, ts_s, sq_s, k1, k2, f_p, f_s = jets
+    ua = ur + r * hb
+    t_port = ts_p - k1 * ua * sq_p - k2 * ua * abs(ua)
+    t_port = 0.0 if t_port < 0.0 else f_p * (ts_p if t_port > ts_p else t_port)
+    ua = ur - r * hb
+    t_stbd = ts_s - k1 * ua * sq_s - k2 * ua * abs(ua)
+    t_stbd = 0.0 if t_stbd < 0.0 else f_s * (ts_s if t_stbd > ts_s else t_stbd)
+    # eq. (8): Coriolis and centripetal forces (x_G = y_G = 0, scaled C_A(1,3), C_A(3,1))
+    c13a = cs * (Y_vdot * vr + k_a * r)
+    cx, cy, cnm = (m * vr - c13a) * r, neg_m11 * ur * r, c13a * ur - X_udot * ur * vr
+    # eqs. (9)-(11): sway and yaw damping
+    U = math.sqrt(ur * ur + vr * vr)
+    av, ar = abs(vr), abs(r)
+    dy = (Yv_k * av * vr + Yr_k * U * r
+          + (Y_vv * av + Y_vr * ar) * vr + (Y_rv * av + Y_rr * ar) * r)
+    dnm = (Nv_k * U * vr + Nr_k * U * r
+           + (N_vv * av + N_vr * ar) * vr + (N_rv * av + N_rr * ar) * r)
+    # eqs. (12)-(14), (17): surge drag of each pontoon (port hull at y = -B/2)
+    a = abs(ur + r * hb)
+    d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
+    d_port = 0.5 * (d if ur + r * hb >= 0.0 else -d)
+    a = abs(ur - r * hb)
+    d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
+    d_stbd = 0.5 * (d if ur - r * hb >= 0.0 else -d)
+    # eq. (15) + environment, then eq. (3) for nu_r_dot
+    fx = t_port + t_stbd + ext[0] + cx + -(d_port + d_stbd)
+    fy = 0.0 + ext[1] + cy + dy
+    fn = (t_port - t_stbd) * 0.5 * B + ext[2] + cnm + dnm + (d_stbd - d_port) * hb
+    du, dv, dr = fx / m11, i11 * fy + i12 * fn, i21 * fy + i22 * fn
+    # eq. (6)
+    return u * c - v * s, u * s + v * c, r, du + r * vc, dv - r * uc, dr
 
-    def f(psi: float, u: float, v: float, r: float, ext: tuple[float, float, float],
-          jets: tuple) -> tuple[float, ...]:
-        c, s = math.cos(psi), math.sin(psi)
-        uc, vc = cn * c + ce * s, -cn * s + ce * c
-        ur, vr = u - uc, v - vc
-        # waterjets: T = T_max c - k1 u_a sqrt(c) - k2 u_a |u_a|, clipped to [0, T_max c]
-        # (times the plant's thrust factor of each jet)
-        ts_p, sq_p, ts_s, sq_s, k1, k2, f_p, f_s = jets
-        ua = ur + r * hb
-        t_port = 0.0 if sq_p is None else ts_p - k1 * ua * sq_p - k2 * ua * abs(ua)
-        t_port = 0.0 if t_port < 0.0 else f_p * (ts_p if t_port > ts_p else t_port)
-        ua = ur - r * hb
-        t_stbd = 0.0 if sq_s is None else ts_s - k1 * ua * sq_s - k2 * ua * abs(ua)
-        t_stbd = 0.0 if t_stbd < 0.0 else f_s * (ts_s if t_stbd > ts_s else t_stbd)
-        # eq. (8): Coriolis and centripetal forces (x_G = y_G = 0, scaled C_A(1,3), C_A(3,1))
-        c13a = cs * (Y_vdot * vr + k_a * r)
-        cx, cy, cnm = (m * vr - c13a) * r, neg_m11 * ur * r, c13a * ur - X_udot * ur * vr
-        # eqs. (9)-(11): sway and yaw damping
-        U = math.sqrt(ur * ur + vr * vr)
-        av, ar = abs(vr), abs(r)
-        dy = (Yv_k * av * vr + Yr_k * U * r
-              + (Y_vv * av + Y_vr * ar) * vr + (Y_rv * av + Y_rr * ar) * r)
-        dnm = (Nv_k * U * vr + Nr_k * U * r
-               + (N_vv * av + N_vr * ar) * vr + (N_rv * av + N_rr * ar) * r)
-        # eqs. (12)-(14), (17): surge drag of each pontoon (port hull at y = -B/2)
-        a = abs(ur + r * hb)
-        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
-        d_port = 0.5 * (d if ur + r * hb >= 0.0 else -d)
-        a = abs(ur - r * hb)
-        d = X_uu * a * a + X_u * a if a <= u_max else d_max + slope_max * (a - u_max)
-        d_stbd = 0.5 * (d if ur - r * hb >= 0.0 else -d)
-        # eq. (15) + environment, then eq. (3) for nu_r_dot
-        fx = t_port + t_stbd + ext[0] + cx + -(d_port + d_stbd)
-        fy = 0.0 + ext[1] + cy + dy
-        fn = (t_port - t_stbd) * 0.5 * B + ext[2] + cnm + dnm + (d_stbd - d_port) * hb
-        du, dv, dr = fx / m11, i11 * fy + i12 * fn, i21 * fy + i22 * fn
-        # eq. (6)
-        return u * c - v * s, u * s + v * c, r, du + r * vc, dv - r * uc, dr
-    return f
+
+@njit(cache=True)
+def rk4_step(k: tuple, jets: tuple, current_ne: tuple, ext: tuple, dt: float,
+             x: tuple) -> tuple:
+    """One classical RK4 step of ``derivatives`` from x = (N, E, psi, u, v, r): the new
+    state (psi wrapped to [0, 2 pi)) and the step's mean slope, reported as the state's
+    rates (no extra evaluation per step).  The stages need psi and nu only."""
+    n, e, psi, u, v, r = x
+    h = 0.5 * dt
+    k1 = derivatives(k, jets, current_ne, ext, psi, u, v, r)
+    k2 = derivatives(k, jets, current_ne, ext, psi + h * k1[2], u + h * k1[3], v + h * k1[4], r + h * k1[5])
+    k3 = derivatives(k, jets, current_ne, ext, psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5])
+    k4 = derivatives(k, jets, current_ne, ext, psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5])
+    s0 = (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0]) / 6.0
+    s1 = (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1]) / 6.0
+    s2 = (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2]) / 6.0
+    s3 = (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3]) / 6.0
+    s4 = (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4]) / 6.0
+    s5 = (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5]) / 6.0
+    return ((n + dt * s0, e + dt * s1, (psi + dt * s2) % _TWO_PI,
+             u + dt * s3, v + dt * s4, r + dt * s5), (s0, s1, s2, s3, s4, s5))
 
 
 class Simulator:
@@ -103,16 +142,16 @@ class Simulator:
         self.dt_s = dt_s
         self.t_s = 0.0
         self._steps = 0
-        self.x = [0.0, 0.0, psi0_rad, u0_m_s, 0.0, 0.0]        # N, E, psi, u, v, r
+        self.x = [0.0, 0.0, float(psi0_rad), float(u0_m_s), 0.0, 0.0]        # N, E, psi, u, v, r
         veh = self.vehicle
-        self.jet = WaterjetTruth(0.5 * veh.T_max_N, veh.k1_jet_N_per_m_s, veh.k2_jet_N_per_m2_s2)
-        self.jet_scale = self.plant.jet_scales()       # port, starboard thrust factors
+        self.jet = WaterjetTruth(0.5 * veh.T_max_N, float(veh.k1_jet_N_per_m_s), float(veh.k2_jet_N_per_m2_s2))
+        self.jet_scale = tuple(float(f) for f in self.plant.jet_scales())   # port, starboard thrust factors
         self.tau_motor_s = self.plant.motor_lag(veh.motor_tau_s) if motor_lag else 0.0
         self.cmd = [0.0, 0.0]       # commanded
         self.applied = [0.0, 0.0]   # after the motor lag
         cur = self.env.current
-        self.current_ne = ((cur.speed_m_s * math.cos(math.radians(cur.toward_deg)),
-                            cur.speed_m_s * math.sin(math.radians(cur.toward_deg))) if cur else (0.0, 0.0))
+        self.current_ne = ((float(cur.speed_m_s * math.cos(math.radians(cur.toward_deg))),
+                            float(cur.speed_m_s * math.sin(math.radians(cur.toward_deg)))) if cur else (0.0, 0.0))
         self._set_condition(condition)
         self.wind = (Wind(self.env.wind, veh.windage, veh.rho_air_kg_m3, veh.L_oa_m, self.rng)
                      if self.env.wind and self.env.wind.speed_m_s > 0 else None)
@@ -140,7 +179,8 @@ class Simulator:
                   east_m: float = 0.0) -> None:
         """Place the boat at a state, its jets at the (lagged) commands ``applied`` (and
         commanded so): ``usv-sysid`` replays a logged manoeuvre from a measured state."""
-        self.x = [north_m, east_m, psi_rad % (2.0 * math.pi), u_m_s, v_m_s, r_rad_s]
+        self.x = [float(north_m), float(east_m), psi_rad % (2.0 * math.pi), float(u_m_s), float(v_m_s),
+                  float(r_rad_s)]
         self.set_command(*applied)
         self.applied = list(self.cmd)
         self._hold_jets()
@@ -151,21 +191,20 @@ class Simulator:
         self.condition = condition
         dyn = self.dyn = VesselDynamics(self.plant.hydro(hydro_for(self.vehicle, condition)))
         hy, u_max = dyn.hy, dyn.hy.drag_fit_max_speed_m_s
-        self._k = (hy.m_kg, dyn.m11, -(hy.m_kg - hy.X_udot), hy.X_udot, hy.coriolis_scale, hy.Y_vdot,
+        self._k = tuple(float(c) for c in (hy.m_kg, dyn.m11, -(hy.m_kg - hy.X_udot), hy.X_udot, hy.coriolis_scale, hy.Y_vdot,
                    0.5 * (hy.Y_rdot + hy.N_vdot), dyn.half_B, hy.B_m,
                    hy.Yv_k, hy.Yr_k, hy.Y_vv, hy.Y_vr, hy.Y_rv, hy.Y_rr,
                    hy.Nv_k, hy.Nr_k, hy.N_vv, hy.N_vr, hy.N_rv, hy.N_rr,
                    hy.X_u, hy.X_uu, u_max, hy.X_uu * u_max * u_max + hy.X_u * u_max,
-                   2.0 * hy.X_uu * u_max + hy.X_u, *dyn.Mi)
-        self._f = _kernel(self._k, self.current_ne)
+                   2.0 * hy.X_uu * u_max + hy.X_u, *dyn.Mi))   # floats: one compiled kernel
 
     def _hold_jets(self) -> None:
         """Per-jet thrust coefficients of the applied commands, held over a step:
-        (T_max c, sqrt(c) or None when the jet is off) for port and starboard, k1, k2, and
-        the plant's port and starboard thrust factors."""
+        (T_max c, sqrt(c)) for port and starboard, k1, k2, and the plant's port and
+        starboard thrust factors."""
         jet, (cp, cs) = self.jet, self.applied
-        self._jets = (jet.T_max_N * cp, math.sqrt(cp) if cp > 0.0 else None,
-                      jet.T_max_N * cs, math.sqrt(cs) if cs > 0.0 else None,
+        self._jets = (jet.T_max_N * cp, math.sqrt(cp) if cp > 0.0 else 0.0,
+                      jet.T_max_N * cs, math.sqrt(cs) if cs > 0.0 else 0.0,
                       jet.k1_N_per_m_s, jet.k2_N_per_m2_s2, *self.jet_scale)
 
     def trim_command(self, u_m_s: float) -> float:
@@ -196,21 +235,9 @@ class Simulator:
     # ------------------------------------------------------------------ dynamics
     def derivatives(self, psi: float, u: float, v: float, r: float,
                     ext: tuple[float, float, float]) -> tuple[float, ...]:
-        """x_dot for x = [N, E, psi, u, v, r] (a function of psi and nu only); ext =
-        environment loads held over the step.
-
-        The kernel of ``sim.vessel`` and ``sim.thrust`` inlined (this runs four times per
-        physics step), with the coefficients of ``_set_condition`` / ``_hold_jets``:
-
-        * nu_c in body axes, nu_r = nu - nu_c (eq. 3);
-        * jet thrust at its inflow speed u_r +- r B/2 (IV.A.1, ``WaterjetTruth.thrust_N``);
-        * tau of eq. (15); -C(nu_r) nu_r of eq. (8) (``VesselDynamics.coriolis``);
-        * -D(nu_r) nu_r of eqs. (9)-(11) (``VesselDynamics.damping``);
-        * per-hull drag of eqs. (12)-(14) with eq. (17) (``VesselDynamics.hull_drag``);
-        * eq. (3) solved with the inverse mass matrix (``VesselDynamics.nu_r_dot``);
-        * eq. (6), eta_dot = J(psi) nu, and nu_dot = nu_r_dot + d(nu_c)/dt in body axes.
-        """
-        return self._f(psi, u, v, r, ext, self._jets)
+        """x_dot for x = [N, E, psi, u, v, r] with the coefficients of the present
+        condition and jets; ext = environment loads (module-level ``derivatives``)."""
+        return derivatives(self._k, self._jets, self.current_ne, ext, psi, u, v, r)
 
     def _env_loads(self) -> tuple[float, float, float]:
         X = Y = N = 0.0
@@ -240,18 +267,9 @@ class Simulator:
         self._hold_jets()
         if self.wind:
             self.wind.step(dt)
-        ext = self._env_loads()
-        f, h, jets = self._f, 0.5 * dt, self._jets
-        n, e, psi, u, v, r = self.x
-        # the stages need psi and nu only (x_dot does not depend on N, E)
-        k1 = f(psi, u, v, r, ext, jets)
-        k2 = f(psi + h * k1[2], u + h * k1[3], v + h * k1[4], r + h * k1[5], ext, jets)
-        k3 = f(psi + h * k2[2], u + h * k2[3], v + h * k2[4], r + h * k2[5], ext, jets)
-        k4 = f(psi + dt * k3[2], u + dt * k3[3], v + dt * k3[4], r + dt * k3[5], ext, jets)
-        # the step's mean slope: reported as the state's rates (no extra evaluation per step)
-        slope = [(k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) / 6.0 for i in range(6)]
-        self.x = [n + dt * slope[0], e + dt * slope[1], (psi + dt * slope[2]) % _TWO_PI,
-                  u + dt * slope[3], v + dt * slope[4], r + dt * slope[5]]
+        x, slope = rk4_step(self._k, self._jets, self.current_ne, self._env_loads(), dt,
+                            tuple(self.x))
+        self.x = list(x)
         self._x_dot = slope
         self._state = None
         self._steps += 1

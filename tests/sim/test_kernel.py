@@ -1,5 +1,6 @@
 """The scalar kernel of sim/vessel.py equals eq. (3) written with matrices."""
 import numpy as np
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from sim.vessel import VesselDynamics
@@ -34,3 +35,21 @@ def test_simulator_inlined_derivative_matches_matrix_form(condition, u, v, r, c_
     want = nu_dot(hy, np.array([u, v, r]), tau)
     got = sim.derivatives(0.3, u, v, r, (X, Y, N))[3:]
     assert np.allclose(got, want, rtol=1e-9, atol=1e-9)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.sampled_from(CONDITIONS), speed, st.floats(-1.0, 1.0), st.floats(-0.6, 0.6),
+       st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(-40, 40), st.floats(-40, 40), st.floats(-60, 60))
+def test_compiled_step_equals_the_interpreted_kernel_bit_for_bit(condition, u, v, r, c_port, c_stbd, X, Y, N):
+    """numba compiles the RK4 step; the same source interpreted (numba absent) gives the same
+    bits, so a trial's numbers do not depend on whether numba is installed."""
+    from sim import simulator
+    sim = simulator.Simulator(VEHICLE, condition=condition, motor_lag=False)
+    sim.set_command(c_port, c_stbd)
+    sim.step()
+    args = (sim._k, sim._jets, (0.1, -0.2), (X, Y, N), sim.dt_s, (3.0, -4.0, 0.3, u, v, r))
+    compiled = simulator.rk4_step(*args)
+    with pytest.MonkeyPatch.context() as mp:      # the Python source of both functions
+        mp.setattr(simulator, "derivatives", getattr(simulator.derivatives, "py_func", simulator.derivatives))
+        interpreted = getattr(simulator.rk4_step, "py_func", simulator.rk4_step)(*args)
+    assert compiled == interpreted
