@@ -51,7 +51,7 @@ def derivatives(k: tuple, jets: tuple, current_ne: tuple, ext: tuple,
     """x_dot for x = [N, E, psi, u, v, r] (a function of psi and nu only).
 
     ``k``: the coefficients of one condition (``Simulator._set_condition``), ``jets``: the
-    jet coefficients held over a step (``Simulator._hold_jets``), ``current_ne``: the
+    jet coefficients held over a step (``held_jets``), ``current_ne``: the
     current in NED, ``ext``: the environment loads (X, Y, N) held over the step.  The
     kernel of ``sim.vessel`` and ``sim.thrust`` inlined (it runs four times per physics
     step; compiled with numba):
@@ -107,11 +107,24 @@ def derivatives(k: tuple, jets: tuple, current_ne: tuple, ext: tuple,
 
 
 @njit(cache=True)
-def rk4_step(k: tuple, jets: tuple, current_ne: tuple, ext: tuple, dt: float,
+def held_jets(jet: tuple, applied: tuple) -> tuple:
+    """The ``jets`` coefficients of ``derivatives`` for the applied (lagged) commands c,
+    held over a step: (T_max c, sqrt(c)) for port and starboard, k1, k2 and the plant's
+    port and starboard thrust factors; ``jet`` = (T_max, k1, k2, f_port, f_stbd)."""
+    T_max, k1, k2, f_p, f_s = jet
+    cp, cs = applied
+    return (T_max * cp, math.sqrt(cp) if cp > 0.0 else 0.0,
+            T_max * cs, math.sqrt(cs) if cs > 0.0 else 0.0, k1, k2, f_p, f_s)
+
+
+@njit(cache=True)
+def rk4_step(k: tuple, jet: tuple, applied: tuple, current_ne: tuple, ext: tuple, dt: float,
              x: tuple) -> tuple:
-    """One classical RK4 step of ``derivatives`` from x = (N, E, psi, u, v, r): the new
-    state (psi wrapped to [0, 2 pi)) and the step's mean slope, reported as the state's
-    rates (no extra evaluation per step).  The stages need psi and nu only."""
+    """One classical RK4 step of ``derivatives`` from x = (N, E, psi, u, v, r), the jets at
+    the ``applied`` commands (``held_jets``): the new state (psi wrapped to [0, 2 pi)) and
+    the step's mean slope, reported as the state's rates (no extra evaluation per step).
+    The stages need psi and nu only."""
+    jets = held_jets(jet, applied)
     n, e, psi, u, v, r = x
     h = 0.5 * dt
     k1 = derivatives(k, jets, current_ne, ext, psi, u, v, r)
@@ -146,6 +159,7 @@ class Simulator:
         veh = self.vehicle
         self.jet = WaterjetTruth(0.5 * veh.T_max_N, float(veh.k1_jet_N_per_m_s), float(veh.k2_jet_N_per_m2_s2))
         self.jet_scale = tuple(float(f) for f in self.plant.jet_scales())   # port, starboard thrust factors
+        self._jet = (self.jet.T_max_N, self.jet.k1_N_per_m_s, self.jet.k2_N_per_m2_s2, *self.jet_scale)
         self.tau_motor_s = self.plant.motor_lag(veh.motor_tau_s) if motor_lag else 0.0
         self.cmd = [0.0, 0.0]       # commanded
         self.applied = [0.0, 0.0]   # after the motor lag
@@ -166,7 +180,6 @@ class Simulator:
             c = self.trim_command(u0_m_s)
             self.cmd = [c, c]
             self.applied = [c, c]
-        self._hold_jets()
 
     # ------------------------------------------------------------------ inputs / events
     def set_command(self, port: float, stbd: float) -> None:
@@ -183,7 +196,6 @@ class Simulator:
                   float(r_rad_s)]
         self.set_command(*applied)
         self.applied = list(self.cmd)
-        self._hold_jets()
         self._x_dot = None
         self._state = None
 
@@ -198,14 +210,6 @@ class Simulator:
                    hy.X_u, hy.X_uu, u_max, hy.X_uu * u_max * u_max + hy.X_u * u_max,
                    2.0 * hy.X_uu * u_max + hy.X_u, *dyn.Mi))   # floats: one compiled kernel
 
-    def _hold_jets(self) -> None:
-        """Per-jet thrust coefficients of the applied commands, held over a step:
-        (T_max c, sqrt(c)) for port and starboard, k1, k2, and the plant's port and
-        starboard thrust factors."""
-        jet, (cp, cs) = self.jet, self.applied
-        self._jets = (jet.T_max_N * cp, math.sqrt(cp) if cp > 0.0 else 0.0,
-                      jet.T_max_N * cs, math.sqrt(cs) if cs > 0.0 else 0.0,
-                      jet.k1_N_per_m_s, jet.k2_N_per_m2_s2, *self.jet_scale)
 
     def trim_command(self, u_m_s: float) -> float:
         """Equal jet command holding surge speed u in calm water (for starts under way)."""
@@ -237,7 +241,8 @@ class Simulator:
                     ext: tuple[float, float, float]) -> tuple[float, ...]:
         """x_dot for x = [N, E, psi, u, v, r] with the coefficients of the present
         condition and jets; ext = environment loads (module-level ``derivatives``)."""
-        return derivatives(self._k, self._jets, self.current_ne, ext, psi, u, v, r)
+        return derivatives(self._k, held_jets(self._jet, tuple(self.applied)), self.current_ne, ext,
+                           psi, u, v, r)
 
     def _env_loads(self) -> tuple[float, float, float]:
         X = Y = N = 0.0
@@ -264,11 +269,10 @@ class Simulator:
             applied[1] = cmd[1] + (applied[1] - cmd[1]) * a
         else:
             applied[0], applied[1] = cmd
-        self._hold_jets()
         if self.wind:
             self.wind.step(dt)
-        x, slope = rk4_step(self._k, self._jets, self.current_ne, self._env_loads(), dt,
-                            tuple(self.x))
+        x, slope = rk4_step(self._k, self._jet, (applied[0], applied[1]), self.current_ne,
+                            self._env_loads(), dt, tuple(self.x))
         self.x = list(x)
         self._x_dot = slope
         self._state = None

@@ -47,9 +47,11 @@ def test_compiled_step_equals_the_interpreted_kernel_bit_for_bit(condition, u, v
     sim = simulator.Simulator(VEHICLE, condition=condition, motor_lag=False)
     sim.set_command(c_port, c_stbd)
     sim.step()
-    args = (sim._k, sim._jets, (0.1, -0.2), (X, Y, N), sim.dt_s, (3.0, -4.0, 0.3, u, v, r))
+    args = (sim._k, sim._jet, (c_port, c_stbd), (0.1, -0.2), (X, Y, N), sim.dt_s, (3.0, -4.0, 0.3, u, v, r))
     compiled = simulator.rk4_step(*args)
-    with pytest.MonkeyPatch.context() as mp:      # the Python source of both functions
-        mp.setattr(simulator, "derivatives", getattr(simulator.derivatives, "py_func", simulator.derivatives))
+    with pytest.MonkeyPatch.context() as mp:      # the Python source of every function
+        for name in ("derivatives", "held_jets"):
+            fn = getattr(simulator, name)
+            mp.setattr(simulator, name, getattr(fn, "py_func", fn))
         interpreted = getattr(simulator.rk4_step, "py_func", simulator.rk4_step)(*args)
     assert compiled == interpreted
