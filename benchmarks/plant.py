@@ -3,7 +3,9 @@
     python benchmarks/plant.py [--seconds 300]
 
 Baseline in the same run: eq. (3) with numpy 3x3 matrices and np.linalg.solve (the style
-of Fossen's PythonVehicleSimulator), stepped by the same RK4 on the same state.
+of Fossen's PythonVehicleSimulator), stepped by the same RK4 on the same state.  The
+compiled kernel's one-time cost in a process (numba loading it from its cache, or compiling
+it on a machine that has no cache yet) is timed apart, before the rates.
 """
 from __future__ import annotations
 
@@ -52,13 +54,18 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=300.0, help="simulated seconds per case")
     a = ap.parse_args()
+    t0 = time.perf_counter()
+    Simulator(env=Environment(TRIALS_WIND, TRIALS_CURRENT, TowSpec(0.0))).step()   # the kernels' first
+    # calls: loaded from numba's cache (or compiled)
+    first_s = time.perf_counter() - t0
     calm = time_plant(Simulator(), a.seconds)
     full = time_plant(Simulator(env=Environment(TRIALS_WIND, TRIALS_CURRENT, TowSpec(0.0))), a.seconds)
     base = time_matrix_baseline(Simulator(), min(a.seconds, 60.0))
+    print(f"first step in this process:        {first_s:8.2f} s (kernel load or compile, once)")
     print(f"plant, calm water:                 {calm:8.0f} simulated s per wall s")
     print(f"plant, wind + gusts, current, tow: {full:8.0f} simulated s per wall s")
     print(f"baseline (numpy matrix form):      {base:8.0f} simulated s per wall s")
-    print(f"ratio scalar kernel / baseline:    {calm / base:8.1f}x")
+    print(f"ratio compiled kernel / baseline:  {calm / base:8.1f}x")
 
 
 if __name__ == "__main__":

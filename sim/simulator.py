@@ -11,14 +11,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-try:                # the plant kernel, compiled once per machine (numba caches it on disk)
-    from numba import njit
-except ImportError:  # pragma: no cover - no numba for this Python: the same kernel, interpreted
-    def njit(**_options):
-        return lambda fn: fn
-
 from vessel import Vehicle, hydro_for, load_vehicle
 from sim.environment import Environment, PayloadEvent, TowedBody, Wind
+from sim.jit import njit
 from sim.plant import PlantVariation
 from sim.thrust import WaterjetTruth
 from sim.vessel import VesselDynamics
