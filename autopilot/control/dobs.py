@@ -110,6 +110,12 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
    d. In steady cruise only (speed >= 0.5 m/s, speed and heading references steady, on
       speed within 0.05 m/s, jets not saturated), for 60 s of cruise (25 s of lock-in
       warm-up, then the accumulated cross-spectrum); then the dither stops and T_m holds.
+      A fast lag ends it early: read at or below 0.25 s and within 10 % for 5 s (from about
+      30 s of cruise).  There the loop does not depend on the estimate (the "estimated"
+      column at 0.1-0.2 s jets keeps 42-95 ms), while the dither's ~5 mm/s of surge speed
+      would still be in the nominal trials' windows (setpoint on the true state, speed error
+      after the turn: 0.0032 m/s with the full 60 s, 0.0024 with the early end, 0.0025 with
+      no dither).  Slow jets, where the margins do depend on it, keep the whole 60 s.
       The lag belongs to the jets: a reset keeps it, a new controller (a gain change)
       learns again.  lag_dither_N = 0 turns the estimate off (T_m stays motor_lag_s).
    e. Until then T_m = 0.5 s from 0.8 m/s up, the one lead that keeps the loop stable over
@@ -121,7 +127,7 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       and 75 ms at 0.6 m/s (0.35 s).  T_c stays 0.1 s for every estimate: T_c = T_m/4 halves
       the delay margin at 0.6 s.
    f. Accuracy (end of the benchmarks/robustness.py runs, SITL on the estimate, seed 0):
-      nominal jets 0.15-0.18 s; 0.1 s: 0.10-0.13; 0.6 s: 0.48-0.80 (0.80, the bound, where
+      nominal jets 0.13-0.23 s; 0.1 s: 0.10-0.15; 0.6 s: 0.49-0.80 (0.80, the bound, where
       1.4 x drag is read as extra damping).  Gusts make the read noisier (tests: 0.38 s for
       0.6 s in one gusty seed), so the table's "estimated" column is the least margin over
       T_m,hat = 0.75, 1.0 and 1.33 x the true lag.

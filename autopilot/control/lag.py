@@ -50,6 +50,9 @@ class LagEstimatorConfig:
     highpass_s: float = 1.0            # removes the steady force and speed before demodulation
     follow_s: float = 10.0             # time constant of the estimate following the measurement
     learn_s: float = 60.0              # cruise time of the identification; then no dither, T_m holds
+    settle_s: float = 5.0              # a fast lag settled this long within settle_fraction ends it early
+    settle_fraction: float = 0.10
+    settle_max_lag_s: float = 0.25     # ... only at or below this lag (slow jets use the whole learn_s)
     lag_min_s: float = 0.1
     lag_max_s: float = 0.8
     min_speed_m_s: float = 0.5
@@ -109,6 +112,8 @@ class JetLagEstimator:
         self.cross = 0j                              # sum of accel x conj(force) phasors, learning window
         self.power = 0.0                             # sum of |force|^2
         self.measured_s = math.nan
+        self.learnt = False
+        self._settle = (math.nan, 0.0)               # (measured lag, cruise time) the settling counts from
 
     def start_lag(self, u_m_s: float) -> float:
         """The belief before any measurement: the yaw pole p ~ 2U 1/s that the lead has to beat
@@ -120,11 +125,20 @@ class JetLagEstimator:
 
     @property
     def learning(self) -> bool:
-        return self.active_s < self.config.learn_s
+        return not self.learnt
 
     def dither_N(self, active: bool) -> float:
         """The surge force to add this tick (0 outside steady cruise and once learnt)."""
-        return self.config.dither_N * self._s if active and self.active_s < self.config.learn_s else 0.0
+        return self.config.dither_N * self._s if active and not self.learnt else 0.0
+
+    def _settled(self, measured_s: float) -> bool:
+        """A lag the heading loop is insensitive to (<= settle_max_lag_s: margins of at least
+        42 ms at 0.75-1.33 x: dobs.py docstring 5d) read within settle_fraction for settle_s."""
+        cfg = self.config
+        ref, since = self._settle
+        if not abs(measured_s - ref) <= cfg.settle_fraction * ref:
+            self._settle = ref, since = measured_s, self.active_s
+        return measured_s <= cfg.settle_max_lag_s and self.active_s - since >= cfg.settle_s
 
     def update(self, a_m_s2: float, force_N: float, u_m_s: float, extra_resistance_N: float,
                active: bool, dt_s: float) -> float:
@@ -140,7 +154,7 @@ class JetLagEstimator:
         if cfg.dither_N > 0.0 and self.measured_s != self.measured_s:     # nothing measured yet
             self.lag_s = self.start_lag(u_m_s)
         if not (active and cfg.dither_N > 0.0 and dt_s > 0.0 and math.isfinite(a_m_s2)
-                and self.active_s < cfg.learn_s):
+                and not self.learnt):
             return self.lag_s
         a_hp, a = dt_s / cfg.highpass_s, dt_s / cfg.average_s
         self.accel.add(a_m_s2, c, s, a_hp, a)
@@ -158,7 +172,8 @@ class JetLagEstimator:
         d_eff = self.drag_slope(u) + JET_THRUST_FALLOFF_N_S_M + 2.0 * max(0.0, extra_resistance_N) / u
         measured = lag_from_phase(math.atan2(P.imag, P.real), self._w, d_eff / (self._w * self.h), 0.5 * dt_s)
         self.measured_s = measured = min(max(measured, cfg.lag_min_s), cfg.lag_max_s)
-        if self.active_s >= cfg.learn_s:          # learnt: the whole window's measurement
+        if self.active_s >= cfg.learn_s or self._settled(measured):   # learnt: the window's measurement
+            self.learnt = True
             self.lag_s = measured
         else:
             self.lag_s += dt_s / cfg.follow_s * (measured - self.lag_s)

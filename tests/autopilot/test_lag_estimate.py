@@ -44,10 +44,13 @@ def open_loop_estimate(lag_s: float, seconds: float = 70.0, **plant) -> JetLagEs
     return est
 
 
-@pytest.mark.parametrize("lag_s", [0.1, 0.2, 0.4, 0.6])
-def test_the_estimate_finds_the_simulated_jets_lag(lag_s):
+@pytest.mark.parametrize("lag_s, learnt_by_s", [(0.1, 31.0), (0.2, 31.0), (0.4, 60.1), (0.6, 60.1)])
+def test_the_estimate_finds_the_simulated_jets_lag(lag_s, learnt_by_s):
+    """Fast jets settle and end the dither early (25 s of lock-in warm-up, then 5 s settled);
+    slow ones, where the heading loop depends on the estimate, use the whole 60 s of cruise."""
     est = open_loop_estimate(lag_s)
-    assert not est.learning                                     # learnt within its 60 s of cruise
+    assert not est.learning and est.active_s <= learnt_by_s
+    assert learnt_by_s == 31.0 or est.active_s >= 60.0
     assert est.lag_s == pytest.approx(lag_s, rel=0.15)
     assert est.dither_N(True) == 0.0                            # and the dither stopped
 
