@@ -25,6 +25,14 @@ from trials.campaign_spec import Run, SpecError
 BATCH_RECORDS = 50               # a part file every 50 records ...
 BATCH_S = 5.0                    # ... or every 5 s of wall time, whichever first (and the first record)
 CONNECT_TIMEOUT_S = 10
+# The local cluster's own background work, turned down: its tasks only wait seconds each for their
+# run processes, and on a 2-core machine what the cluster burns is taken from the runs (an idle
+# LocalCluster of 2 workers used 14 % of a core with Dask's defaults, 3 % with these).
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,          # the statistical profiler: a sample every 10 ms
+    "distributed.admin.tick.interval": "1s",              # the event-loop watchdog: every 20 ms
+    "distributed.worker.memory.monitor-interval": "1s",   # the nanny's memory check: every 100 ms
+}
 
 
 class ClusterError(RuntimeError):
@@ -120,7 +128,9 @@ def code_version() -> str:
 
 @contextlib.contextmanager
 def dask_client(scheduler: str | None, workers: int | None):
-    """A client of the cluster at ``scheduler``, or of a new LocalCluster (one process per core)."""
+    """A client of the cluster at ``scheduler`` (its own configuration), or of a new LocalCluster
+    (one process per core, ``LOCAL_CLUSTER_CONFIG``)."""
+    import dask
     from distributed import Client, LocalCluster
     if scheduler:
         try:
@@ -131,8 +141,9 @@ def dask_client(scheduler: str | None, workers: int | None):
             yield client
         return
     n = workers or len(os.sched_getaffinity(0))
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                      silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with dask.config.set(LOCAL_CLUSTER_CONFIG), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                         silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
         yield client
 
 
