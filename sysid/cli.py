@@ -70,7 +70,7 @@ def validate_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--condition", choices=CONDITIONS, default="lightship")
     p.add_argument("--source", choices=("log", "tlog"), default="log",
-                   help="fit from the control logs (all groups) or from MAVLink .tlog files (surge)")
+                   help="fit from the control logs or from the MAVLink .tlog files of the same flights")
     p.add_argument("--calm", action="store_true", help="no wind, no current")
     p.add_argument("--wind", type=_wind, metavar="M_S@FROM_DEG", help="default: the trials' 6.4@160 with gusts")
     p.add_argument("--current", type=_current, metavar="M_S@TOWARD_DEG", help="default: the trials' 0.1@345")

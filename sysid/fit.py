@@ -13,7 +13,11 @@ estimate, weighted by a nominal noise level per channel:
 
 Stages, as identification on the water is done: (1) the surge parameters from the surge
 tests, (2) the yaw parameters from the yaw tests with the surge held, (3) all of them together
-from every test, started from (1) and (2); the uncertainty comes from stage (3).  The water
+from every test, started from (1) and (2); the uncertainty comes from stage (3).  Stage (3) is
+also where the bollard thrust is pinned: the straight runs see the jets only along the boat's
+own curve of speed against throttle, where the bollard term T c and the fall-off k1 u sqrt(c),
+k2 u|u| rise nearly together (stage (1) alone, from a .tlog: k1 ~0 against 8.3, the bollard
+6-7 % low), while in a turn one jet at full command runs at the speed two reach at 0.6.  The water
 current is fitted in every stage, as far as its runs tell it (the surge stage: along the lane
 of reciprocal runs), the mean wind in (2) and (3): held at zero in the yaw stage, the current's
 0.1 m/s of drift turning round the body axes in a turn was read as wind from the opposite side
@@ -48,6 +52,13 @@ CHANNELS = {"accel": ("u",), "coast": ("u",), "zigzag": ("u", "v", "r"), "turn":
 WINDOW_S = {"accel": 15.0, "coast": 15.0, "zigzag": 14.0, "turn": 14.0}   # replay windows
 WIND_SECTOR_S = 2.0
 MAX_NFEV = 40           # iterations' model runs per stage (not counting the Jacobians')
+
+
+STRAIGHT_RUNS_NOTE = (
+    "thrust from straight runs only: the bollard thrust and its fall-off with speed (k1, k2) are "
+    "seen together along the boat's one curve of speed against throttle, so they come with wide "
+    "intervals (the thrust at speed, which sets the steady speeds, is well fitted); fly the "
+    "turning tests and fit yaw too: one jet at a command runs slower than two, which tells them apart")
 
 
 class FitError(RuntimeError):
@@ -183,6 +194,8 @@ def fit(segs: list[Segment], base: Vehicle, condition: str, groups: set[str],
     used = (surge if free_surge else []) + (yaw if free_yaw else [])
     if not used:
         raise DataError("nothing to fit: no manoeuvre in the logs serves the parameters asked for")
+    if "thrust" in groups and free_surge and not any(s.kind in YAW_KINDS for s in used):
+        notes.append(STRAIGHT_RUNS_NOTE)
     current = current_components(used, notes) if "current" in groups else []
     wind = wind_components(used, notes) if "wind" in groups else []
     values = dict(start)

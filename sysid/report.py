@@ -50,8 +50,7 @@ def validation_text(doc: dict, result: FitResult) -> str:
     h = doc["holdout"]
     rows.append(f"  steady speed 0.6-1.0, largest error: {doc['steady_speed_error_pct_max']:.2f} %")
     rows.append(f"  bollard thrust error: {doc['bollard_error_pct']:+.2f} %")
-    if h["zigzag_peak_yaw_rate_error_pct"] is not None:
-        rows.append(f"  held-out zig-zag peak yaw rate error: {h['zigzag_peak_yaw_rate_error_pct']:+.2f} %")
+    rows.append(f"  held-out zig-zag peak yaw rate error: {h['zigzag_peak_yaw_rate_error_pct']:+.2f} %")
     rows.append(f"  held-out acceleration t90 error: {h['accel_t90_error_pct']:+.2f} %")
     rows += [f"  note: {n}" for n in result.notes]
     return "\n".join(rows)

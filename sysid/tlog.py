@@ -1,6 +1,7 @@
 """A recording from a MAVLink telemetry log (.tlog: ``usv-sitl``, the boat's link, MAVProxy).
 
-Read with pymavlink (``mavutil.mavlink_connection``).  The surge fit needs four messages:
+Read with pymavlink (``mavutil.mavlink_connection``).  The whole fit, surge and yaw, needs
+four messages:
 
 * GLOBAL_POSITION_INT: ground velocity north/east (vx, vy) -> u, v with the heading;
 * ATTITUDE: heading (yaw) and yaw rate (yawspeed);

@@ -2,7 +2,9 @@
 
 1. Fly the identification plan (``PLAN``) on the simulated WAM-V through the whole stack, on
    the estimate, each manoeuvre its own flight from rest with its own control log (or .tlog),
-   in the trials' default environment unless told otherwise.
+   in the trials' default environment unless told otherwise.  The .tlog path flies and fits
+   the same plan as the control log: the straight runs alone do not separate the bollard
+   thrust from its fall-off with speed (``sysid.fit.STRAIGHT_RUNS_NOTE``), the one-jet turns do.
 2. Fit exactly as ``usv-sysid LOGS...`` does, from a start well away from the truth
    (``START_FACTORS``: the fit is not started at the answer).  What is not fitted (the sway
    terms) is held at the vessel file's value, as ``usv-sysid`` holds it: held 50 % off, the
@@ -43,7 +45,6 @@ PLAN = (   # each surge test on reciprocal headings of a north-south lane, then 
     Flight("turn", 0.5, tail_s=10.0),
     Flight("turn", 1.0, turn_dir=-1, tail_s=10.0),
 )
-SURGE_PLAN = PLAN[:10]
 HOLDOUT_ZIGZAG = Flight("zigzag", 0.8, duration_s=60.0, zz_half_s=10.0)
 HOLDOUT_ACCEL = Flight("accel", 0.7, duration_s=60.0, heading_deg=90.0)
 STEADY_THROTTLES = (0.6, 0.7, 0.8, 0.9, 1.0)
@@ -53,7 +54,6 @@ START_FACTORS = {"X_u": 0.8, "X_uu": 0.5, "T_jet_N": 0.8, "k1": 0.0, "k2": 0.0, 
                  "N_rr": 0.6, "I_z": 1.4, "Y_v": 1.5, "N_v": 0.5}
 START_VALUES = {"motor_tau_s": 0.5, "current_n": 0.0, "current_e": 0.0, "wind_n": 0.0, "wind_e": 0.0}
 GROUPS = {"drag", "thrust", "lag", "yaw", "current", "wind"}
-SURGE_GROUPS = {"drag", "thrust", "lag", "current"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,21 +95,19 @@ def holdout_metrics(log_dir: str) -> dict:
 def validate(setup: Setup, progress=lambda text: None) -> tuple[dict, sfit.FitResult]:
     """The JSON document of `usv-sysid validate` and the fit behind it."""
     truth_vehicle = load_vehicle()
-    surge_only = setup.source == "tlog"
-    groups = SURGE_GROUPS if surge_only else GROUPS
     truth = parameter_values(truth_vehicle, setup.condition, setup.env)
-    fitted = {n for g in groups for n in MODEL_GROUPS[g]}
+    fitted = {n for g in GROUPS for n in MODEL_GROUPS[g]}
     start = {n: (START_VALUES[n] if n in START_VALUES else truth[n] * START_FACTORS.get(n, 1.0))
              if n in fitted else truth[n] for n in truth}
     with tempfile.TemporaryDirectory(prefix="usv-sysid-") as tmp:
         root = setup.keep or tmp
         progress(f"flying the identification plan ({setup.condition}, seed {setup.seed}) in {root}")
-        paths = fly_plan(SURGE_PLAN if surge_only else PLAN, root, setup)
+        paths = fly_plan(PLAN, root, setup)
         notes: list[str] = []
         segs = [s for rec in sdata.read_recordings(paths) for s in sdata.segments(rec, notes)]
-        sdata.check_coverage(segs, groups, notes)
+        sdata.check_coverage(segs, GROUPS, notes)
         progress(f"fitting {len(segs)} manoeuvres")
-        result = sfit.fit(segs, truth_vehicle, setup.condition, groups, start, notes)
+        result = sfit.fit(segs, truth_vehicle, setup.condition, GROUPS, start, notes)
         out = os.path.join(root, f"fitted-{setup.condition}.toml")
         fitted_vehicle = vesselfile.write(out, str(DEFAULT_VEHICLE_FILE), result, truth_vehicle)
         parameters = {n: {"fitted": result.values[n], "true": truth[n], "stderr": result.stderr[n],
@@ -137,6 +135,4 @@ def validate(setup: Setup, progress=lambda text: None) -> tuple[dict, sfit.FitRe
             "accel_t90_error_pct": _pct(held["accel"]["fitted"]["t90_s"], held["accel"]["true"]["t90_s"]),
         },
     }
-    if surge_only:
-        doc["holdout"]["zigzag_peak_yaw_rate_error_pct"] = None   # yaw not fitted from a surge tlog
     return doc, result

@@ -43,6 +43,7 @@ def test_surge_fit_recovers_drag_thrust_and_lag_from_noise_free_logs(boat):
     for name in result.free:
         assert result.values[name] == pytest.approx(truth[name], rel=1e-3), name
     assert result.rms["accel u"] < 1e-4
+    assert fit.STRAIGHT_RUNS_NOTE in result.notes       # exact here, but weak on real data: said so
 
 
 def test_yaw_fit_recovers_damping_and_inertia(boat):
