@@ -198,13 +198,14 @@ class Simulator:
         self.condition = condition
         dyn = self.dyn = VesselDynamics(self.plant.hydro(hydro_for(self.vehicle, condition)))
         hy, u_max = dyn.hy, dyn.hy.drag_fit_max_speed_m_s
-        self._k = tuple(float(c) for c in (hy.m_kg, dyn.m11, -(hy.m_kg - hy.X_udot), hy.X_udot, hy.coriolis_scale, hy.Y_vdot,
-                   0.5 * (hy.Y_rdot + hy.N_vdot), dyn.half_B, hy.B_m,
-                   hy.Yv_k, hy.Yr_k, hy.Y_vv, hy.Y_vr, hy.Y_rv, hy.Y_rr,
-                   hy.Nv_k, hy.Nr_k, hy.N_vv, hy.N_vr, hy.N_rv, hy.N_rr,
-                   hy.X_u, hy.X_uu, u_max, hy.X_uu * u_max * u_max + hy.X_u * u_max,
-                   2.0 * hy.X_uu * u_max + hy.X_u, *dyn.Mi))   # floats: one compiled kernel
-
+        coefficients = (
+            hy.m_kg, dyn.m11, -(hy.m_kg - hy.X_udot), hy.X_udot, hy.coriolis_scale, hy.Y_vdot,
+            0.5 * (hy.Y_rdot + hy.N_vdot), dyn.half_B, hy.B_m,
+            hy.Yv_k, hy.Yr_k, hy.Y_vv, hy.Y_vr, hy.Y_rv, hy.Y_rr,
+            hy.Nv_k, hy.Nr_k, hy.N_vv, hy.N_vr, hy.N_rv, hy.N_rr,
+            hy.X_u, hy.X_uu, u_max, hy.X_uu * u_max * u_max + hy.X_u * u_max,
+            2.0 * hy.X_uu * u_max + hy.X_u, *dyn.Mi)
+        self._k = tuple(float(c) for c in coefficients)     # all floats: one compiled kernel
 
     def trim_command(self, u_m_s: float) -> float:
         """Equal jet command holding surge speed u in calm water (for starts under way)."""

@@ -112,7 +112,7 @@ class JetLagEstimator:
         self.cross = 0j                              # sum of accel x conj(force) phasors, learning window
         self.power = 0.0                             # sum of |force|^2
         self.measured_s = math.nan
-        self.learnt = False
+        self._learnt = False
         self._settle = (math.nan, 0.0)               # (measured lag, cruise time) the settling counts from
 
     def start_lag(self, u_m_s: float) -> float:
@@ -125,11 +125,11 @@ class JetLagEstimator:
 
     @property
     def learning(self) -> bool:
-        return not self.learnt
+        return not self._learnt
 
     def dither_N(self, active: bool) -> float:
         """The surge force to add this tick (0 outside steady cruise and once learnt)."""
-        return self.config.dither_N * self._s if active and not self.learnt else 0.0
+        return self.config.dither_N * self._s if active and not self._learnt else 0.0
 
     def _settled(self, measured_s: float) -> bool:
         """A lag the heading loop is insensitive to (<= settle_max_lag_s: margins of at least
@@ -154,7 +154,7 @@ class JetLagEstimator:
         if cfg.dither_N > 0.0 and self.measured_s != self.measured_s:     # nothing measured yet
             self.lag_s = self.start_lag(u_m_s)
         if not (active and cfg.dither_N > 0.0 and dt_s > 0.0 and math.isfinite(a_m_s2)
-                and not self.learnt):
+                and not self._learnt):
             return self.lag_s
         a_hp, a = dt_s / cfg.highpass_s, dt_s / cfg.average_s
         self.accel.add(a_m_s2, c, s, a_hp, a)
@@ -173,7 +173,7 @@ class JetLagEstimator:
         measured = lag_from_phase(math.atan2(P.imag, P.real), self._w, d_eff / (self._w * self.h), 0.5 * dt_s)
         self.measured_s = measured = min(max(measured, cfg.lag_min_s), cfg.lag_max_s)
         if self.active_s >= cfg.learn_s or self._settled(measured):   # learnt: the window's measurement
-            self.learnt = True
+            self._learnt = True
             self.lag_s = measured
         else:
             self.lag_s += dt_s / cfg.follow_s * (measured - self.lag_s)
