@@ -145,7 +145,7 @@ class MaestroDecoder(FrameReader):
         if crc:
             self.parse = _parse_set_target_crc
 
-    def frame_length(self, buf: bytearray, start: int) -> int | None:
+    def frame_length(self, buf: bytes, start: int) -> int | None:
         return self._length
 
 

@@ -89,7 +89,7 @@ class NmeaReader(FrameReader):
 
     SYNC = ord("$")
 
-    def frame_length(self, buf: bytearray, start: int) -> int | None:
+    def frame_length(self, buf: bytes, start: int) -> int | None:
         end = buf.find(b"\n", start + 1, start + MAX_SENTENCE + 1)
         nxt = buf.find(b"$", start + 1, start + MAX_SENTENCE + 1 if end < 0 else end)
         if nxt >= 0:

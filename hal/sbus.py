@@ -87,7 +87,7 @@ _parse_sbus_cached = functools.lru_cache(maxsize=256)(parse_sbus)
 class SbusReader(FrameReader):
     SYNC = HEADER
 
-    def frame_length(self, buf: bytearray, start: int) -> int | None:
+    def frame_length(self, buf: bytes, start: int) -> int | None:
         """25, unless this candidate is not followed by a header and a later candidate
         inside it is (then this one is a truncated frame)."""
         end = start + FRAME_LEN

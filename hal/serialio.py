@@ -68,11 +68,13 @@ class FrameReader(abc.ABC):
     def __init__(self, stream: ByteStream | None = None) -> None:
         self.stream = stream
         self.stats = StreamStats()
-        self._buf = bytearray()
+        # bytes, not a bytearray: in the usual poll the buffer is empty, so it becomes the
+        # bytes just read and every frame a slice of them, with no copy in between
+        self._buf = b""
         self._bad_until = 0   # buffer index up to which failed candidates are one bad frame
 
     @abc.abstractmethod
-    def frame_length(self, buf: bytearray, start: int) -> int | None:
+    def frame_length(self, buf: bytes, start: int) -> int | None:
         """Length of the frame starting at ``buf[start]`` (== SYNC), or None if more
         bytes are needed to tell.  Raises FrameError if the header is impossible."""
 
@@ -124,7 +126,7 @@ class FrameReader(abc.ABC):
                     if later is None:
                         break
                     raise bad_frame(FrameError, "frame cut short by the next frame", later - start)
-                frame = bytes(buf[start:start + length])
+                frame = buf[start:start + length]
                 message = parse(frame)
             except FrameError as err:
                 extent = max(1, getattr(err, "extent", 1))
@@ -145,17 +147,17 @@ class FrameReader(abc.ABC):
         skipped += pos - good_end
         if skipped:
             stats.bytes_skipped += skipped
-        del buf[:pos]
+        buf = self._buf = buf[pos:]
         if self._bad_until:
             self._bad_until = max(0, self._bad_until - pos)
         if len(buf) > self.MAX_BUFFER:
             dropped = len(buf) - self.MAX_BUFFER
             stats.bytes_skipped += dropped
-            del buf[:dropped]
+            self._buf = buf[dropped:]
             self._bad_until = max(0, self._bad_until - dropped)
         return out
 
-    def _complete_frame_after(self, buf: bytearray, start: int, length: int | None) -> int | None:
+    def _complete_frame_after(self, buf: bytes, start: int, length: int | None) -> int | None:
         """Start of a complete good frame inside an incomplete candidate, if any: frames
         do not overlap, so such a frame proves the candidate truncated (this keeps a
         corrupt length field from holding good frames back until more bytes arrive)."""
@@ -165,7 +167,7 @@ class FrameReader(abc.ABC):
             try:
                 n = self.frame_length(buf, j)
                 if n is not None and len(buf) - j >= n:
-                    self.parse(bytes(buf[j:j + n]))
+                    self.parse(buf[j:j + n])
                     return j
             except FrameError:
                 pass

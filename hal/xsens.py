@@ -131,7 +131,7 @@ def encode_xbus(mid: int, data: bytes = b"", bus_id: int = BUS_ID) -> bytes:
     return b"\xfa" + body + bytes((checksum(body),))
 
 
-def frame_length(buf: bytes | bytearray, start: int = 0) -> int | None:
+def frame_length(buf: bytes, start: int = 0) -> int | None:
     """Total length of the XBus frame at ``buf[start]`` or None if the header is incomplete."""
     if len(buf) - start < 4:
         return None
@@ -273,13 +273,15 @@ class _Layout:
     layout in every frame, so after one element-by-element decode the next frames of the
     same length are unpacked with one struct call; their element headers are checked
     against the compiled ones, and any mismatch or non-finite value falls back to the
-    element-by-element decoder (which raises the precise error)."""
+    element-by-element decoder (which raises the precise error).  One item getter then
+    picks every MtData2 field out of the unpacked values: an index for a scalar, a slice
+    for a vector, and for an absent field or a coordinate system one of the constants
+    appended after the values."""
 
     def __init__(self, data: bytes) -> None:
-        fmt, headers, header_idx, float_idx = ">", [], [], []
-        self.plan: list[tuple[int, int, int]] = []     # field position, first value index, float count
-        self.args: list[object] = [None] * len(_FIELD_POS)   # MtData2 arguments, absent fields None
-        self.args[_FIELD_POS["orientation_frame"]] = self.args[_FIELD_POS["velocity_frame"]] = COORD_ENU
+        fmt, headers, header_idx = ">", [], []
+        keys: dict[str, int | slice] = {}     # MtData2 field -> its index or slice in the values
+        frames = {"orientation_frame": COORD_ENU, "velocity_frame": COORD_ENU}
         i = idx = 0
         while i < len(data):
             data_id, size = _ELEMENT_HEAD.unpack_from(data, i)
@@ -295,32 +297,31 @@ class _Layout:
             name, kind, coord_field = element
             if isinstance(kind, struct.Struct):
                 fmt += kind.format.lstrip(">")
-                self.plan.append((_FIELD_POS[name], idx, 0))
+                keys[name] = idx
                 idx += 1
                 continue
             fmt += ("d" if data_id & 0x3 == FLOAT64 else "f") * kind
-            self.plan.append((_FIELD_POS[name], idx, kind))
-            float_idx += range(idx, idx + kind)
+            keys[name] = idx if kind == 1 else slice(idx, idx + kind)
             idx += kind
             if coord_field is not None:
-                self.args[_FIELD_POS[coord_field]] = data_id & 0xC
+                frames[coord_field] = data_id & 0xC
         self.struct = struct.Struct(fmt)
         self.headers = tuple(headers)
         self.get_headers = _indices_getter(header_idx)
-        self.get_floats = _indices_getter(float_idx) if float_idx else (lambda v: ())
+        self.constants = (None, frames["orientation_frame"], frames["velocity_frame"])
+        constant_keys = {"orientation_frame": idx + 1, "velocity_frame": idx + 2}   # else idx: None
+        self.get_fields = operator.itemgetter(*(keys.get(name, constant_keys.get(name, idx))
+                                                for name in MtData2._fields))
 
     def decode(self, data: bytes) -> MtData2 | None:
         values = self.struct.unpack(data)
-        # one non-finite value makes the sum non-finite (an overflowing sum only costs the slow path)
-        if self.get_headers(values) != self.headers or not math.isfinite(sum(self.get_floats(values))):
+        # one non-finite value makes the sum non-finite (the other values are integers; an
+        # overflowing sum only costs the slow path)
+        if self.get_headers(values) != self.headers or not math.isfinite(sum(values)):
             return None
-        args = self.args.copy()
-        for pos, i, count in self.plan:
-            args[pos] = values[i] if count <= 1 else values[i:i + count]
-        return MtData2(*args)
+        return MtData2._make(self.get_fields(values + self.constants))
 
 
-_FIELD_POS = {name: i for i, name in enumerate(MtData2._fields)}   # positional order
 _LAYOUTS: dict[int, _Layout] = {}   # by data length: the layouts seen on the wire
 _MAX_LAYOUTS = 32
 
