@@ -84,13 +84,18 @@ class PulseLimits:
 
     def pulse_us(self, command: float) -> float:
         """Armed pulse width for a jet command 0..1 (clipped)."""
-        return self.idle_us + min(1.0, max(0.0, command)) * (self.max_us - self.idle_us)
+        return self.idle_us + _clip_unit(command) * (self.max_us - self.idle_us)
 
     def command(self, pulse_us: float) -> float:
         """Inverse of ``pulse_us`` as the ESC sees it: below ``min_us`` the jet is off."""
         if pulse_us < self.min_us:
             return 0.0
-        return min(1.0, max(0.0, (pulse_us - self.idle_us) / (self.max_us - self.idle_us)))
+        return _clip_unit((pulse_us - self.idle_us) / (self.max_us - self.idle_us))
+
+
+def _clip_unit(x: float) -> float:
+    """``x`` clipped to 0..1, NaN to 0 (as ``min(1.0, max(0.0, x))``, a few times faster)."""
+    return x if 0.0 < x < 1.0 else 1.0 if x >= 1.0 else 0.0
 
 
 class SetTarget(NamedTuple):

@@ -103,9 +103,7 @@ class SbusReader(FrameReader):
             j = buf.find(HEADER, j + 1, end)
         return FRAME_LEN
 
-    @staticmethod
-    def parse(frame: bytes) -> SbusFrame:
-        return _parse_sbus_cached(frame)
+    parse = staticmethod(_parse_sbus_cached)
 
 
 @dataclass(frozen=True, slots=True)
