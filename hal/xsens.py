@@ -42,6 +42,7 @@ import enum
 import math
 import operator
 import struct
+import zlib
 from collections.abc import Sequence
 from typing import NamedTuple
 from dataclasses import dataclass
@@ -117,9 +118,21 @@ class XbusMessage:
     bus_id: int = BUS_ID
 
 
+_ADLER_EXACT_LEN = 256    # bytes whose sum Adler-32 holds exactly: 1 + 255 * 256 < 65521
+
+
+def byte_sum(data: bytes) -> int:
+    """The sum of the bytes of ``data``.  Adler-32's low 16 bits are 1 + that sum modulo
+    65521, exact up to ``_ADLER_EXACT_LEN`` bytes, and zlib computes it a few times faster
+    than ``sum(data)`` (every XBus frame is summed twice: sent, then checked)."""
+    if len(data) <= _ADLER_EXACT_LEN:
+        return (zlib.adler32(data) & 0xFFFF) - 1
+    return sum(data)
+
+
 def checksum(body: bytes) -> int:
     """Checksum byte for ``body`` = BID..last data byte (sum of all == 0 mod 256)."""
-    return (-sum(body)) & 0xFF
+    return (-byte_sum(body)) & 0xFF
 
 
 def encode_xbus(mid: int, data: bytes = b"", bus_id: int = BUS_ID) -> bytes:
@@ -159,7 +172,7 @@ def parse_xbus(frame: bytes) -> XbusMessage | MtData2:
 def _parse_framed(frame: bytes) -> XbusMessage | MtData2:
     """The rest of ``parse_xbus`` for a frame whose preamble, bus id and length are known
     good (``XbusReader`` checked them to cut the frame out): checksum, then the data."""
-    if sum(frame[1:]) & 0xFF:
+    if (byte_sum(frame) - PREAMBLE) & 0xFF:
         raise bad_frame(XbusParseError, "XBus checksum mismatch", extent=len(frame))
     data = frame[6:-1] if frame[3] == 0xFF else frame[4:-1]
     if frame[2] == _MID_MTDATA2:

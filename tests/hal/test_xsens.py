@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import random
 import struct
 
 import pytest
@@ -9,7 +10,7 @@ import pytest
 from hal.serialio import pipe_pair
 from hal.xsens import (COORD_NED, COORD_NWU, FLOAT64, DataId, Mid, MtData2, XbusDevice,
                        XbusDeviceError, XbusMessage, XbusParseError, XbusReader, XbusTimeoutError,
-                       XsensImuGps, encode_mtdata2, encode_mtdata2_elements, encode_xbus,
+                       XsensImuGps, byte_sum, encode_mtdata2, encode_mtdata2_elements, encode_xbus,
                        parse_xbus)
 
 FIX, NO_FIX = 0b111, 0b011
@@ -32,6 +33,20 @@ def test_frame_round_trip_standard_and_extended_length():
         assert (frame[3] == 0xFF) == (n >= 255)
         msg = parse_xbus(frame)
         assert msg == XbusMessage(0x42, data[:n])
+
+
+def test_byte_sum_exact_at_every_length_and_checksum_catches_one_bad_byte():
+    rng = random.Random(3)
+    for n in range(0, 300):
+        for data in (b"\xff" * n, bytes(rng.randrange(256) for _ in range(n))):
+            assert byte_sum(data) == sum(data), n
+    for n in (240, 250, 251, 252, 253, 254, 255, 256, 300):   # frames across the Adler-32 limit
+        frame = encode_xbus(0x42, b"\xff" * n)
+        assert sum(frame[1:]) % 256 == 0 and parse_xbus(frame) == XbusMessage(0x42, b"\xff" * n)
+        bad = bytearray(frame)
+        bad[rng.randrange(6, len(frame) - 1)] ^= 0x10   # a data byte
+        with pytest.raises(XbusParseError, match="checksum"):
+            parse_xbus(bytes(bad))
 
 
 def test_mtdata2_round_trip_every_field():
