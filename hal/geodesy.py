@@ -43,9 +43,12 @@ def geodetic_from_ecef(x: float, y: float, z: float) -> tuple[float, float, floa
     return math.degrees(lat), math.degrees(lon), h
 
 
+_PI, _TWO_PI = math.pi, 2.0 * math.pi
+
+
 def wrap_pi(angle_rad: float) -> float:
     """Angle wrapped to [-pi, pi) (heading differences, innovations, errors)."""
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+    return (angle_rad + _PI) % _TWO_PI - _PI
 
 
 class LocalFrame:

@@ -54,6 +54,7 @@ def _crc7_table() -> bytes:
 
 
 _CRC7 = _crc7_table()
+_CRC7_AFTER_COMMAND = _CRC7[SET_TARGET]     # the CRC after a Set Target's command byte
 
 
 def crc7(data: bytes) -> int:
@@ -116,21 +117,22 @@ def encode_set_target(channel: int, pulse_us: float, crc: bool = False) -> bytes
     lo, hi = target & 0x7F, (target >> 7) & 0x7F
     if not crc:
         return bytes((SET_TARGET, channel, lo, hi))
-    return bytes((SET_TARGET, channel, lo, hi, _CRC7[_CRC7[_CRC7[_CRC7[SET_TARGET] ^ channel] ^ lo] ^ hi]))
+    return bytes((SET_TARGET, channel, lo, hi, _CRC7[_CRC7[_CRC7[_CRC7_AFTER_COMMAND ^ channel] ^ lo] ^ hi]))
 
 
 def parse_set_target(frame: bytes, crc: bool = False) -> SetTarget:
     size = 5 if crc else 4
     if len(frame) != size or frame[0] != SET_TARGET:
         raise bad_frame(MaestroParseError, f"not a {size}-byte Set Target command: {frame.hex()}")
-    if (frame[1] | frame[2] | frame[3]) & 0x80:
+    channel, lo, hi = frame[1], frame[2], frame[3]
+    if (channel | lo | hi) & 0x80:
         raise bad_frame(MaestroParseError, "Set Target data byte with the high bit set")
-    if crc and frame[4] != _CRC7[_CRC7[_CRC7[_CRC7[frame[0]] ^ frame[1]] ^ frame[2]] ^ frame[3]]:   # crc7(frame[:4])
+    if crc and frame[4] != _CRC7[_CRC7[_CRC7[_CRC7_AFTER_COMMAND ^ channel] ^ lo] ^ hi]:   # crc7(frame[:4])
         raise bad_frame(MaestroParseError, f"Set Target CRC 0x{frame[4]:02X}, expected "
                         f"0x{crc7(frame[:4]):02X}")
-    if frame[1] > MAX_CHANNEL:
-        raise bad_frame(MaestroParseError, f"Set Target channel {frame[1]} > {MAX_CHANNEL}", 4)
-    return SetTarget(frame[1], frame[2] | (frame[3] << 7))
+    if channel > MAX_CHANNEL:
+        raise bad_frame(MaestroParseError, f"Set Target channel {channel} > {MAX_CHANNEL}", 4)
+    return SetTarget(channel, lo | (hi << 7))
 
 
 def _parse_set_target_crc(frame: bytes) -> SetTarget:
