@@ -113,8 +113,8 @@ class FrameReader(abc.ABC):
         sync, frame_length, parse, kind = self.SYNC, self.frame_length, self.parse, self.kind
         size = len(buf)      # the buffer does not change inside the scan
         pos = good_end = skipped = 0   # scan position; end of the last good frame; bytes skipped
-        while True:
-            start = buf.find(sync, pos)
+        while pos < size:
+            start = pos if buf[pos] == sync else buf.find(sync, pos)   # frames usually follow each other
             if start < 0:
                 pos = size
                 break
