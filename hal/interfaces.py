@@ -23,8 +23,7 @@ GYRO_LIMIT_RAD_S = math.radians(2000.0)   # the widest MEMS gyro range (MTi-G: 3
 ACCEL_LIMIT_M_S2 = 200.0                  # about 20 g (MTi 600/700 series: 16..20 g)
 ALTITUDE_LIMIT_M = 50_000.0               # a GNSS altitude beyond this is corrupt
 SPEED_LIMIT_M_S = 1000.0 * 1852.0 / 3600.0   # the receivers' COCOM limit, 1000 kn
-_TWO_PI = 2.0 * math.pi
-_HALF_PI = 0.5 * math.pi
+_PI, _TWO_PI, _HALF_PI = math.pi, 2.0 * math.pi, 0.5 * math.pi
 
 
 # --------------------------------------------------------------------------- values
@@ -51,11 +50,10 @@ class ImuSample(NamedTuple):
         orientation is checked only when the device says it is valid."""
         g, a = GYRO_LIMIT_RAD_S, ACCEL_LIMIT_M_S2
         t_s, roll, pitch, yaw, gx, gy, gz, ax, ay, az, _, _, orientation_ok = self
-        if not (-g <= gx <= g and -g <= gy <= g and -g <= gz <= g and -a <= ax <= a
-                and -a <= ay <= a and -a <= az <= a and math.isfinite(t_s)):
+        if not (abs(gx) <= g and abs(gy) <= g and abs(gz) <= g and abs(ax) <= a
+                and abs(ay) <= a and abs(az) <= a and math.isfinite(t_s)):
             return False
-        return not orientation_ok or (-math.pi <= roll <= math.pi and -_HALF_PI <= pitch <= _HALF_PI
-                                      and -_TWO_PI <= yaw <= _TWO_PI)
+        return not orientation_ok or (abs(roll) <= _PI and abs(pitch) <= _HALF_PI and abs(yaw) <= _TWO_PI)
 
 
 class GpsFix(NamedTuple):
