@@ -172,7 +172,7 @@ def parse_xbus(frame: bytes) -> XbusMessage | MtData2:
 def _parse_framed(frame: bytes) -> XbusMessage | MtData2:
     """The rest of ``parse_xbus`` for a frame whose preamble, bus id and length are known
     good (``XbusReader`` checked them to cut the frame out): checksum, then the data."""
-    if (byte_sum(frame) - PREAMBLE) & 0xFF:
+    if (byte_sum(frame) - PREAMBLE) & 0xFF:         # the bytes after the preamble sum to 0
         raise bad_frame(XbusParseError, "XBus checksum mismatch", extent=len(frame))
     data = frame[6:-1] if frame[3] == 0xFF else frame[4:-1]
     if frame[2] == _MID_MTDATA2:
@@ -294,7 +294,7 @@ class _Layout:
     def __init__(self, data: bytes) -> None:
         fmt, headers, header_idx = ">", [], []
         keys: dict[str, int | slice] = {}     # MtData2 field -> its index or slice in the values
-        frames = {"orientation_frame": COORD_ENU, "velocity_frame": COORD_ENU}
+        coords = {"orientation_frame": COORD_ENU, "velocity_frame": COORD_ENU}   # coordinate systems
         i = idx = 0
         while i < len(data):
             data_id, size = _ELEMENT_HEAD.unpack_from(data, i)
@@ -317,11 +317,11 @@ class _Layout:
             keys[name] = idx if kind == 1 else slice(idx, idx + kind)
             idx += kind
             if coord_field is not None:
-                frames[coord_field] = data_id & 0xC
+                coords[coord_field] = data_id & 0xC
         self.struct = struct.Struct(fmt)
         self.headers = tuple(headers)
         self.get_headers = _indices_getter(header_idx)
-        self.constants = (None, frames["orientation_frame"], frames["velocity_frame"])
+        self.constants = (None, coords["orientation_frame"], coords["velocity_frame"])
         constant_keys = {"orientation_frame": idx + 1, "velocity_frame": idx + 2}   # else idx: None
         self.get_fields = operator.itemgetter(*(keys.get(name, constant_keys.get(name, idx))
                                                 for name in MtData2._fields))
