@@ -494,8 +494,11 @@ class Autopilot:
         enabled = p.view["FENCE_ENABLE"] != 0.0
         present = self.nav.fence_present
         if not (enabled and present and self._nav_state_ok):
-            self._fence = FenceStatus(enabled, present, f.breached and enabled, f.breach_count,
-                                      f.breach_type if enabled else 0, f.breach_t_s)
+            if (f.enabled != enabled or f.present != present
+                    or not enabled and (f.breached or f.breach_type)):   # else: unchanged
+                self._fence = FenceStatus(enabled, present, f.breached and enabled,
+                                          f.breach_count, f.breach_type if enabled else 0,
+                                          f.breach_t_s)
             self._fence_clearance = math.inf
             return
         n, e = self._nav_state[1:3]
@@ -767,13 +770,12 @@ class Autopilot:
         stats = self.loop_stats
         cost = stats.cost_s.last * 1e6 if stats is not None else math.nan
         overruns = stats.overruns if stats is not None else 0
-        flags = self.monitor.bits
         port, stbd, tau_x, tau_z, saturated = self._output
-        row = (now, float(self.mode), float(self.armed), float(flags), *true6, *est7,
-               self.u_d_m_s, self.psi_d_rad, port, stbd, tau_x, tau_z, float(saturated),
-               cost, float(overruns))
         diag = self._diagnostics
-        self.log.write(row + tuple([diag.get(k, math.nan) for k in self._diag_names]))
+        self.log.write((now, float(self.mode), float(self.armed), float(self.monitor.bits),
+                        *true6, *est7, self.u_d_m_s, self.psi_d_rad, port, stbd, tau_x, tau_z,
+                        float(saturated), cost, float(overruns),
+                        *[diag.get(k, math.nan) for k in self._diag_names]))
 
 
 def _latest_valid(samples: list):

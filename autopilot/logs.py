@@ -43,8 +43,9 @@ class ControlLog:
         self.fields = tuple(fields)
         self.max_bytes = max_bytes
         self.max_files = max_files
-        self._row = struct.Struct(f"<{len(self.fields)}d")
-        self._row_header = _HEADER.pack(b"R", self._row.size)
+        self._row_size = 8 * len(self.fields)
+        _HEADER.pack(b"R", self._row_size)                     # a row must fit one record
+        self._row = struct.Struct(f"<cH{len(self.fields)}d")   # an R record: header and row
         os.makedirs(directory, exist_ok=True)
         self._index = max((int(m.group(1)) for m in map(FILE_RE.match, os.listdir(directory))
                            if m), default=0)
@@ -79,7 +80,7 @@ class ControlLog:
     def write(self, row: Iterable[float]) -> None:
         if self._size >= self.max_bytes:
             self._open_next()
-        self._put(self._row_header + self._row.pack(*row))
+        self._put(self._row.pack(b"R", self._row_size, *row))
         self.rows_written += 1
 
     def event(self, event: Event) -> None:

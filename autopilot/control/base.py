@@ -25,8 +25,11 @@ class ControlInput(NamedTuple):
     u_dot_m_s2: float = math.nan   # surge acceleration over ground (IMU, body x); NaN: not measured
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class ControlOutput:
+    """One control step's result (not frozen: a frozen dataclass's __init__ costs a setattr
+    call per field, in every control tick; nothing changes it after the controller)."""
+
     port: float            # motor command 0..1
     stbd: float            # motor command 0..1
     tau_x_N: float         # surge force the law asked for (after its scale factor)

@@ -145,6 +145,8 @@ class JetLagEstimator:
         """One tick: ``a_m_s2`` measured surge acceleration, ``force_N`` the common-mode force
         commanded (dither included), ``extra_resistance_N`` the unexplained resistance.  Returns
         the lag estimate, s."""
+        if self._learnt:        # identification over: T_m holds, no dither (nor its phase)
+            return self.lag_s
         c, s = self._c, self._s
         if self._rot is None or self._rot[0] != dt_s:
             self._rot = (dt_s, math.cos(self._w * dt_s), math.sin(self._w * dt_s))
@@ -153,8 +155,7 @@ class JetLagEstimator:
         cfg = self.config
         if cfg.dither_N > 0.0 and self.measured_s != self.measured_s:     # nothing measured yet
             self.lag_s = self.start_lag(u_m_s)
-        if not (active and cfg.dither_N > 0.0 and dt_s > 0.0 and math.isfinite(a_m_s2)
-                and not self._learnt):
+        if not (active and cfg.dither_N > 0.0 and dt_s > 0.0 and math.isfinite(a_m_s2)):
             return self.lag_s
         a_hp, a = dt_s / cfg.highpass_s, dt_s / cfg.average_s
         self.accel.add(a_m_s2, c, s, a_hp, a)

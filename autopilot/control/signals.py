@@ -46,20 +46,19 @@ class State:
 
 def checked_state(x: ControlInput) -> State | None:
     """The input clamped to the envelope, or None if any field is not finite."""
-    if not all(map(math.isfinite, (x.dt_s, x.u_m_s, x.v_m_s, x.r_rad_s, x.psi_rad,
-                                   x.u_d_m_s, x.psi_d_rad))):
+    if not all(map(math.isfinite, x[1:8])):        # dt_s .. psi_d_rad (u_dot_m_s2 may be NaN)
         return None
     psi = wrap_pi(x.psi_rad)
     psi_d = wrap_pi(x.psi_d_rad)
-    return State(
-        dt_s=clamp(x.dt_s, 0.0, DT_MAX_S),
-        u_m_s=clamp(x.u_m_s, -SPEED_LIMIT_M_S, SPEED_LIMIT_M_S),
-        v_m_s=clamp(x.v_m_s, -SPEED_LIMIT_M_S, SPEED_LIMIT_M_S),
-        r_rad_s=clamp(x.r_rad_s, -YAW_RATE_LIMIT_RAD_S, YAW_RATE_LIMIT_RAD_S),
-        psi_rad=psi,
-        u_d_m_s=clamp(x.u_d_m_s, 0.0, SPEED_SETPOINT_MAX_M_S),
-        psi_d_rad=psi_d,
-        e_psi_rad=heading_error_rad(psi, psi_d),
+    return State(                                  # positional: keywords cost 0.4 us a tick
+        clamp(x.dt_s, 0.0, DT_MAX_S),                                  # dt_s
+        clamp(x.u_m_s, -SPEED_LIMIT_M_S, SPEED_LIMIT_M_S),             # u_m_s
+        clamp(x.v_m_s, -SPEED_LIMIT_M_S, SPEED_LIMIT_M_S),             # v_m_s
+        clamp(x.r_rad_s, -YAW_RATE_LIMIT_RAD_S, YAW_RATE_LIMIT_RAD_S),  # r_rad_s
+        psi,                                                           # psi_rad
+        clamp(x.u_d_m_s, 0.0, SPEED_SETPOINT_MAX_M_S),                 # u_d_m_s
+        psi_d,                                                         # psi_d_rad
+        heading_error_rad(psi, psi_d),                                 # e_psi_rad
     )
 
 
