@@ -669,8 +669,7 @@ class Autopilot:
             port, stbd = out.port, out.stbd
             self._output = (port, stbd, out.tau_x_N, out.tau_z_Nm, out.saturated)
             self._diagnostics = out.diagnostics
-        if not (math.isfinite(port) and math.isfinite(stbd)) or not (
-                0.0 <= port <= 1.0 and 0.0 <= stbd <= 1.0):
+        if not (0.0 <= port <= 1.0 and 0.0 <= stbd <= 1.0):     # False for NaN too
             self.monitor.fault(now, "nan", f"bad command port={port!r} stbd={stbd!r}")
             self._output = (0.0, 0.0, 0.0, 0.0, False)
             return 0.0, 0.0

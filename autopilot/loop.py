@@ -44,13 +44,15 @@ class RingStats:
 
     def __init__(self, size: int = STATS_WINDOW) -> None:
         self._buf = [0.0] * size
+        self._size = size
         self._n = 0
         self.max = 0.0
         self.last = 0.0
 
     def add(self, value: float) -> None:
-        self._buf[self._n % len(self._buf)] = value
-        self._n += 1
+        n = self._n
+        self._buf[n % self._size] = value
+        self._n = n + 1
         self.last = value
         if value > self.max:
             self.max = value
@@ -129,24 +131,28 @@ class FixedRateLoop:
     def run(self, until_s: float = math.inf) -> LoopStats:
         """Run ticks until the clock reaches ``until_s`` (a tick due at until_s still runs)."""
         clock, stats, timer, realtime = self.clock, self.stats, self.cost_timer, self.clock.realtime
+        add_cost, add_jitter, period = stats.cost_s.add, stats.jitter_s.add, self.period_s
         if self._t0 is None:
             self._t0 = clock.now()
         self._stop = False
         while not self._stop:
-            deadline = self._t0 + self._k * self.period_s
+            deadline = self._t0 + self._k * period
             if deadline > until_s + 1e-9:
                 break
             clock.sleep_until(deadline)
             late = clock.wall_late_s(deadline) if realtime else clock.now() - deadline
             start = timer()
             self._run_tasks()
-            stats.cost_s.add(timer() - start)
-            stats.jitter_s.add(late if late > 0.0 else 0.0)
+            add_cost(timer() - start)
+            add_jitter(late if late > 0.0 else 0.0)
             stats.ticks += 1
             self._k += 1
-            if realtime and clock.wall_late_s(self._t0 + self._k * self.period_s) > 0.0:
+            next_deadline = self._t0 + self._k * period
+            if realtime and clock.wall_late_s(next_deadline) > 0.0:
                 stats.overruns += 1       # the next tick cannot start on time
-            self._skip_missed(clock.now())
+            now = clock.now()
+            if now > next_deadline:
+                self._skip_missed(now)
         return self.stats
 
     def _run_tasks(self) -> None:
