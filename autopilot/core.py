@@ -733,27 +733,30 @@ class Autopilot:
         """Take the last tick's status values (the mutable ones by value); ``status`` builds
         the VehicleStatus from them when it is read."""
         m = self.monitor
-        active = m.active
         port, stbd = self._output[0], self._output[1]
         if not self.armed:
             port = stbd = 0.0
-        health = (not active["imu"], not active["gps"], not active["compass"], m.rc_present(now),
-                  self._motors_ok and not active["motors"], not active["ahrs"])
         self._status_parts = (
             now, self.mode, self.armed, self._estimate, self.u_d_m_s, self.psi_d_rad, port, stbd,
             getattr(self.hal.motors, "last_pulses_us", (0, 0)),
             self._rc_frame.channels if self._rc_frame is not None else (),
-            health, m.active_names(), self._diagnostics, self.nav.home,
-            self.nav.status(self.mode), self._fence)
+            m.rc_present(now), self._motors_ok, m.active_names(), self._diagnostics,
+            self.nav.home, self.nav.status(self.mode), self._fence)
         self._status = None
 
-    def _build_status(self, now, mode, armed, estimate, u_d, psi_d, port, stbd, pwm, rc, health,
-                      failsafes, diagnostics, home, nav, fence) -> VehicleStatus:
+    def _build_status(self, now, mode, armed, estimate, u_d, psi_d, port, stbd, pwm, rc,
+                      rc_present, motors_ok, failsafes, diagnostics, home, nav,
+                      fence) -> VehicleStatus:
+        """``failsafes``: the active failsafes of that tick (the health bits are made of them)."""
+        health = SensorHealth(imu="imu" not in failsafes, gps="gps" not in failsafes,
+                              compass="compass" not in failsafes, rc=rc_present,
+                              motors=motors_ok and "motors" not in failsafes,
+                              ahrs="ahrs" not in failsafes)
         return VehicleStatus(
             t_s=now, mode=mode, armed=armed, estimate=estimate, u_d_m_s=u_d, psi_d_rad=psi_d,
-            motor_port=port, motor_stbd=stbd, pwm_us=pwm, rc_channels=rc,
-            health=SensorHealth(*health), failsafes=failsafes, controller=self.controller.name,
-            diagnostics=diagnostics, home=home, nav=nav, fence=fence)
+            motor_port=port, motor_stbd=stbd, pwm_us=pwm, rc_channels=rc, health=health,
+            failsafes=failsafes, controller=self.controller.name, diagnostics=diagnostics,
+            home=home, nav=nav, fence=fence)
 
     def write_log_row(self) -> None:
         """One control-log row of the last tick (a loop task at the log rate)."""

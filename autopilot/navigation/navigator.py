@@ -346,9 +346,13 @@ class Navigator:
                         MISSION_MODE_SUSPENDED if ex.state in ("active", "paused") else
                         MISSION_MODE_UNKNOWN)
         if not (self._following or self._station) or self.frame is None:
-            key = (ex.current_seq, len(ex.mission), ex.mission_state, mission_mode, ex.reached_seq)
-            if key != self._idle_status[0]:       # idle navigation: the same status tick after tick
-                self._idle_status = (key, NavStatus(*key, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN))
+            # idle navigation: the same status tick after tick, while the executor's state
+            # (what current_seq and mission_state are made of) stays the same
+            key = (ex.mission, ex.state, ex.nav_index, ex.resume_index, ex.reached_seq, mission_mode)
+            if key != self._idle_status[0]:
+                self._idle_status = (key, NavStatus(
+                    ex.current_seq, len(ex.mission), ex.mission_state, mission_mode, ex.reached_seq,
+                    _NAN, _NAN, _NAN, _NAN, _NAN, _NAN))
             return self._idle_status[1]
         _, n, e, *_ = self._state
         if self._following:
