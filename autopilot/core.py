@@ -741,7 +741,7 @@ class Autopilot:
             getattr(self.hal.motors, "last_pulses_us", (0, 0)),
             self._rc_frame.channels if self._rc_frame is not None else (),
             m.rc_present(now), self._motors_ok, m.active_names(), self._diagnostics,
-            self.nav.home, self.nav.status(self.mode), self._fence)
+            self.nav.home, self.nav.status_parts(self.mode), self._fence)
         self._status = None
 
     def _build_status(self, now, mode, armed, estimate, u_d, psi_d, port, stbd, pwm, rc,
@@ -756,7 +756,7 @@ class Autopilot:
             t_s=now, mode=mode, armed=armed, estimate=estimate, u_d_m_s=u_d, psi_d_rad=psi_d,
             motor_port=port, motor_stbd=stbd, pwm_us=pwm, rc_channels=rc, health=health,
             failsafes=failsafes, controller=self.controller.name, diagnostics=diagnostics,
-            home=home, nav=nav, fence=fence)
+            home=home, nav=self.nav.status_of(nav), fence=fence)
 
     def write_log_row(self) -> None:
         """One control-log row of the last tick (a loop task at the log rate)."""

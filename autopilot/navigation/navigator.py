@@ -88,7 +88,8 @@ class Navigator:
         self._following = False               # the last setpoints came from the follower
         self._station = False                 # ... or from the station keeper (maybe idle)
         self._target_deg: tuple = (None, (_NAN, _NAN))    # cached lat/lon of the target point
-        self._idle_status: tuple = (None, None)           # (key, NavStatus) while no leg is flown
+        self._mission_status: tuple = (None, None)        # (executor key, mission progress)
+        self._idle_status: tuple = (None, None)           # (progress, NavStatus) while no leg is flown
         params.on_change(self._param_changed)
 
     # ------------------------------------------------------------------ configuration
@@ -340,32 +341,41 @@ class Navigator:
         return self._arrived
 
     # ------------------------------------------------------------------ status
-    def status(self, mode: Mode) -> NavStatus:
+    def status_parts(self, mode: Mode) -> tuple:
+        """What the status of this tick is made of, taken now (cheap: the core takes it every
+        tick and builds the NavStatus with ``status_of`` only when the status is read)."""
         ex = self.executor
         mission_mode = (MISSION_MODE_MISSION if mode == Mode.AUTO else
                         MISSION_MODE_SUSPENDED if ex.state in ("active", "paused") else
                         MISSION_MODE_UNKNOWN)
+        # the mission's progress: the same tick after tick while the executor's state (what
+        # current_seq and mission_state are made of) stays the same
+        key = (ex.mission, ex.state, ex.nav_index, ex.resume_index, ex.reached_seq, mission_mode)
+        if key != self._mission_status[0]:
+            self._mission_status = (key, (ex.current_seq, len(ex.mission), ex.mission_state,
+                                          mission_mode, ex.reached_seq))
+        progress = self._mission_status[1]
         if not (self._following or self._station) or self.frame is None:
-            # idle navigation: the same status tick after tick, while the executor's state
-            # (what current_seq and mission_state are made of) stays the same
-            key = (ex.mission, ex.state, ex.nav_index, ex.resume_index, ex.reached_seq, mission_mode)
-            if key != self._idle_status[0]:
-                self._idle_status = (key, NavStatus(
-                    ex.current_seq, len(ex.mission), ex.mission_state, mission_mode, ex.reached_seq,
-                    _NAN, _NAN, _NAN, _NAN, _NAN, _NAN))
-            return self._idle_status[1]
+            return progress, None
         _, n, e, *_ = self._state
         if self._following:
             leg = self.follower.leg
-            tn, te = leg.bn, leg.be
-            xtrack, bearing_d = self.follower.y_e, self.follower.psi_d
-        else:
-            tn, te = self.keeper.point
-            xtrack, bearing_d = self.keeper.cross_m, self.keeper.psi_d
+            return progress, (leg.bn, leg.be, n, e, self.follower.y_e, self.follower.psi_d)
+        tn, te = self.keeper.point
+        return progress, (tn, te, n, e, self.keeper.cross_m, self.keeper.psi_d)
+
+    def status_of(self, parts: tuple) -> NavStatus:
+        """The NavStatus of ``status_parts``: with no leg followed (nor station kept), the
+        target fields NaN."""
+        progress, geometry = parts
+        if geometry is None:                 # idle navigation: the same status tick after tick
+            if self._idle_status[0] is not progress:
+                self._idle_status = (progress, NavStatus(*progress, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN))
+            return self._idle_status[1]
+        tn, te, n, e, xtrack, bearing_d = geometry
         if self._target_deg[0] != (tn, te):
             self._target_deg = ((tn, te), self.to_deg(tn, te))
         lat, lon = self._target_deg[1]
         dist = math.hypot(tn - n, te - e)
         target_bearing = math.atan2(te - e, tn - n) % (2.0 * math.pi)
-        return NavStatus(ex.current_seq, len(ex.mission), ex.mission_state, mission_mode,
-                         ex.reached_seq, lat, lon, dist, xtrack, bearing_d, target_bearing)
+        return NavStatus(*progress, lat, lon, dist, xtrack, bearing_d, target_bearing)
