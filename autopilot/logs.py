@@ -44,7 +44,8 @@ class ControlLog:
         self.max_bytes = max_bytes
         self.max_files = max_files
         self._row_size = 8 * len(self.fields)
-        _HEADER.pack(b"R", self._row_size)                     # a row must fit one record
+        if self._row_size > 0xFFFF:
+            raise ValueError(f"control log: {len(self.fields)} fields do not fit one record")
         self._row = struct.Struct(f"<cH{len(self.fields)}d")   # an R record: header and row
         os.makedirs(directory, exist_ok=True)
         self._index = max((int(m.group(1)) for m in map(FILE_RE.match, os.listdir(directory))

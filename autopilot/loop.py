@@ -151,8 +151,10 @@ class FixedRateLoop:
             if realtime and clock.wall_late_s(next_deadline) > 0.0:
                 stats.overruns += 1       # the next tick cannot start on time
             now = clock.now()
-            if now > next_deadline:
-                self._skip_missed(now)
+            if now > next_deadline:   # overrun: drop every deadline already past, never burst
+                missed = int((now - next_deadline) // period) + 1
+                stats.skipped += missed
+                self._k += missed
         return self.stats
 
     def _run_tasks(self) -> None:
@@ -169,12 +171,3 @@ class FixedRateLoop:
                 self.stats.task_errors += 1
                 if self.on_error is not None:
                     self.on_error(task.name, exc)
-
-    def _skip_missed(self, now: float) -> None:
-        """Overrun policy: drop every deadline already past, never burst."""
-        next_deadline = self._t0 + self._k * self.period_s
-        if now <= next_deadline:
-            return
-        missed = int((now - next_deadline) // self.period_s) + 1
-        self.stats.skipped += missed
-        self._k += missed

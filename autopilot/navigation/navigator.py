@@ -89,7 +89,7 @@ class Navigator:
         self._station = False                 # ... or from the station keeper (maybe idle)
         self._target_deg: tuple = (None, (_NAN, _NAN))    # cached lat/lon of the target point
         self._mission_status: tuple = (None, None)        # (executor key, mission progress)
-        self._idle_status: tuple = (None, None)           # (progress, NavStatus) while no leg is flown
+        self._idle_status: tuple = (None, None)           # (progress, NavStatus): no leg flown
         params.on_change(self._param_changed)
 
     # ------------------------------------------------------------------ configuration
@@ -370,7 +370,7 @@ class Navigator:
         progress, geometry = parts
         if geometry is None:                 # idle navigation: the same status tick after tick
             if self._idle_status[0] is not progress:
-                self._idle_status = (progress, NavStatus(*progress, _NAN, _NAN, _NAN, _NAN, _NAN, _NAN))
+                self._idle_status = (progress, NavStatus(*progress, *(_NAN,) * 6))
             return self._idle_status[1]
         tn, te, n, e, xtrack, bearing_d = geometry
         if self._target_deg[0] != (tn, te):
