@@ -37,6 +37,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from autopilot.control.signals import clamp
+
 START_RAMP_M_S = (0.4, 0.8)        # the start belief: low_speed_lag_s below, the given one above
 WARM_UP = 2.5                     # lock-in averaging times before the first measurement
 JET_THRUST_FALLOFF_N_S_M = 39.0   # both jets, PAPER-NOTES 1 (204 N at rest falling by 37-41 N per m/s)
@@ -119,7 +121,7 @@ class JetLagEstimator:
         """The belief before any measurement: the yaw pole p ~ 2U 1/s that the lead has to beat
         grows with speed, so below 0.4 m/s the vessel file's lag, from 0.8 m/s the safe one."""
         lo, hi = START_RAMP_M_S
-        f = min(max((u_m_s - lo) / (hi - lo), 0.0), 1.0)
+        f = clamp((u_m_s - lo) / (hi - lo), 0.0, 1.0)
         low = min(self.config.low_speed_lag_s, self.start_lag_s)
         return low + f * (self.start_lag_s - low)
 
@@ -172,7 +174,7 @@ class JetLagEstimator:
         u = max(u_m_s, cfg.min_speed_m_s)
         d_eff = self.drag_slope(u) + JET_THRUST_FALLOFF_N_S_M + 2.0 * max(0.0, extra_resistance_N) / u
         measured = lag_from_phase(math.atan2(P.imag, P.real), self._w, d_eff / (self._w * self.h), 0.5 * dt_s)
-        self.measured_s = measured = min(max(measured, cfg.lag_min_s), cfg.lag_max_s)
+        self.measured_s = measured = clamp(measured, cfg.lag_min_s, cfg.lag_max_s)
         if self.active_s >= cfg.learn_s or self._settled(measured):   # learnt: the window's measurement
             self._learnt = True
             self.lag_s = measured
