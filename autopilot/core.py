@@ -662,7 +662,8 @@ class Autopilot:
                     self._output = (0.0, 0.0, 0.0, 0.0, False)
                     return 0.0, 0.0
                 self.u_d_m_s, self.psi_d_rad = setpoint
-            self.u_d_m_s = min(self.u_d_m_s, self.params.view["SPEED_MAX"])   # any source
+            if self.u_d_m_s > self.params.view["SPEED_MAX"]:     # any source (min() costs 0.2 us)
+                self.u_d_m_s = self.params.view["SPEED_MAX"]
             u, v, r, psi, u_dot = self._feedback_state()
             out = self.controller.update(ControlInput(now, dt_s, u, v, r, psi,
                                                       self.u_d_m_s, self.psi_d_rad, u_dot))
