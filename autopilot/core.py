@@ -435,10 +435,10 @@ class Autopilot:
             m.last_imu_s = imu.t_s
             if imu.orientation_ok:
                 m.last_attitude_s = imu.t_s
-        headings = [h for h in headings if h.valid]
+        headings = [h for h in headings if h.valid] if headings else headings   # most ticks: none
         if headings:
             m.last_compass_s = headings[-1].t_s
-        good_fixes = [fix for fix in fixes if fix.valid]     # in range: LocalFrame accepts it
+        good_fixes = [fix for fix in fixes if fix.valid] if fixes else fixes   # in range for LocalFrame
         if good_fixes:
             m.last_gps_s = good_fixes[-1].t_s
             if self.ekf is None:
