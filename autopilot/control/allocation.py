@@ -19,7 +19,7 @@ changed to fit the limits.
 """
 from __future__ import annotations
 
-from autopilot.control.signals import clamp   # not min(max()): 4x faster (3.11's min/max)
+from autopilot.control.signals import clamp   # min(max()) gives the same floats, 4x slower (3.11)
 
 
 def _split(tau_x_N: float, tau_z_Nm: float, B_m: float) -> tuple[float, float]:

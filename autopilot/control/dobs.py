@@ -346,9 +346,10 @@ class DobsController(Controller):
         lag = self.lag.lag_s
         tau_cmd = tau_z if self.jets is None else lead_moment(
             tau_z, self._moment(*self.jets), lag, g.moment_time_constant_s)
-        cruise = (self.lag.learning and U >= self.lag.config.min_speed_m_s   # the T_m estimate's
-                  and abs(u_r_dot) < CRUISE_ACCEL_M_S2                       # steady cruise (5d),
-                  and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S       # while it learns
+        # the T_m estimate's steady cruise (docstring 5d), tested only while it learns
+        cruise = (self.lag.learning and U >= self.lag.config.min_speed_m_s
+                  and abs(u_r_dot) < CRUISE_ACCEL_M_S2
+                  and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S
                   and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
         port, stbd, saturated = allocate_yaw_priority(tau_x + self.lag.dither_N(cruise), tau_cmd,
                                                       model.B_m, T_j)
