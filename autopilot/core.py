@@ -435,10 +435,10 @@ class Autopilot:
             m.last_imu_s = imu.t_s
             if imu.orientation_ok:
                 m.last_attitude_s = imu.t_s
-        headings = [h for h in headings if h.valid]
+        headings = [h for h in headings if h.valid] if headings else headings   # most ticks: none
         if headings:
             m.last_compass_s = headings[-1].t_s
-        good_fixes = [fix for fix in fixes if fix.valid]     # in range: LocalFrame accepts it
+        good_fixes = [fix for fix in fixes if fix.valid] if fixes else fixes   # in range for LocalFrame
         if good_fixes:
             m.last_gps_s = good_fixes[-1].t_s
             if self.ekf is None:
@@ -494,8 +494,11 @@ class Autopilot:
         enabled = p.view["FENCE_ENABLE"] != 0.0
         present = self.nav.fence_present
         if not (enabled and present and self._nav_state_ok):
-            self._fence = FenceStatus(enabled, present, f.breached and enabled, f.breach_count,
-                                      f.breach_type if enabled else 0, f.breach_t_s)
+            if (f.enabled != enabled or f.present != present
+                    or not enabled and (f.breached or f.breach_type)):   # else: unchanged
+                self._fence = FenceStatus(enabled, present, f.breached and enabled,
+                                          f.breach_count, f.breach_type if enabled else 0,
+                                          f.breach_t_s)
             self._fence_clearance = math.inf
             return
         n, e = self._nav_state[1:3]
@@ -659,15 +662,15 @@ class Autopilot:
                     self._output = (0.0, 0.0, 0.0, 0.0, False)
                     return 0.0, 0.0
                 self.u_d_m_s, self.psi_d_rad = setpoint
-            self.u_d_m_s = min(self.u_d_m_s, self.params.view["SPEED_MAX"])   # any source
+            if self.u_d_m_s > self.params.view["SPEED_MAX"]:     # any source (min() costs 0.2 us)
+                self.u_d_m_s = self.params.view["SPEED_MAX"]
             u, v, r, psi, u_dot = self._feedback_state()
             out = self.controller.update(ControlInput(now, dt_s, u, v, r, psi,
                                                       self.u_d_m_s, self.psi_d_rad, u_dot))
             port, stbd = out.port, out.stbd
             self._output = (port, stbd, out.tau_x_N, out.tau_z_Nm, out.saturated)
             self._diagnostics = out.diagnostics
-        if not (math.isfinite(port) and math.isfinite(stbd)) or not (
-                0.0 <= port <= 1.0 and 0.0 <= stbd <= 1.0):
+        if not (0.0 <= port <= 1.0 and 0.0 <= stbd <= 1.0):     # False for NaN too
             self.monitor.fault(now, "nan", f"bad command port={port!r} stbd={stbd!r}")
             self._output = (0.0, 0.0, 0.0, 0.0, False)
             return 0.0, 0.0
@@ -731,27 +734,30 @@ class Autopilot:
         """Take the last tick's status values (the mutable ones by value); ``status`` builds
         the VehicleStatus from them when it is read."""
         m = self.monitor
-        active = m.active
         port, stbd = self._output[0], self._output[1]
         if not self.armed:
             port = stbd = 0.0
-        health = (not active["imu"], not active["gps"], not active["compass"], m.rc_present(now),
-                  self._motors_ok and not active["motors"], not active["ahrs"])
         self._status_parts = (
             now, self.mode, self.armed, self._estimate, self.u_d_m_s, self.psi_d_rad, port, stbd,
             getattr(self.hal.motors, "last_pulses_us", (0, 0)),
             self._rc_frame.channels if self._rc_frame is not None else (),
-            health, m.active_names(), self._diagnostics, self.nav.home,
-            self.nav.status(self.mode), self._fence)
+            m.rc_present(now), self._motors_ok, m.active_names(), self._diagnostics,
+            self.nav.home, self.nav.status_parts(self.mode), self._fence)
         self._status = None
 
-    def _build_status(self, now, mode, armed, estimate, u_d, psi_d, port, stbd, pwm, rc, health,
-                      failsafes, diagnostics, home, nav, fence) -> VehicleStatus:
+    def _build_status(self, now, mode, armed, estimate, u_d, psi_d, port, stbd, pwm, rc,
+                      rc_present, motors_ok, failsafes, diagnostics, home, nav,
+                      fence) -> VehicleStatus:
+        """``failsafes``: the active failsafes of that tick (the health bits are made of them)."""
+        health = SensorHealth(imu="imu" not in failsafes, gps="gps" not in failsafes,
+                              compass="compass" not in failsafes, rc=rc_present,
+                              motors=motors_ok and "motors" not in failsafes,
+                              ahrs="ahrs" not in failsafes)
         return VehicleStatus(
             t_s=now, mode=mode, armed=armed, estimate=estimate, u_d_m_s=u_d, psi_d_rad=psi_d,
-            motor_port=port, motor_stbd=stbd, pwm_us=pwm, rc_channels=rc,
-            health=SensorHealth(*health), failsafes=failsafes, controller=self.controller.name,
-            diagnostics=diagnostics, home=home, nav=nav, fence=fence)
+            motor_port=port, motor_stbd=stbd, pwm_us=pwm, rc_channels=rc, health=health,
+            failsafes=failsafes, controller=self.controller.name, diagnostics=diagnostics,
+            home=home, nav=self.nav.status_of(nav), fence=fence)
 
     def write_log_row(self) -> None:
         """One control-log row of the last tick (a loop task at the log rate)."""
@@ -767,13 +773,12 @@ class Autopilot:
         stats = self.loop_stats
         cost = stats.cost_s.last * 1e6 if stats is not None else math.nan
         overruns = stats.overruns if stats is not None else 0
-        flags = self.monitor.bits
         port, stbd, tau_x, tau_z, saturated = self._output
-        row = (now, float(self.mode), float(self.armed), float(flags), *true6, *est7,
-               self.u_d_m_s, self.psi_d_rad, port, stbd, tau_x, tau_z, float(saturated),
-               cost, float(overruns))
         diag = self._diagnostics
-        self.log.write(row + tuple([diag.get(k, math.nan) for k in self._diag_names]))
+        self.log.write((now, float(self.mode), float(self.armed), float(self.monitor.bits),
+                        *true6, *est7, self.u_d_m_s, self.psi_d_rad, port, stbd, tau_x, tau_z,
+                        float(saturated), cost, float(overruns),
+                        *[diag.get(k, math.nan) for k in self._diag_names]))
 
 
 def _latest_valid(samples: list):
