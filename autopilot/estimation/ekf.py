@@ -192,11 +192,14 @@ class NavigationEkf:
         # stacked GPS model, rows: north, east (position), north, east (velocity)
         self._H_gps = np.zeros((4, DIM_X))
         self._H_gps[0, N] = self._H_gps[1, E] = 1.0
+        self._z_gps = np.zeros((4, 1))
         self._hx_gps = np.zeros((4, 1))
         self._R_gps = np.diag([1.0, 1.0, p.gps_vel_sigma_m_s ** 2, p.gps_vel_sigma_m_s ** 2])
         self._H_psi = np.zeros((1, DIM_X))
         self._H_psi[0, PSI] = 1.0
         self._R_psi = np.array([[p.compass_sigma_rad ** 2]])
+        self._z_psi = np.zeros((1, 1))
+        self._hx_psi = np.zeros((1, 1))
         self.gps_pos_gate = InnovationGate("gps_pos", p.gps_pos_gate_chi2, p.gps_reset_count,
                                            p.gps_reset_after_s)
         self.gps_vel_gate = InnovationGate("gps_vel", p.gps_vel_gate_chi2, p.gps_reset_count,
@@ -208,6 +211,7 @@ class NavigationEkf:
         self.innovations: dict[str, Innovation] = {}
         self.t_s: float | None = None
         self._imu: ImuSample | None = None      # latest good IMU sample
+        self._imu_accel = (0.0, 0.0)            # its kinematic_acceleration (a_x, a_y), m/s^2
         self._last_imu_t_s = -math.inf
         self._last_gps_t_s = -math.inf
         self.converged = False
@@ -276,7 +280,7 @@ class NavigationEkf:
         if imu is None or not self.imu_ok:
             return math.nan
         _, _, _, _, v, r, _, bax, _ = self._kf.x[:, 0].tolist()
-        return kinematic_acceleration(imu)[0] - bax + v * r
+        return self._imu_accel[0] - bax + v * r
 
     def estimate(self, t_s: float | None = None) -> Estimate:
         """The navigation solution, stamped ``t_s`` (default: the filter's time)."""
@@ -305,6 +309,7 @@ class NavigationEkf:
                 self._bad_input(f"IMU sample at t={imu.t_s} has a non-finite value")
             elif imu.t_s >= self._last_imu_t_s:
                 self._imu, self._last_imu_t_s = imu, imu.t_s
+                self._imu_accel = kinematic_acceleration(imu)
                 if not imu.orientation_ok:
                     self.counters.imu_no_attitude += 1
         if not math.isfinite(t_s):
@@ -325,14 +330,14 @@ class NavigationEkf:
             if imu_input is None:
                 self._predict_stale(h_s)
             else:
-                self._predict_imu(h_s, imu_input)
+                self._predict_imu(h_s, imu_input.gyro_z_rad_s, *self._imu_accel)
         self.t_s = t_s
 
-    def _predict_imu(self, dt: float, imu: ImuSample) -> None:
+    def _predict_imu(self, dt: float, gyro_z: float, a_x: float, a_y: float) -> None:
+        """One step driven by the IMU's yaw rate and kinematic acceleration (bias not removed)."""
         xs = self._kf.x[:, 0].tolist()
         _, _, psi, u, v, _, bg, bax, bay = xs
-        a_x, a_y = kinematic_acceleration(imu)
-        r_m = imu.gyro_z_rad_s - bg
+        r_m = gyro_z - bg
         self._x_next[:, 0] = propagate_with_imu(xs, dt, r_m, a_x - bax, a_y - bay)
         F = self._F_imu
         imu_step_jacobian(F, dt, psi, u, v, r_m)
@@ -407,9 +412,9 @@ class NavigationEkf:
                   and self._gate_velocity(fix.t_s, fix.vel_north_m_s, fix.vel_east_m_s))
         if pos_ok or vel_ok:
             rows = slice(0 if pos_ok else 2, 4 if vel_ok else 2)
-            z = np.array([north_m, east_m, fix.vel_north_m_s, fix.vel_east_m_s])[rows].reshape(-1, 1)
-            self._kf.update(z, _given, _given, self._R_gps[rows, rows], args=(self._H_gps[rows],),
-                            hx_args=(self._hx_gps[rows],))
+            z = self._z_gps
+            z[0, 0], z[1, 0], z[2, 0], z[3, 0] = north_m, east_m, fix.vel_north_m_s, fix.vel_east_m_s
+            self._update(z[rows], self._R_gps[rows, rows], self._H_gps[rows], self._hx_gps[rows])
         if pos_ok:
             self._last_gps_t_s = max(self._last_gps_t_s, self.t_s if self.t_s is not None else fix.t_s)
         self._check_converged()
@@ -427,12 +432,22 @@ class NavigationEkf:
         verdict = self._gate(self.compass_gate, heading.t_s, (y,), nis, (PSI,))
         if verdict is Verdict.REJECT:
             return False
-        z = np.array([[heading.heading_rad]])
-        kf.update(z, _given, _given, self._R_psi, args=(self._H_psi,), hx_args=(np.array([[psi]]),),
-                  residual=_heading_residual)
+        self._z_psi[0, 0], self._hx_psi[0, 0] = heading.heading_rad, psi
+        self._update(self._z_psi, self._R_psi, self._H_psi, self._hx_psi, _heading_residual)
         kf.x[PSI, 0] = wrap_pi(float(kf.x[PSI, 0]))
         self._check_converged()
         return True
+
+    def _update(self, z: np.ndarray, R: np.ndarray, H: np.ndarray, hx: np.ndarray,
+                residual=np.subtract) -> None:
+        """filterpy's EKF update with the model evaluated beforehand (H, h(x)) and noise R.
+
+        R is handed over as the filter's own ``R`` (filterpy's default) rather than as an
+        override: the same matrices, without filterpy re-checking whether it is a scalar.
+        filterpy keeps a copy of z, not z itself, so z and hx may be reused buffers."""
+        kf = self._kf
+        kf.R = R
+        kf.update(z, _given, _given, args=(H,), hx_args=(hx,), residual=residual)
 
     def _gate_position(self, t_s: float, north_m: float, east_m: float, sigma_m: float) -> bool:
         """Gate the GPS position; fill rows 0-1 of the stacked GPS model (z = [n, e])."""
