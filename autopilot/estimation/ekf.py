@@ -49,6 +49,7 @@ N, E, PSI, U, V, R, BG, BAX, BAY = range(len(STATE_NAMES))
 DIM_X = len(STATE_NAMES)
 GRAVITY_M_S2 = 9.80665
 Q_DT_TOLERANCE = 1e-3      # reuse the process noise of a step whose dt differs by < 0.1 %
+MAX_PREDICT_STEPS = 200    # a longer gap (the process was stopped) is crossed in this many steps
 
 
 def kinematic_acceleration(imu: ImuSample) -> tuple[float, float]:
@@ -300,7 +301,9 @@ class NavigationEkf:
         ``imu`` None means no new sample this tick: the last one holds while it is younger
         than ``imu_timeout_s``; after that the IMU is stale, u, v and r are held constant and
         the covariance grows (white-acceleration model).  Intervals longer than
-        ``max_step_s`` are split into sub-steps.  Bad input never raises: a non-finite time
+        ``max_step_s`` are split into sub-steps (at most ``MAX_PREDICT_STEPS``: a gap of hours, a
+        process stopped and resumed, costs the next tick no more than 10 s of sub-steps do;
+        by then the IMU is stale and the covariance has grown past healthy).  Bad input never raises: a non-finite time
         or IMU value, or a time before the filter's (a non-monotonic caller), is counted in
         ``counters`` and ignored.
         """
@@ -324,7 +327,7 @@ class NavigationEkf:
         if dt_s == 0.0:
             return
         imu_input = self._imu if t_s - self._last_imu_t_s <= self.params.imu_timeout_s else None
-        steps = max(1, math.ceil(dt_s / self.params.max_step_s - 1e-9))
+        steps = min(MAX_PREDICT_STEPS, max(1, math.ceil(dt_s / self.params.max_step_s - 1e-9)))
         h_s = dt_s / steps
         for _ in range(steps):
             if imu_input is None:

@@ -282,6 +282,24 @@ def test_latest_imu_sample_holds_until_the_imu_timeout(frame):
     assert ekf.counters.stale_predicts == 2 and not ekf.imu_ok    # two 0.05 s sub-steps
 
 
+def test_a_gap_of_a_day_is_crossed_in_bounded_sub_steps(frame):
+    """A process stopped for a day (SIGSTOP, a suspended computer) must not hold its next tick
+    up for minutes with 1.7 million 0.05 s sub-steps: the gap is crossed in MAX_PREDICT_STEPS
+    stale steps, the state stays finite and the filter reports itself unhealthy."""
+    from autopilot.estimation.ekf import MAX_PREDICT_STEPS
+    ekf = NavigationEkf(frame, EkfParams())
+    ekf.predict(0.0, ImuSample(0.0, 0, 0, 0, 0, 0, 0.0, 0.0, 0, -G_M_S2))
+    ekf.update_compass(CompassHeading(0.0, 0.3))
+    before = ekf.counters.predicts
+    ekf.predict(86400.0, None)
+    assert ekf.counters.predicts - before == MAX_PREDICT_STEPS
+    assert ekf.counters.stale_predicts == MAX_PREDICT_STEPS
+    assert ekf.t_s == 86400.0 and all(math.isfinite(v) for v in ekf.x)
+    assert not ekf.estimate().healthy
+    ekf.predict(86400.2, None)                      # and it goes on at its usual step
+    assert ekf.counters.predicts - before == MAX_PREDICT_STEPS + 4
+
+
 def test_compass_initialises_heading_and_gate_rejects_outlier(frame):
     ekf = NavigationEkf(frame, EkfParams())
     ekf.predict(0.0, None)
