@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.jit import njit
+
 
 @dataclass(frozen=True, slots=True)
 class WindSpec:
@@ -49,12 +51,38 @@ TRIALS_WIND = WindSpec(6.4, 160.0)             # 12.5 kn from about 160 deg (VI.
 TRIALS_CURRENT = CurrentSpec(0.1, 345.0)       # < 0.2 kn setting toward about 345 deg (VI.C)
 
 
+@njit(cache=True)
+def wind_loads(w: tuple, V: float, beta_from: float, psi: float, u: float, v: float) -> tuple:
+    """Wind force X, Y [N] and moment N [N*m] in body axes (Fossen 2011, 8.1) of a wind of
+    speed V (m/s) blowing from beta_from (rad) on a boat heading psi at body velocity (u, v);
+    ``w`` = (rho_air, c_x, c_y, c_n, frontal area, lateral area, L_oa) (``Wind.coefficients``).
+    Compiled with numba (the simulator's step calls it inside its kernel)."""
+    rho_air, c_x, c_y, c_n, area_f, area_l, L = w
+    # wind velocity (toward) in NED, then relative to the boat in body axes
+    wn, we = -V * math.cos(beta_from), -V * math.sin(beta_from)
+    c, s = math.cos(psi), math.sin(psi)
+    u_w = wn * c + we * s
+    v_w = -wn * s + we * c
+    u_rw, v_rw = u - u_w, v - v_w
+    V2 = u_rw * u_rw + v_rw * v_rw
+    if V2 == 0.0:
+        return 0.0, 0.0, 0.0
+    gamma = math.atan2(v_rw, u_rw)           # angle of the relative wind from the bow
+    q = 0.5 * rho_air * V2
+    return (-c_x * math.cos(gamma) * q * area_f,
+            -c_y * math.sin(gamma) * q * area_l,
+            -c_n * math.sin(2.0 * gamma) * q * area_l * L)
+
+
 class Wind:
     """Mean wind plus first-order Gauss-Markov gusts in speed and direction, and the
     Fossen-style wind loads on the boat (vessel/wamv14.toml [windage])."""
 
     def __init__(self, spec: WindSpec, windage: dict, rho_air: float, L_oa_m: float, rng: np.random.Generator):
         self.spec, self.w, self.rho_air, self.L = spec, windage, rho_air, L_oa_m
+        self.coefficients = tuple(float(c) for c in (      # wind_loads' w
+            rho_air, windage["c_x"], windage["c_y"], windage["c_n"], windage["frontal_area_m2"],
+            windage["lateral_area_m2"], L_oa_m))
         self.rng = rng
         self.gust_speed = 0.0     # m/s
         self.gust_dir = 0.0       # rad
@@ -82,25 +110,15 @@ class Wind:
         self.gust_speed = a * self.gust_speed + k_speed * w1
         self.gust_dir = a * self.gust_dir + k_dir * w2
 
+    def now(self) -> tuple[float, float]:
+        """The wind now, gusts included: speed V >= 0 (m/s) and the direction it blows from (rad)."""
+        V = self.spec.speed_m_s + self.gust_speed
+        return (V if V > 0.0 else 0.0), self._from_rad + self.gust_dir
+
     def loads(self, psi: float, u: float, v: float) -> tuple[float, float, float]:
-        """Wind force X, Y [N] and moment N [N*m] in body axes (Fossen 2011, 8.1)."""
-        V = max(0.0, self.spec.speed_m_s + self.gust_speed)
-        beta_from = self._from_rad + self.gust_dir
-        # wind velocity (toward) in NED, then relative to the boat in body axes
-        wn, we = -V * math.cos(beta_from), -V * math.sin(beta_from)
-        c, s = math.cos(psi), math.sin(psi)
-        u_w = wn * c + we * s
-        v_w = -wn * s + we * c
-        u_rw, v_rw = u - u_w, v - v_w
-        V2 = u_rw * u_rw + v_rw * v_rw
-        if V2 == 0.0:
-            return 0.0, 0.0, 0.0
-        gamma = math.atan2(v_rw, u_rw)           # angle of the relative wind from the bow
-        q = 0.5 * self.rho_air * V2
-        w = self.w
-        return (-w["c_x"] * math.cos(gamma) * q * w["frontal_area_m2"],
-                -w["c_y"] * math.sin(gamma) * q * w["lateral_area_m2"],
-                -w["c_n"] * math.sin(2.0 * gamma) * q * w["lateral_area_m2"] * self.L)
+        """Wind force X, Y [N] and moment N [N*m] in body axes now (``wind_loads``)."""
+        V, beta_from = self.now()
+        return wind_loads(self.coefficients, V, beta_from, psi, u, v)
 
 
 class TowedBody:
@@ -116,17 +134,19 @@ class TowedBody:
         self.tension_N = 0.0
         self.force = (0.0, 0.0, 0.0)      # X, Y, N on the boat, body axes
 
-    def _tow_point(self, n: float, e: float, psi: float) -> tuple[float, float]:
-        return n + self.x_tow * math.cos(psi), e + self.x_tow * math.sin(psi)
+    def _tow_point(self, n: float, e: float, c: float, s: float) -> tuple[float, float]:
+        """NED position of the tow point of a boat at (n, e) heading psi (c, s = cos, sin psi)."""
+        return n + self.x_tow * c, e + self.x_tow * s
 
     def attach(self, n: float, e: float, psi: float) -> None:
-        tn, te = self._tow_point(n, e, psi)
+        tn, te = self._tow_point(n, e, math.cos(psi), math.sin(psi))
         self.pos = (tn - self.line * math.cos(psi), te - self.line * math.sin(psi))
 
     def step(self, n: float, e: float, psi: float, dt_s: float, current_ne: tuple[float, float]) -> None:
         if self.pos is None:
             return
-        tn, te = self._tow_point(n, e, psi)
+        c, s = math.cos(psi), math.sin(psi)
+        tn, te = self._tow_point(n, e, c, s)
         bn, be = self.pos
         dn, de = tn - bn, te - be
         dist = math.hypot(dn, de)
@@ -142,6 +162,5 @@ class TowedBody:
         along = vn * en + ve * ee                  # body speed through the water along the line
         self.tension_N = self.k * speed * along if (dist > self.line and along > 0.0) else 0.0
         fn, fe = -self.tension_N * en, -self.tension_N * ee
-        c, s = math.cos(psi), math.sin(psi)
         fx, fy = fn * c + fe * s, -fn * s + fe * c
         self.force = (fx, fy, self.x_tow * fy)

@@ -12,13 +12,15 @@ from typing import NamedTuple
 import numpy as np
 
 from vessel import Vehicle, hydro_for, load_vehicle
-from sim.environment import Environment, PayloadEvent, TowedBody, Wind
+from sim.environment import Environment, PayloadEvent, TowedBody, Wind, wind_loads
 from sim.jit import njit
 from sim.plant import PlantVariation
 from sim.thrust import WaterjetTruth
 from sim.vessel import VesselDynamics
 
 _TWO_PI = 2.0 * math.pi
+_NO_WIND = ((0.0,) * 7, (0.0, 0.0))     # plant_step's wind arguments when there is none
+_NO_LOAD = (0.0, 0.0, 0.0)
 
 
 class TrueState(NamedTuple):
@@ -136,6 +138,23 @@ def rk4_step(k: tuple, jet: tuple, applied: tuple, current_ne: tuple, ext: tuple
              u + dt * s3, v + dt * s4, r + dt * s5), (s0, s1, s2, s3, s4, s5))
 
 
+@njit(cache=True)
+def plant_step(k: tuple, jet: tuple, applied: tuple, current_ne: tuple, wind_on: bool, wind: tuple,
+               wind_now: tuple, tow_on: bool, tow_force: tuple, dt: float, x: tuple) -> tuple:
+    """``rk4_step`` with the environment loads held over the step, taken at its start: the
+    wind's (``wind_on``: ``sim.environment.wind_loads`` of the coefficients ``wind`` at
+    ``wind_now`` = (V, beta_from)) plus the tow line's ``tow_force`` (``tow_on``), as
+    ``Simulator._env_loads`` sums them.  One compiled call per physics step."""
+    X = Y = N = 0.0
+    if wind_on:
+        wx, wy, wn = wind_loads(wind, wind_now[0], wind_now[1], x[2], x[3], x[4])
+        X, Y, N = X + wx, Y + wy, N + wn
+    if tow_on:
+        tx, ty, tn = tow_force
+        X, Y, N = X + tx, Y + ty, N + tn
+    return rk4_step(k, jet, applied, current_ne, (X, Y, N), dt, x)
+
+
 class Simulator:
     def __init__(self, vehicle: Vehicle | None = None, condition: str = "lightship",
                  env: Environment | None = None, seed: int = 0, dt_s: float = 0.01,
@@ -150,7 +169,7 @@ class Simulator:
         self.dt_s = dt_s
         self.t_s = 0.0
         self._steps = 0
-        self.x = [0.0, 0.0, float(psi0_rad), float(u0_m_s), 0.0, 0.0]        # N, E, psi, u, v, r
+        self.x = (0.0, 0.0, float(psi0_rad), float(u0_m_s), 0.0, 0.0)        # N, E, psi, u, v, r
         veh = self.vehicle
         self.jet = WaterjetTruth(0.5 * veh.T_max_N, float(veh.k1_jet_N_per_m_s), float(veh.k2_jet_N_per_m2_s2))
         self.jet_scale = tuple(float(f) for f in self.plant.jet_scales())   # port, starboard thrust factors
@@ -187,8 +206,8 @@ class Simulator:
                   east_m: float = 0.0) -> None:
         """Place the boat at a state, its jets at the (lagged) commands ``applied`` (and
         commanded so): ``usv-sysid`` replays a logged manoeuvre from a measured state."""
-        self.x = [float(north_m), float(east_m), psi_rad % (2.0 * math.pi), float(u_m_s), float(v_m_s),
-                  float(r_rad_s)]
+        self.x = (float(north_m), float(east_m), psi_rad % (2.0 * math.pi), float(u_m_s), float(v_m_s),
+                  float(r_rad_s))
         self.set_command(*applied)
         self.applied = list(self.cmd)
         self._x_dot = None
@@ -265,17 +284,22 @@ class Simulator:
             applied[1] = cmd[1] + (applied[1] - cmd[1]) * a
         else:
             applied[0], applied[1] = cmd
-        if self.wind:
-            self.wind.step(dt)
-        x, slope = rk4_step(self._k, self._jet, (applied[0], applied[1]), self.current_ne,
-                            self._env_loads(), dt, tuple(self.x))
-        self.x = list(x)
+        wind, towing = self.wind, self._tow_attached
+        if wind:
+            wind.step(dt)
+            w, w_now = wind.coefficients, wind.now()
+        else:
+            w, w_now = _NO_WIND
+        x, slope = plant_step(self._k, self._jet, (applied[0], applied[1]), self.current_ne,
+                              wind is not None, w, w_now, towing, self.tow.force if towing else _NO_LOAD,
+                              dt, self.x)
+        self.x = x
         self._x_dot = slope
         self._state = None
         self._steps += 1
         self.t_s = self._steps * dt
-        if self.tow and self._tow_attached:
-            self.tow.step(self.x[0], self.x[1], self.x[2], dt, self.current_ne)
+        if towing:
+            self.tow.step(x[0], x[1], x[2], dt, self.current_ne)
 
     def advance_to(self, t_s: float) -> None:
         while self.t_s < t_s - 1e-9:
