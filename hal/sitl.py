@@ -363,14 +363,16 @@ class SitlHal:
         loop-stall's duration when one is due: the loop wakes that late)."""
         if self._stalls and t_s + 1e-9 >= self._stalls[0].t_s:
             t_s += self._stalls.pop(0).duration_s
-        self._sync()
+        if self._ptys:
+            self._sync()
         self._apply_motor_bytes()
         sim = self.sim
         while sim.t_s < t_s - 1e-9:
             sim.step()
             self._emit(sim.t_s)
         self._t = max(self._t, t_s, sim.t_s)
-        self._sync()
+        if self._ptys:
+            self._sync()
 
     def close(self) -> None:
         for link in self.links.values():
@@ -388,18 +390,22 @@ class SitlHal:
         received = self._motor_decoder.poll()
         if not received:
             return
-        cmd = list(self.sim.cmd)
-        channels = self.bundle.motors.channels
-        lim = self.motor_limits
+        sim, lim = self.sim, self.motor_limits
+        port_channel, stbd_channel = self.bundle.motors.channels
+        port, stbd = sim.cmd
         for _raw, target in received:
-            if target.channel in channels:
+            channel, pulse_us = target.channel, target.pulse_us
+            if channel == port_channel or channel == stbd_channel:
                 self.jet_pulses += 1
-                if not lim.off_us <= target.pulse_us <= lim.max_us:
+                if not lim.off_us <= pulse_us <= lim.max_us:
                     self.jet_pulses_out_of_range += 1
-                cmd[channels.index(target.channel)] = lim.command(target.pulse_us)
-            elif self.release is not None and target.channel == self.release[0]:
-                self._release(target.pulse_us)
-        self.sim.set_command(cmd[0], cmd[1])
+                if channel == port_channel:
+                    port = lim.command(pulse_us)
+                else:
+                    stbd = lim.command(pulse_us)
+            elif self.release is not None and channel == self.release[0]:
+                self._release(pulse_us)
+        sim.set_command(port, stbd)
 
     def _release(self, pulse_us: float) -> None:
         if pulse_us < self.release[1] or self.payload_released_t_s is not None:
@@ -559,7 +565,7 @@ class SitlHal:
                                    status, None if gnss is None else gnss[:2],
                                    0.0 if gnss is None else gnss[2],
                                    (0.0, 0.0, 0.0) if gnss is None else (gnss[4], gnss[3], 0.0))
-        self.links["xsens"].device.write(frame)
+        self.xsens_device.stream.write(frame)       # the xsens line's device end
         self.frames_sent["xsens"] += 1
 
     def _compass_sentence(self, t_s: float, psi_rad: float) -> None:

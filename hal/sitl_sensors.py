@@ -179,7 +179,9 @@ class SensorErrors:
         self.mti_yaw_offset_deg = float(rng.uniform(-m.mti_yaw_offset_max_deg, m.mti_yaw_offset_max_deg))
         self.gps_markov_ne = [m.gps_markov_sigma_m * self.normal(), m.gps_markov_sigma_m * self.normal()]
         self.glitch_bearing_rad = float(rng.uniform(0.0, 2.0 * math.pi))
-        self._gyro_sigma_step = (math.radians(m.gyro_noise_deg_s), math.radians(m.gyro_resolution_deg_s))
+        self._imu_terms = (math.radians(m.gyro_noise_deg_s), math.radians(m.gyro_resolution_deg_s),
+                           *self.gyro_bias_rad_s, *self.accel_bias_m_s2, m.accel_noise_m_s2,
+                           m.attitude_noise_deg, self.mti_yaw_offset_deg, m.mti_yaw_noise_deg)   # imu()'s
 
     def gps_position_error(self, dt_s: float) -> tuple[float, float]:
         """Advance the Gauss-Markov error by ``dt_s`` and add white noise: (dn, de) m."""
@@ -209,10 +211,7 @@ class SensorErrors:
         f in m/s^2, true heading in degrees): the measured rates p, q, r (noise, bias,
         quantisation), specific force and roll, pitch, heading in degrees (the MTi's own
         estimate: noise and its yaw offset).  Nine draws per sample, in that order."""
-        sigma, step = self._gyro_sigma_step
-        bx, by, bz = self.gyro_bias_rad_s
-        ax, ay, az = self.accel_bias_m_s2
-        s, s_att, m = self.model.accel_noise_m_s2, self.model.attitude_noise_deg, self.model
+        sigma, step, bx, by, bz, ax, ay, az, s, s_att, yaw_offset, s_yaw = self._imu_terms
         g0, g1, g2, a0, a1, a2, n0, n1, n2 = self.normal.take(9)
         if step > 0.0:                      # quantise(), inline (100 Hz)
             p, q, r = (round((bx + sigma * g0) / step) * step, round((by + sigma * g1) / step) * step,
@@ -220,7 +219,7 @@ class SensorErrors:
         else:
             p, q, r = bx + sigma * g0, by + sigma * g1, r_rad_s + bz + sigma * g2
         return (p, q, r, f_x + ax + s * a0, f_y + ay + s * a1, f_z + az + s * a2,
-                s_att * n0, s_att * n1, heading_deg + self.mti_yaw_offset_deg + m.mti_yaw_noise_deg * n2)
+                s_att * n0, s_att * n1, heading_deg + yaw_offset + s_yaw * n2)
 
 
 class LineNoise:

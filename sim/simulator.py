@@ -292,8 +292,8 @@ class Simulator:
             w, w_now = _NO_WIND
         x, slope = plant_step(self._k, self._jet, (applied[0], applied[1]), self.current_ne,
                               wind is not None, w, w_now, towing, self.tow.force if towing else _NO_LOAD,
-                              dt, self.x)
-        self.x = x
+                              dt, self._x)
+        self._x = x
         self._x_dot = slope
         self._state = None
         self._steps += 1
@@ -306,6 +306,16 @@ class Simulator:
             self.step()
 
     # ------------------------------------------------------------------ output
+    @property
+    def x(self) -> tuple[float, float, float, float, float, float]:
+        """The state vector (N, E, psi, u, v, r): m, m, rad in [0, 2 pi), m/s, m/s, rad/s
+        (kept as a tuple of floats, the compiled step's argument; any sequence may be assigned)."""
+        return self._x
+
+    @x.setter
+    def x(self, value) -> None:
+        self._x = tuple(float(c) for c in value)
+
     @property
     def state(self) -> TrueState:
         if self._state is None:

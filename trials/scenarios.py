@@ -205,17 +205,15 @@ def run(name: str, opt: RunOptions) -> tuple[dict, Trace]:
             "drop-tow": "payload drops and is towed"}[sc.event]})
     n = int(round(sc.duration_s * opt.control_rate_hz))
     Ts = 1.0 / opt.control_rate_hz
-    tr = Trace()
+    rows = []                               # one per tick, in the order of Trace's fields
     for k in range(n + 1):
-        s = sim.state
-        t = s.t_s - offset
-        u_d, psi_d = setpoints(sc, psi0, t) if sc.closed_loop else (0.0, s.psi_rad)
-        tr.t.append(t); tr.u.append(s.u_m_s); tr.v.append(s.v_m_s); tr.r.append(s.r_rad_s)
-        tr.psi.append(s.psi_rad); tr.north.append(s.north_m); tr.east.append(s.east_m)
-        tr.u_d.append(u_d); tr.psi_d.append(psi_d); tr.port.append(s.cmd_port); tr.stbd.append(s.cmd_stbd)
-        tr.saturated.append(pilot.saturated)
+        north, east, psi, u, v, r = sim.x   # the true state (sim.state's fields, not built)
+        t = sim.t_s - offset
+        u_d, psi_d = setpoints(sc, psi0, t) if sc.closed_loop else (0.0, psi)
+        rows.append((t, u, v, r, psi, north, east, u_d, psi_d, *sim.applied, pilot.saturated))
         if k < n:
             pilot.advance((k + 1) * Ts, u_d, psi_d)
+    tr = Trace(*(list(column) for column in zip(*rows)))
     estimation, more = pilot.finish()
     events.extend(more)
     events.sort(key=lambda e: e["t"])

@@ -135,13 +135,13 @@ class StackPilot:
         e = self.ap.estimate
         if e is None:
             return
-        s = self.sitl.truth
+        true_n, true_e, true_psi, true_u, _, _ = self.sim.x     # the true state (sitl.truth's fields)
         n, east, _ = self.sitl.frame.to_ned(e.lat_deg, e.lon_deg, 0.0)
-        d_pos = math.hypot(n - s.north_m, east - s.east_m)
-        d_psi = wrap_pi(s.psi_rad - e.psi_rad)
+        d_pos = math.hypot(n - true_n, east - true_e)
+        d_psi = wrap_pi(true_psi - e.psi_rad)
         a = self._err
         a["psi2"] += d_psi * d_psi
-        a["u2"] += (s.u_m_s - e.u_m_s) ** 2
+        a["u2"] += (true_u - e.u_m_s) ** 2
         a["pos2"] += d_pos * d_pos
         a["pos_max"] = max(a["pos_max"], d_pos)
         a["n"] += 1
