@@ -367,9 +367,11 @@ class SitlHal:
             self._sync()
         self._apply_motor_bytes()
         sim = self.sim
+        first = True
         while sim.t_s < t_s - 1e-9:
             sim.step()
-            self._emit(sim.t_s)
+            self._emit(sim.t_s, first)
+            first = False
         self._t = max(self._t, t_s, sim.t_s)
         if self._ptys:
             self._sync()
@@ -462,10 +464,14 @@ class SitlHal:
         elif link.name == "motors":
             self._motor_decoder.stream = link.device
 
-    def _emit(self, t_s: float) -> None:
+    def _emit(self, t_s: float, first: bool) -> None:
+        """What the sensors send after the physics step that reached ``t_s`` (``first``: the
+        round's first step; only then can the MTi have host messages to answer, as the
+        driver writes them during its tick, before the round)."""
         if self._active:
             self._update_faults(t_s)
-        self.xsens_device.service()
+        if first:
+            self.xsens_device.service()
         k = self._kinematics(t_s)
         soon = t_s + 1e-9           # a schedule is due once sim time reaches it (_Schedule.due)
         if soon >= self._gps.next_s and self._gps.due(t_s):
@@ -542,7 +548,7 @@ class SitlHal:
         if "gps-loss" not in faults:
             status |= STATUS_GNSS_FIX
         gnss, self._pending_gnss = self._pending_gnss, None
-        stf = int(round(t_s * 10000.0))
+        stf = round(t_s * 10000.0)
         if "imu-stale" in faults:
             if gnss is None:
                 return

@@ -170,7 +170,8 @@ class _Recorder:
         return sn, se
 
     def sample(self) -> None:
-        ap, s, tr = self.ap, self.sitl.truth, self.tr
+        ap, tr = self.ap, self.tr
+        north, east, psi, u, _, _ = self.sitl.sim.x     # the true state (sitl.truth's fields)
         st = ap.status
         nav = ap.nav
         leg = nav.follower.leg if nav._following else None
@@ -189,13 +190,13 @@ class _Recorder:
         est = st.estimate
         en, ee = (self.sitl.frame.to_ned(est.lat_deg, est.lon_deg)[:2] if est is not None
                   else (math.nan, math.nan))
-        tr.t.append(s.t_s - self.pilot.offset_s)
-        tr.north.append(s.north_m)
-        tr.east.append(s.east_m)
+        tr.t.append(self.sitl.sim.t_s - self.pilot.offset_s)
+        tr.north.append(north)
+        tr.east.append(east)
         tr.est_north.append(en)
         tr.est_east.append(ee)
-        tr.psi.append(s.psi_rad)
-        tr.u.append(s.u_m_s)
+        tr.psi.append(psi)
+        tr.u.append(u)
         tr.u_d.append(st.u_d_m_s)
         tr.leg.append(self._leg_index if leg is not None else -1)
         tr.mode.append(int(st.mode))
