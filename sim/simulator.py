@@ -324,15 +324,13 @@ class Simulator:
 
     def _true_state(self) -> TrueState:
         if self._x_dot is None:
-            self._x_dot = self.derivatives(*self.x[2:], self._env_loads())
-        n, e, psi, u, v, r = self.x
+            self._x_dot = self.derivatives(*self._x[2:], self._env_loads())
+        n, e, psi, u, v, r = self._x
         _, _, _, du, dv, dr = self._x_dot
-        c, s = math.cos(psi), math.sin(psi)
         cn, ce = self.current_ne
-        ur = u - (cn * c + ce * s)
-        hb, (f_p, f_s) = self.dyn.half_B, self.jet_scale
-        return TrueState(self.t_s, n, e, psi, u, v, r, du, dv, dr,
-                         self.applied[0], self.applied[1],
-                         f_p * self.jet.thrust_N(self.applied[0], ur + r * hb),
-                         f_s * self.jet.thrust_N(self.applied[1], ur - r * hb),
-                         self.condition, self.tow.tension_N if self.tow and self._tow_attached else 0.0)
+        ur = u - (cn * math.cos(psi) + ce * math.sin(psi))
+        hb, (f_p, f_s), thrust_N = self.dyn.half_B, self.jet_scale, self.jet.thrust_N
+        port, stbd = self.applied
+        return TrueState(self.t_s, n, e, psi, u, v, r, du, dv, dr, port, stbd,
+                         f_p * thrust_N(port, ur + r * hb), f_s * thrust_N(stbd, ur - r * hb),
+                         self.condition, self.tow.tension_N if self._tow_attached else 0.0)
