@@ -139,8 +139,9 @@ class TowedBody:
         return n + self.x_tow * c, e + self.x_tow * s
 
     def attach(self, n: float, e: float, psi: float) -> None:
-        tn, te = self._tow_point(n, e, math.cos(psi), math.sin(psi))
-        self.pos = (tn - self.line * math.cos(psi), te - self.line * math.sin(psi))
+        c, s = math.cos(psi), math.sin(psi)
+        tn, te = self._tow_point(n, e, c, s)
+        self.pos = (tn - self.line * c, te - self.line * s)
 
     def step(self, n: float, e: float, psi: float, dt_s: float, current_ne: tuple[float, float]) -> None:
         if self.pos is None:
