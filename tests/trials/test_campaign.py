@@ -167,7 +167,7 @@ def test_a_run_that_raises_or_overruns_is_recorded_and_the_others_complete(clust
     spec = from_table({"scenario": "zigzag", "runs": 4, "vary": {"wind": {"choice": ["2@10", "4@200"]}}})
     runs = spec.expand()
     runs[1] = replace(runs[1], argv=("zigzag", "--wind", "99@0"))     # a command this worker's usv-sim refuses
-    runs[2] = replace(runs[2], time_limit_s=0.5)                      # a run over its time limit
+    runs[2] = replace(runs[2], time_limit_s=0.05)     # over its limit: 100 s of zigzag in 50 ms is 2000x
     store = Store(tmp_path)
     meta = store.open(spec.table, len(runs))
     with Client(cluster) as client, open(os.devnull, "w") as quiet:
@@ -176,7 +176,7 @@ def test_a_run_that_raises_or_overruns_is_recorded_and_the_others_complete(clust
     assert len(by_id) == 4 and session["flown"] == 4 and session["failed"] == 2
     raised, slow = by_id[runs[1].run_id], by_id[runs[2].run_id]
     assert raised["status"] == "failed" and "argument --wind" in raised["error"]
-    assert slow["status"] == "timeout" and "time limit of 0.5 s" in slow["error"]
+    assert slow["status"] == "timeout" and "time limit of 0.05 s" in slow["error"]
     for ok in (runs[0], runs[3]):
         assert by_id[ok.run_id]["status"] == "ok" and by_id[ok.run_id]["peak_yaw_rate_deg_s"] > 10.0
     from trials.campaign_report import build
