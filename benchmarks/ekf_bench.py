@@ -15,7 +15,6 @@ import math
 import statistics
 import time
 
-import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
 from autopilot.estimation import EkfParams, NavigationEkf
