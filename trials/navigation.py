@@ -170,8 +170,8 @@ class _Recorder:
         return sn, se
 
     def sample(self) -> None:
-        ap, tr = self.ap, self.tr
-        north, east, psi, u, _, _ = self.sitl.sim.x     # the true state (sitl.truth's fields)
+        ap, tr, sim = self.ap, self.tr, self.pilot.sim
+        north, east, psi, u, _, _ = sim.x               # the true state (sitl.truth's fields)
         st = ap.status
         nav = ap.nav
         leg = nav.follower.leg if nav._following else None
@@ -190,7 +190,7 @@ class _Recorder:
         est = st.estimate
         en, ee = (self.sitl.frame.to_ned(est.lat_deg, est.lon_deg)[:2] if est is not None
                   else (math.nan, math.nan))
-        tr.t.append(self.sitl.sim.t_s - self.pilot.offset_s)
+        tr.t.append(sim.t_s - self.pilot.offset_s)
         tr.north.append(north)
         tr.east.append(east)
         tr.est_north.append(en)

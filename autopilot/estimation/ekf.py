@@ -301,11 +301,11 @@ class NavigationEkf:
         ``imu`` None means no new sample this tick: the last one holds while it is younger
         than ``imu_timeout_s``; after that the IMU is stale, u, v and r are held constant and
         the covariance grows (white-acceleration model).  Intervals longer than
-        ``max_step_s`` are split into sub-steps (at most ``MAX_PREDICT_STEPS``: a gap of hours, a
-        process stopped and resumed, costs the next tick no more than 10 s of sub-steps do;
-        by then the IMU is stale and the covariance has grown past healthy).  Bad input never raises: a non-finite time
-        or IMU value, or a time before the filter's (a non-monotonic caller), is counted in
-        ``counters`` and ignored.
+        ``max_step_s`` are split into sub-steps, at most ``MAX_PREDICT_STEPS`` of them: a gap of
+        hours (a process stopped and resumed) costs the next tick no more than 10 s of
+        sub-steps do, and by then the IMU is stale and the covariance past healthy.  Bad input
+        never raises: a non-finite time or IMU value, or a time before the filter's (a
+        non-monotonic caller), is counted in ``counters`` and ignored.
         """
         if imu is not None:
             if not _imu_finite(imu):
