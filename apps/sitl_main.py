@@ -27,7 +27,7 @@ from autopilot.status import Mode
 from hal.interfaces import Clock
 from hal.realtime import MonotonicClock
 from hal.sitl import SitlHal
-from hal.sitl_sensors import FAULT_KINDS
+from hal.sitl_sensors import FAULT_KINDS, Fault
 from sim.environment import TRIALS_CURRENT, TRIALS_WIND, Environment
 from sim.simulator import Simulator
 
@@ -73,7 +73,7 @@ class PacedClock(Clock):
 
 def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
                      condition: str = "lightship", env: Environment | None = None,
-                     u0_m_s: float = 0.0, psi0_rad: float = 0.0, faults: Sequence[str] = (),
+                     u0_m_s: float = 0.0, psi0_rad: float = 0.0, faults: Sequence[Fault | str] = (),
                      transport: str = "pipe", feedback: str = "estimate",
                      speedup: float | None = None,
                      lateness_s: list | None = None,

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import collections
 import math
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 from autopilot import control, failsafe
 from autopilot.config import AutopilotConfig
@@ -35,6 +35,7 @@ from autopilot.errors import ConfigError
 from autopilot.estimation import EkfParams, NavigationEkf
 from autopilot.gains import GainBinding
 from autopilot.logs import ControlLog, Event
+from autopilot.loop import LoopStats
 from autopilot.modes import OpenLoopManoeuvre, mix_differential
 from autopilot.navigation.items import MissionItem
 from autopilot.navigation.navigator import NAV_MODES, Navigator
@@ -43,7 +44,7 @@ from autopilot.params import (FENCE_ACTION_HOLD, FENCE_ACTION_LOITER, FENCE_ACTI
                               default_registry)
 from autopilot.status import Estimate, FenceStatus, Mode, SensorHealth, VehicleStatus
 from hal.geodesy import LocalFrame
-from hal.interfaces import MOTORS_OFF, HalBundle, MotorCommand, RcFrame
+from hal.interfaces import MOTORS_OFF, HalBundle, ImuSample, MotorCommand, RcFrame
 from hal.sbus import RcCalibration, RcChannelMap
 
 GCS_STICK_TIMEOUT_S = 1.0    # ground-station sticks older than this count as centred
@@ -94,7 +95,7 @@ class Autopilot:
 
     def __init__(self, config: AutopilotConfig, hal: HalBundle, params: ParamRegistry | None = None,
                  *, controller: Controller | None = None, log: ControlLog | None = None,
-                 truth: Callable[[], object] | None = None, feedback: str = "estimate",
+                 truth: Callable[[], Any] | None = None, feedback: str = "estimate",
                  ekf_params: EkfParams | None = None,
                  truth_position: Callable[[], tuple[float, float]] | None = None) -> None:
         if feedback not in ("estimate", "truth") or (feedback == "truth" and (
@@ -126,7 +127,7 @@ class Autopilot:
         self.ekf: NavigationEkf | None = None
         self.frame: LocalFrame | None = None
         est = config.estimation
-        if est.origin_lat_deg is not None:
+        if est.origin_lat_deg is not None and est.origin_lon_deg is not None:   # both or neither
             self._start_ekf(LocalFrame(est.origin_lat_deg, est.origin_lon_deg))
         self.mode = Mode.HOLD
         self.armed = False
@@ -150,7 +151,8 @@ class Autopilot:
         self._output = (0.0, 0.0, 0.0, 0.0, False)   # port, stbd, tau_x, tau_z, saturated
         self._diagnostics: dict[str, float] = {}
         self._motors_ok = True
-        self.loop_stats = None      # set by the program: the FixedRateLoop's LoopStats
+        self.loop_stats: LoopStats | None = None   # set by the program: the FixedRateLoop's LoopStats
+        self._status: VehicleStatus | None = None
         self._make_status(now)
         for note in self.params.migrated:
             self._event("param", f"migrated {note}", now)
@@ -201,7 +203,7 @@ class Autopilot:
             self._event("arming", "disarmed")
         return True, "disarmed"
 
-    def set_mode(self, mode: Mode, reason: str = "command") -> tuple[bool, str]:
+    def set_mode(self, mode: Mode | int, reason: str = "command") -> tuple[bool, str]:
         try:
             mode = Mode(mode)
         except ValueError:
@@ -229,9 +231,10 @@ class Autopilot:
             self._pending_speed = self._pending_heading = None
         if mode in NAV_MODES:
             self.controller.reset()
+        test = None
         if mode == Mode.TEST:
             p = self.params
-            self._test = OpenLoopManoeuvre(p.get_int("TEST_TYPE"), p.get("TEST_THR"),
+            test = self._test = OpenLoopManoeuvre(p.get_int("TEST_TYPE"), p.get("TEST_THR"),
                                            p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now,
                                            p.get("TEST_COAST"), p.get_int("TEST_TURN_DIR"))
         if mode != self.mode:
@@ -240,8 +243,8 @@ class Autopilot:
             self.mode = mode
             if mode in NAV_MODES:
                 self.nav.enter(mode, self._nav_state)
-        if mode == Mode.TEST:
-            self._event("test", self._test.describe(), now)
+        if test is not None:
+            self._event("test", test.describe(), now)
         return True, mode.name
 
     def set_speed(self, u_d_m_s: float) -> tuple[bool, str]:
@@ -406,10 +409,10 @@ class Autopilot:
     def tick(self) -> None:
         """One loop tick; ``status`` then holds its outcome."""
         now = self.hal.clock.now()
-        stalled = (self.last_tick_s is not None
-                   and now - self.last_tick_s > self.params.view["FS_LOOP_TIMEOUT"])
-        if stalled:
-            self.monitor.fault(now, "loop", f"loop stalled {now - self.last_tick_s:.2f} s")
+        last = self.last_tick_s
+        stalled = last is not None and now - last > self.params.view["FS_LOOP_TIMEOUT"]
+        if stalled and last is not None:
+            self.monitor.fault(now, "loop", f"loop stalled {now - last:.2f} s")
         self.last_tick_s = now
         self._poll_and_estimate(now)
         self._apply_failsafes(now)
@@ -475,8 +478,10 @@ class Autopilot:
         ``feedback="truth"`` the simulator's state (position included)."""
         dt = now - self._nav_state[0]
         if self.feedback == "truth":
-            s = self.truth()
-            n, e, _ = self.frame.to_ned(*self.truth_position())
+            truth, position, frame = self.truth, self.truth_position, self.frame
+            assert truth is not None and position is not None and frame is not None   # checked at start
+            s = truth()
+            n, e, _ = frame.to_ned(*position())
             self._nav_state = (now, n, e, s.psi_rad, s.u_m_s, s.v_m_s, s.r_rad_s, dt)
             self._nav_state_ok = True
             return
@@ -591,16 +596,19 @@ class Autopilot:
         limit = self.params.get("SPEED_MAX")
         nav, notes = self.nav, []
 
-        def clamped(what: str, u_m_s: float | None) -> float | None:
-            if u_m_s is None or u_m_s <= limit:
+        def clamped(what: str, u_m_s: float) -> float:
+            if u_m_s <= limit:
                 return u_m_s
             notes.append(f"{what} {u_m_s:.2f} -> {limit:.2f}")
             return limit
+
+        def clamped_if_set(what: str, u_m_s: float | None) -> float | None:
+            return None if u_m_s is None else clamped(what, u_m_s)
         if self.mode == Mode.GUIDED:
             self.u_d_m_s = clamped("GUIDED", self.u_d_m_s)
-        self._pending_speed = clamped("next GUIDED", self._pending_speed)
-        nav.guided_speed = clamped("go-to", nav.guided_speed)
-        nav.executor.speed_m_s = clamped("DO_CHANGE_SPEED", nav.executor.speed_m_s)
+        self._pending_speed = clamped_if_set("next GUIDED", self._pending_speed)
+        nav.guided_speed = clamped_if_set("go-to", nav.guided_speed)
+        nav.executor.speed_m_s = clamped_if_set("DO_CHANGE_SPEED", nav.executor.speed_m_s)
         notes += [f"{name} {self.params.get(name):g} flies at {limit:g}"
                   for name in SPEED_SETPOINTS if self.params.get(name) > limit]
         if notes:
@@ -646,7 +654,7 @@ class Autopilot:
             port, stbd = self._manual(now)
             self._output = (port, stbd, math.nan, math.nan, False)
         elif mode == Mode.TEST:
-            cmd = self._test.command(now)
+            cmd = self._test.command(now) if self._test is not None else None
             if cmd is None:
                 self.set_mode(Mode.HOLD, "test finished")
                 cmd = (0.0, 0.0)
@@ -691,10 +699,12 @@ class Autopilot:
     def _feedback_state(self) -> tuple[float, float, float, float, float]:
         """u, v, r, psi and the surge acceleration du/dt the controller flies on."""
         if self.feedback == "truth":
+            assert self.truth is not None                 # the constructor checked
             s = self.truth()
             return s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad, s.u_dot_m_s2
-        e = self._estimate
-        return e.u_m_s, e.v_m_s, e.r_rad_s, e.psi_rad, self.ekf.surge_acceleration()
+        e, ekf = self._estimate, self.ekf
+        assert e is not None and ekf is not None          # the caller checked _estimate_unusable
+        return e.u_m_s, e.v_m_s, e.r_rad_s, e.psi_rad, ekf.surge_acceleration()
 
     def _estimate_unusable(self) -> bool:
         if self.feedback == "truth":
@@ -781,7 +791,7 @@ class Autopilot:
                         *[diag.get(k, math.nan) for k in self._diag_names]))
 
 
-def _latest_valid(samples: list):
+def _latest_valid(samples: list[ImuSample]) -> ImuSample | None:
     """The newest sample whose ``valid`` holds, or None."""
     for sample in reversed(samples):
         if sample.valid:

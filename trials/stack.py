@@ -89,12 +89,12 @@ class StackPilot:
             self.stack.loop.run(ARM_STEP_S)
             before_arm(self)
         self._arm()
-        if self.closed_loop and under_way:
+        if setpoint is not None and self.closed_loop and under_way:
             self._command(*setpoint)
         self.stack.loop.run(self.offset_s)
         if manoeuvre is not None:
             self._start_test(manoeuvre)
-        elif self.closed_loop and not under_way:
+        elif setpoint is not None and self.closed_loop and not under_way:
             self._command(*setpoint)
 
     def _arm(self) -> None:

@@ -90,7 +90,7 @@ class AdaptiveBacksteppingController(Controller):
 
     def reset(self) -> None:
         self.X_u_hat, self.X_uu_hat, self.a_d_hat = self.initial
-        self.u_m = None                            # reference model state, set on first update
+        self.u_m: float | None = None              # reference model state, set on first update
 
     def update(self, x: ControlInput) -> ControlOutput:
         s = checked_state(x)
@@ -117,4 +117,6 @@ class AdaptiveBacksteppingController(Controller):
         self.X_u_hat = clamp(self.X_u_hat - step * u, low[0], high[0])
         self.X_uu_hat = clamp(self.X_uu_hat - step * u * abs(u), low[1], high[1])
         self.a_d_hat = clamp(self.a_d_hat - step * u_d, low[2], high[2])
-        self.u_m += dt_s * (-self.a_m * self.u_m + self.b_m * u_d)
+        u_m = self.u_m
+        assert u_m is not None                     # update() set it
+        self.u_m = u_m + dt_s * (-self.a_m * u_m + self.b_m * u_d)

@@ -67,7 +67,7 @@ class _LockIn:
     __slots__ = ("mean", "i1", "q1", "i2", "q2")
 
     def __init__(self) -> None:
-        self.mean = None
+        self.mean: float | None = None
         self.i1 = self.q1 = self.i2 = self.q2 = 0.0
 
     def add(self, x: float, c: float, s: float, a_hp: float, a: float) -> None:
@@ -107,7 +107,7 @@ class JetLagEstimator:
         self.drag_slope = drag_slope_N_s_m          # u -> dD/du of the nominal model, N/(m/s)
         self._w = c.dither_rad_s
         self._c, self._s = 1.0, 0.0                 # cos, sin of the dither phase
-        self._rot = None                            # (dt, cos w dt, sin w dt)
+        self._rot: tuple[float, float, float] | None = None   # (dt, cos w dt, sin w dt)
         self.accel = _LockIn()
         self.force = _LockIn()
         self.active_s = 0.0

@@ -76,7 +76,7 @@ class PidController(Controller):
         self.reset()
 
     def reset(self) -> None:
-        self.u_target = None          # rate-limited speed target, set on first update
+        self.u_target: float | None = None   # rate-limited speed target, set on first update
         self.speed_integral = 0.0     # throttle
         self.rate_integral = 0.0      # steering
         self.rate_error_prev = 0.0

@@ -35,8 +35,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import ExtendedKalmanFilter
-
+from autopilot.estimation.covariance import CovarianceEkf
 from autopilot.estimation.gate import Innovation, InnovationGate, Verdict
 from autopilot.estimation.params import EkfParams
 from autopilot.status import Estimate
@@ -141,17 +140,6 @@ def _heading_residual(z: np.ndarray, hx: np.ndarray) -> np.ndarray:
     return y
 
 
-class _FilterpyEkf(ExtendedKalmanFilter):
-    """filterpy's EKF with the nonlinear state prediction supplied by the caller.
-
-    ``predict(u=x_next)`` sets x to the already-propagated state (our process model) and lets
-    filterpy propagate the covariance, P = F P F' + Q, with the caller's Jacobian F.
-    """
-
-    def predict_x(self, u=0):  # noqa: D102 (filterpy's hook)
-        self.x = u
-
-
 @dataclass(slots=True)
 class EkfCounters:
     predicts: int = 0
@@ -175,7 +163,7 @@ class NavigationEkf:
         self.frame = frame
         self.params = params
         p = params
-        kf = _FilterpyEkf(DIM_X, 1)
+        kf = CovarianceEkf(DIM_X, 1)
         kf.P = np.diag(np.array([p.init_pos_sigma_m, p.init_pos_sigma_m, p.init_psi_sigma_rad,
                                  p.init_vel_sigma_m_s, p.init_vel_sigma_m_s, p.init_r_sigma_rad_s,
                                  p.init_gyro_bias_sigma_rad_s, p.init_accel_bias_sigma_m_s2,

@@ -18,7 +18,7 @@ navigator flies.  What each mode flies:
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 from autopilot.navigation.executor import COMPLETE, MissionExecutor
 from autopilot.navigation.fence import FenceSet, LocalFence, Circle
@@ -252,7 +252,7 @@ class Navigator:
     def event(self, kind: str, detail: str) -> None:
         self._event(kind, detail)
 
-    actions = None     # the Autopilot (set_servo, set_relay, set_home), set by the core
+    actions: Any = None     # the Autopilot (set_servo, set_relay, set_home), set by the core
 
     # ------------------------------------------------------------------ modes
     def stopping_point(self) -> tuple[float, float]:

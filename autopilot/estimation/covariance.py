@@ -1,0 +1,17 @@
+"""filterpy's EKF doing the covariance algebra of ``ekf.NavigationEkf``.
+
+A plain (not compiled) module: mypyc cannot compile a class derived from an untyped
+library class (deploy/build_native.py compiles ekf.py).
+"""
+from filterpy.kalman import ExtendedKalmanFilter
+
+
+class CovarianceEkf(ExtendedKalmanFilter):
+    """filterpy's EKF with the nonlinear state prediction supplied by the caller.
+
+    ``predict(u=x_next)`` sets x to the already-propagated state (our process model) and lets
+    filterpy propagate the covariance, P = F P F' + Q, with the caller's Jacobian F.
+    """
+
+    def predict_x(self, u=0):  # noqa: D102 (filterpy's hook)
+        self.x = u

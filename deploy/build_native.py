@@ -1,0 +1,92 @@
+"""Compile the stack's hot modules with mypyc, in place (optional; the same source, the same numbers).
+
+    python deploy/build_native.py            # build (about a minute); needs gcc and the Python headers
+    python deploy/build_native.py --clean    # remove the compiled modules: pure Python again
+
+mypyc (part of mypy) compiles type-annotated Python to C extension modules from the same
+``.py`` files, which stay the code that is read, reviewed and tested.  The compiled modules
+are the tick's path: the drivers and byte protocols, the SITL HAL, the loop, the autopilot
+core, the EKF wrapper and the default controller, and the trial layer's stack pilot.  They
+produce bit-identical results (CI runs ``benchmarks/same_numbers.py`` against the pure build)
+and make a lockstep trial about 1.5x faster; campaigns are what needs it.  The boat and the
+test suite run pure Python unless this is run.  The build records each source's SHA-256 in
+``hal/native-build.json``; importing ``hal`` refuses a compiled module whose source changed
+since (``hal.native``).  Compiled modules must type-check clean under the ``[mypy]`` settings
+of setup.cfg (mypyc refuses them otherwise).
+"""
+from __future__ import annotations
+
+import argparse
+import glob
+import importlib.util
+import json
+import os
+import shutil
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+# hal/native.py loaded by path: importing the hal package would run the guard, which refuses
+# the stale build this script is about to replace
+_spec = importlib.util.spec_from_file_location("_native_guard", os.path.join(ROOT, "hal", "native.py"))
+guard = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(guard)
+
+NATIVE_MODULES = (
+    "hal/serialio.py", "hal/xsens.py", "hal/maestro.py", "hal/sbus.py", "hal/nmea.py",
+    "hal/interfaces.py", "hal/geodesy.py", "hal/sitl.py", "hal/sitl_sensors.py",
+    "autopilot/loop.py", "autopilot/core.py", "autopilot/failsafe.py", "autopilot/status.py",
+    "autopilot/estimation/ekf.py",
+    "trials/stack.py",
+)
+PACKAGES = ("apps", "autopilot", "ground", "hal", "sim", "sysid", "trials", "vessel")
+GROUP = "hal._native"     # the shared library every compiled module loads: hal/_native__mypyc*.so
+BUILD_DIR = os.path.join(ROOT, "build", "native")
+
+
+def compiled_files() -> list[str]:
+    """Every extension module in the project's packages (it has none but this build's, of this
+    or an earlier module list)."""
+    return sorted(path for package in PACKAGES
+                  for path in glob.glob(os.path.join(ROOT, package, "**", "*.so"), recursive=True))
+
+
+def clean() -> None:
+    for path in compiled_files() + [guard.MANIFEST]:
+        if os.path.exists(path):
+            os.remove(path)
+    shutil.rmtree(BUILD_DIR, ignore_errors=True)
+
+
+def build() -> None:
+    from mypyc.build import mypycify
+    from setuptools import setup
+
+    clean()           # a half-built tree never runs: first back to pure Python
+    os.chdir(ROOT)
+    setup(name="usv-autopilot-native", script_args=[
+              "build_ext", "--inplace", "--build-temp", os.path.join(BUILD_DIR, "temp"),
+              "--build-lib", os.path.join(BUILD_DIR, "lib")],
+          ext_modules=mypycify(list(NATIVE_MODULES), group_name=GROUP, target_dir=BUILD_DIR,
+                               opt_level="3"))
+    with open(guard.MANIFEST, "w", encoding="utf-8") as f:
+        json.dump({"sources": {rel: guard.source_digest(os.path.join(ROOT, rel))
+                               for rel in NATIVE_MODULES}},
+                  f, indent=1, sort_keys=True)
+    print(f"compiled {len(NATIVE_MODULES)} modules ({len(compiled_files())} extension files); "
+          f"`python deploy/build_native.py --clean` undoes it")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--clean", action="store_true", help="remove the compiled modules")
+    args = parser.parse_args(argv)
+    if args.clean:
+        clean()
+        print("compiled modules removed: pure Python")
+    else:
+        build()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
