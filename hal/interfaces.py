@@ -19,6 +19,8 @@ import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+from hal.errors import MotorOutputError   # re-exported (hal.errors: not compiled)
+
 GYRO_LIMIT_RAD_S = math.radians(2000.0)   # the widest MEMS gyro range (MTi-G: 300..1000 deg/s)
 ACCEL_LIMIT_M_S2 = 200.0                  # about 20 g (MTi 600/700 series: 16..20 g)
 ALTITUDE_LIMIT_M = 50_000.0               # a GNSS altitude beyond this is corrupt
@@ -212,10 +214,6 @@ class RcInput(abc.ABC):
     @abc.abstractmethod
     def poll(self) -> list[RcFrame]:
         """New RC frames, oldest first."""
-
-
-class MotorOutputError(OSError):
-    """The motor command did not reach the hardware (write failed, port lost)."""
 
 
 class MotorOutput(abc.ABC):

@@ -135,25 +135,22 @@ def parse_set_target(frame: bytes, crc: bool = False) -> SetTarget:
     return SetTarget(channel, lo | (hi << 7))
 
 
-def _parse_set_target_crc(frame: bytes) -> SetTarget:
-    return parse_set_target(frame, True)
-
-
 class MaestroDecoder(FrameReader):
     """Device-side decoder (SITL): Set Target commands out of the bytes the driver wrote;
     with ``crc`` as a Maestro with CRC enabled (a command with a wrong CRC is ignored)."""
 
     SYNC = SET_TARGET
-    parse = staticmethod(parse_set_target)
 
     def __init__(self, stream: ByteStream | None = None, crc: bool = False) -> None:
         super().__init__(stream)
+        self.crc = crc
         self._length = 5 if crc else 4
-        if crc:
-            self.parse = _parse_set_target_crc
 
     def frame_length(self, buf: bytes, start: int) -> int | None:
         return self._length
+
+    def parse(self, frame: bytes) -> SetTarget:
+        return parse_set_target(frame, self.crc)
 
 
 class MaestroMotorOutput(MotorOutput):

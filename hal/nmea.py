@@ -101,8 +101,7 @@ class NmeaReader(FrameReader):
                             MAX_SENTENCE)
         return None
 
-    @staticmethod
-    def parse(frame: bytes) -> NMEAMessage:
+    def parse(self, frame: bytes) -> NMEAMessage:
         return _parse_nmea_cached(frame)
 
     def kind(self, message: NMEAMessage) -> str:
@@ -193,7 +192,10 @@ def heading_true_deg(msg: NMEAMessage) -> float | None:
 
 
 # --------------------------------------------------------------------------- gps
-def _gga_position(msg: NMEAMessage) -> tuple[float, float, float, float, int] | None:
+GgaPosition = tuple[float, float, float, float, int]    # lat, lon deg, alt m, HDOP, satellites
+
+
+def _gga_position(msg: NMEAMessage) -> GgaPosition | None:
     """(lat, lon, alt, hdop, satellites) of a GGA with a fix, None without one."""
     quality = getattr(msg, "quality", "")
     if quality == "":
@@ -208,7 +210,7 @@ def _gga_position(msg: NMEAMessage) -> tuple[float, float, float, float, int] | 
         raise _Rejected("negative latitude or longitude field (the hemisphere gives the sign)")
     alt = _field(msg, "alt", -ALTITUDE_LIMIT_M, ALTITUDE_LIMIT_M)
     hdop = _field(msg, "HDOP", 0.0, math.inf)
-    if quality not in FIX_QUALITIES or (sats or 0) < MIN_SATS or lat is None or lon is None:
+    if quality not in FIX_QUALITIES or sats is None or sats < MIN_SATS or lat is None or lon is None:
         return None
     if not (ns and ew):
         raise _Rejected("latitude or longitude without its hemisphere")
@@ -236,7 +238,7 @@ class NmeaGps(Gps):
     def _new_epoch(self, utc: datetime.time | None) -> None:
         self._utc = utc
         self._gga_seen = self._rmc_seen = self._void = self._emitted = False
-        self._pending: tuple[float, tuple] | None = None    # (t_s, GGA position) not yet sent
+        self._pending: tuple[float, GgaPosition] | None = None    # (t_s, GGA position) not yet sent
         self._report, self._stash = self._stash, None        # (velocity or None,) once reported
 
     def poll(self) -> list[GpsFix]:
@@ -311,7 +313,9 @@ class NmeaGps(Gps):
             self._emit(out)
 
     def _emit(self, out: list[GpsFix]) -> None:
-        (t_s, (lat, lon, alt, hdop, sats)), self._pending = self._pending, None
+        pending, self._pending = self._pending, None
+        assert pending is not None       # called only with a fix pending
+        t_s, (lat, lon, alt, hdop, sats) = pending
         velocity = self._report[0] if self._report is not None else None
         self._emitted = True
         vel_n, vel_e = velocity if velocity is not None else (math.nan, math.nan)

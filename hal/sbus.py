@@ -103,7 +103,8 @@ class SbusReader(FrameReader):
             j = buf.find(HEADER, j + 1, end)
         return FRAME_LEN
 
-    parse = staticmethod(_parse_sbus_cached)
+    def parse(self, frame: bytes) -> SbusFrame:
+        return _parse_sbus_cached(frame)
 
 
 @dataclass(frozen=True, slots=True)

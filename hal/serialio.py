@@ -36,11 +36,16 @@ from typing import Any, Callable, Protocol
 
 import serial
 
+from hal.errors import PortClosedError   # re-exported (hal.errors: not compiled)
 from hal.interfaces import Clock, StreamStats
 
 
 class FrameError(ValueError):
-    """Base of the documented parse errors of every protocol module."""
+    """Base of the documented parse errors of every protocol module (:func:`bad_frame`
+    sets how the reader skips the bad frame)."""
+
+    extent: int = 1       # bytes the bad frame claims
+    whole: bool = False   # its framing and checksum hold: skip it whole
 
 
 class ByteStream(Protocol):
@@ -52,12 +57,18 @@ class ByteStream(Protocol):
     def write(self, data: bytes) -> int | None: ...
 
 
+class Port(ByteStream, Protocol):
+    """A byte stream that can be closed (a serial port, a pty master, a pipe end)."""
+
+    def close(self) -> None: ...
+
+
 # --------------------------------------------------------------------------- reader
 class FrameReader(abc.ABC):
     """Non-blocking reader of one framed protocol over a byte stream.
 
     Subclasses define ``SYNC`` (the byte every frame starts with), ``frame_length``
-    (from the header) and the static ``parse`` (whole frame -> immutable message).
+    (from the header) and ``parse`` (whole frame -> immutable message).
     ``poll()`` returns ``[(raw, message), ...]`` for every complete good frame; it never
     raises for bad bytes, and stream I/O errors are recorded in ``stats.last_error``.
     """
@@ -78,9 +89,8 @@ class FrameReader(abc.ABC):
         """Length of the frame starting at ``buf[start]`` (== SYNC), or None if more
         bytes are needed to tell.  Raises FrameError if the header is impossible."""
 
-    @staticmethod
     @abc.abstractmethod
-    def parse(frame: bytes) -> Any:
+    def parse(self, frame: bytes) -> Any:
         """Parse one whole frame; raises the protocol's FrameError subclass only."""
 
     def kind(self, message: Any) -> str:
@@ -129,11 +139,11 @@ class FrameReader(abc.ABC):
                 frame = buf[start:start + length]
                 message = parse(frame)
             except FrameError as err:
-                extent = max(1, getattr(err, "extent", 1))
+                extent = max(1, err.extent)
                 if start >= self._bad_until:
                     stats.count_bad(str(err))
                     self._bad_until = start + extent
-                pos = start + (extent if getattr(err, "whole", False) else 1)
+                pos = start + (extent if err.whole else 1)
                 continue
             skipped += start - good_end
             out.append((frame, message))
@@ -377,10 +387,6 @@ def stable_name(device: str, by_id_dir: str | None = None) -> str:
     return device
 
 
-class PortClosedError(serial.SerialException):
-    """A write to a :class:`ReconnectingPort` whose device is gone (an OSError)."""
-
-
 _PORT_ERRORS = (OSError, termios.error, ValueError)   # what a vanished device raises
 
 
@@ -398,8 +404,8 @@ class ReconnectingPort:
     already buffered by the driver's reader are kept; a frame cut by the loss counts bad.
     """
 
-    def __init__(self, opener: Callable[[], ByteStream], clock: Clock, name: str,
-                 port: ByteStream | None = None, backoff_min_s: float = 0.25,
+    def __init__(self, opener: Callable[[], Port], clock: Clock, name: str,
+                 port: Port | None = None, backoff_min_s: float = 0.25,
                  backoff_max_s: float = 2.0) -> None:
         if not 0.0 < backoff_min_s <= backoff_max_s:
             raise ValueError(f"backoff {backoff_min_s}..{backoff_max_s} s: need 0 < min <= max")
@@ -456,6 +462,7 @@ class ReconnectingPort:
         self.losses += 1
         self.last_error = f"lost: {err}"
         port, self.port = self.port, None
+        assert port is not None            # called on an error of the open port
         try:
             port.close()
         except _PORT_ERRORS:
@@ -463,7 +470,7 @@ class ReconnectingPort:
         self._backoff_s = self.backoff_min_s
         self._next_try_s = self.clock.now() + self._backoff_s
 
-    def _reopen(self) -> ByteStream | None:
+    def _reopen(self) -> Port | None:
         now = self.clock.now()
         if now < self._next_try_s:
             return None

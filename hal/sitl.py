@@ -146,11 +146,11 @@ class Link:
     def __init__(self, transport: str, name: str, clock: Clock, log: BinaryIO | None = None,
                  noise: LineNoise | None = None) -> None:
         self.transport, self.name, self.log, self.noise = transport, name, log, noise
-        self.on_device = None
+        self.on_device: Callable[[Link], None] | None = None
         self.plugged = True
         self.pty: PtyLink | None = None
         self.device: Any = _Nowhere()
-        self._fresh = self._plug_in()
+        self._fresh: tuple[Any, Any, PtyLink | None] | None = self._plug_in()   # not yet opened
         self.driver = ReconnectingPort(self._open_driver_end, clock, f"sitl {name}",
                                        port=self._open_driver_end())
 
@@ -278,7 +278,7 @@ class SitlHal:
             os.makedirs(record_dir, exist_ok=True)
             self._logs = {name: open(os.path.join(record_dir, f"{name}.log"), "wb")
                           for name in names if name != "motors"}
-        self._noise = {}
+        self._noise: dict[str, LineNoise] = {}
         for f in self.faults:
             name = CORRUPT_FAULTS.get(f.kind)
             if name is not None and name not in names:
@@ -362,7 +362,9 @@ class SitlHal:
         """Lockstep: apply the motor bytes, then step the simulator to ``t_s`` (later by a
         loop-stall's duration when one is due: the loop wakes that late)."""
         if self._stalls and t_s + 1e-9 >= self._stalls[0].t_s:
-            t_s += self._stalls.pop(0).duration_s
+            stall = self._stalls.pop(0)
+            assert stall.duration_s is not None      # Fault: a loop-stall has a duration
+            t_s += stall.duration_s
         if self._ptys:
             self._sync()
         self._apply_motor_bytes()
@@ -393,7 +395,9 @@ class SitlHal:
         if not received:
             return
         sim, lim = self.sim, self.motor_limits
-        port_channel, stbd_channel = self.bundle.motors.channels
+        motors = self.bundle.motors
+        assert isinstance(motors, MaestroMotorOutput)   # the SITL's bundle drives a Maestro
+        port_channel, stbd_channel = motors.channels
         port, stbd = sim.cmd
         for _raw, target in received:
             channel, pulse_us = target.channel, target.pulse_us
@@ -410,7 +414,9 @@ class SitlHal:
         sim.set_command(port, stbd)
 
     def _release(self, pulse_us: float) -> None:
-        if pulse_us < self.release[1] or self.payload_released_t_s is not None:
+        release = self.release
+        assert release is not None               # called for the release channel only
+        if pulse_us < release[1] or self.payload_released_t_s is not None:
             return
         self.payload_released_t_s = t = self.sim.t_s
         before = self.sim.condition
@@ -418,7 +424,7 @@ class SitlHal:
             detail = f"release opened ({pulse_us:g} us), no payload aboard"
         else:
             self.sim.change_payload(self.released_condition)
-            detail = f"payload released ({pulse_us:g} us on channel {self.release[0]}): " \
+            detail = f"payload released ({pulse_us:g} us on channel {release[0]}): " \
                      f"{before} -> {self.released_condition}"
         self.events.append({"t": round(t, 6), "kind": "payload", "detail": detail})
 
@@ -575,6 +581,7 @@ class SitlHal:
         self.frames_sent["xsens"] += 1
 
     def _compass_sentence(self, t_s: float, psi_rad: float) -> None:
+        heading: float | None
         if self._frozen_heading_deg is not None:
             heading = self._frozen_heading_deg
         else:

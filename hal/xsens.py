@@ -44,9 +44,10 @@ import operator
 import struct
 import zlib
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 from dataclasses import dataclass
 
+from hal.errors import XbusDeviceError, XbusTimeoutError   # re-exported (hal.errors: not compiled)
 from hal.geodesy import wrap_pi
 from hal.interfaces import Clock, GpsFix, ImuGps, ImuSample
 from hal.serialio import ByteStream, FrameError, FrameReader, bad_frame
@@ -98,14 +99,6 @@ _MID_MTDATA2 = int(Mid.MTDATA2)   # a plain int compares faster than the IntEnum
 
 class XbusParseError(FrameError):
     """The only exception the XBus parsers raise: the frame or its MTData2 is malformed."""
-
-
-class XbusTimeoutError(TimeoutError):
-    """The device did not acknowledge a configuration message after all retries."""
-
-
-class XbusDeviceError(RuntimeError):
-    """The device answered a configuration message with an Error (0x42) message."""
 
 
 # --------------------------------------------------------------------------- frames
@@ -187,8 +180,12 @@ class XbusReader(FrameReader):
     """Reads XBus frames (``XbusMessage`` / ``MtData2``) from a stream, skipping bad ones."""
 
     SYNC = PREAMBLE
-    frame_length = staticmethod(frame_length)
-    parse = staticmethod(_parse_framed)   # frame_length sized the frame: header checked
+
+    def frame_length(self, buf: bytes, start: int) -> int | None:
+        return frame_length(buf, start)
+
+    def parse(self, frame: bytes) -> XbusMessage | MtData2:
+        return _parse_framed(frame)       # frame_length sized the frame: header checked
 
     def kind(self, message: XbusMessage | MtData2) -> str:
         return "MTData2" if isinstance(message, MtData2) else f"MID 0x{message.mid:02X}"
@@ -242,7 +239,7 @@ class MtData2(NamedTuple):
 
     @staticmethod
     def _decode_elements(data: bytes) -> MtData2:
-        fields: dict[str, object] = {}
+        fields: dict[str, Any] = {}       # MtData2 field -> value (its type: see _ELEMENTS)
         i, n = 0, len(data)
         while i < n:
             if n - i < 3:
@@ -339,7 +336,8 @@ _LAYOUTS: dict[int, _Layout] = {}   # by data length: the layouts seen on the wi
 _MAX_LAYOUTS = 32
 
 
-def _decode_element(fields: dict, element: tuple, data_id: int, data: bytes, i: int, size: int) -> None:
+def _decode_element(fields: dict[str, Any], element: tuple[str, int | struct.Struct, str | None],
+                    data_id: int, data: bytes, i: int, size: int) -> None:
     name, kind, coord_field = element
     if isinstance(kind, struct.Struct):
         if size != kind.size:
@@ -505,7 +503,9 @@ class XsensImuGps(ImuGps):
         if orientation_ok:
             try:
                 if euler is None:
-                    euler = quaternion_to_euler_deg(m.quaternion)
+                    quaternion = m.quaternion
+                    assert quaternion is not None     # orientation_ok: one of the two is given
+                    euler = quaternion_to_euler_deg(quaternion)
                 if not (abs(euler[0]) <= 180.0 and abs(euler[1]) <= 90.0 and -180.0 <= euler[2] <= 360.0):
                     raise ValueError(f"Euler angles {euler} deg out of range")
             except ValueError as err:
@@ -527,8 +527,9 @@ class XsensImuGps(ImuGps):
         key = (m.lat_lon_deg, m.velocity_m_s)
         if key == self._last_gnss:
             return None
-        has_velocity = m.velocity_m_s is not None        # no velocity output is not "at rest"
-        v_n, v_e = velocity_to_ned(m.velocity_m_s, m.velocity_frame) if has_velocity else (math.nan, math.nan)
+        velocity = m.velocity_m_s
+        has_velocity = velocity is not None        # no velocity output is not "at rest"
+        v_n, v_e = velocity_to_ned(velocity, m.velocity_frame) if velocity is not None else (math.nan, math.nan)
         fix = GpsFix(t_s, m.lat_lon_deg[0], m.lat_lon_deg[1], m.altitude_m or 0.0, v_n, v_e,
                      fix_ok=True, hacc_m=self.hacc_m, source="xsens", vel_ok=has_velocity)
         if not fix.valid:
