@@ -36,7 +36,9 @@ from typing import Any, Callable, Protocol
 
 import serial
 
-from hal.errors import PortClosedError   # re-exported (hal.errors: not compiled)
+# re-exported: classes derived from pyserial's live in plain (never compiled) modules
+from hal.counting_serial import CountingSerial
+from hal.errors import PortClosedError
 from hal.interfaces import Clock, StreamStats
 
 
@@ -277,23 +279,6 @@ class PtyMaster:
 
     def close(self) -> None:
         os.close(self.fd)
-
-
-class CountingSerial(serial.Serial):
-    """A pyserial port that counts the bytes it moved (used to keep a pty in lockstep)."""
-
-    bytes_read = 0
-    bytes_written = 0
-
-    def read(self, size: int = 1) -> bytes:
-        data = super().read(size)
-        self.bytes_read += len(data)
-        return data
-
-    def write(self, data: bytes) -> int | None:
-        n = super().write(data)
-        self.bytes_written += len(data) if n is None else n
-        return n
 
 
 class PtyLink:
