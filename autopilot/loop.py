@@ -100,7 +100,7 @@ class FixedRateLoop:
     per tick; without it the cost is measured on ``clock`` (zero in lockstep SITL).
     """
 
-    def __init__(self, clock: Clock, rate_hz: float,
+    def __init__(self, clock: Clock, rate_hz: object,      # checked: a number in 1..200
                  on_error: Callable[[str, BaseException], None] | None = None,
                  cost_timer: Callable[[], float] | None = None) -> None:
         if not (isinstance(rate_hz, (int, float)) and 1 <= rate_hz <= 200):

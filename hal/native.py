@@ -36,8 +36,13 @@ def stale_modules(manifest_path: str = MANIFEST) -> list[str]:
     return stale
 
 
-def check_native_build() -> None:
-    stale = stale_modules()
+def native_build() -> bool:
+    """Whether the compiled build is in place (the guard has checked it matches its sources)."""
+    return os.path.exists(MANIFEST)
+
+
+def check_native_build(manifest_path: str = MANIFEST) -> None:
+    stale = stale_modules(manifest_path)
     if stale:
         raise ImportError(f"compiled modules older than their source: {', '.join(stale)}; "
                           f"run `python deploy/build_native.py` to rebuild them, or "
