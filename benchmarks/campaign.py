@@ -27,6 +27,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from benchmarks.figures import emit  # noqa: E402
+from hal.native import native_build  # noqa: E402
 from trials.campaign import dask_client, fly  # noqa: E402
 from trials.campaign_spec import from_table, load  # noqa: E402
 from trials.campaign_store import Store  # noqa: E402
@@ -69,7 +70,8 @@ def main(argv: list[str] | None = None) -> int:
                "run_cpu_s_median": one["run_cpu_s_median"],
                "cpu_share_one": one["cpu_share"], "cpu_share_two": two["cpu_share"],
                "dask_overhead_two": two["overhead"],
-               "cores": len(os.sched_getaffinity(0)), "load_average_1min": round(os.getloadavg()[0], 2)}
+               "cores": len(os.sched_getaffinity(0)), "load_average_1min": round(os.getloadavg()[0], 2),
+               "native_build": native_build()}
     if not args.skip_full:
         full = campaign(table, None)
         figures.update(full_runs=table["runs"], full_wall_s=full["wall_s"], full_failed=full["failed"],

@@ -26,6 +26,7 @@ startup_s                      `usv-sitl` process start to its first tick done
 rss_mb                         peak resident memory of this process
 load_average_1min              the machine's load at the end (timing figures taken on a busy
                                machine are pessimistic)
+native_build                   whether the compiled build (deploy/build_native.py) ran
 With ``--json -`` the JSON document goes to standard output and the table to standard error.
 """
 from __future__ import annotations
@@ -43,6 +44,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from apps.sitl_main import build_sitl_stack  # noqa: E402
 from benchmarks.figures import emit  # noqa: E402
+from hal.native import native_build  # noqa: E402
 from autopilot.config import AutopilotConfig, LogConfig  # noqa: E402
 from autopilot.status import Mode  # noqa: E402
 from trials.scenarios import SCENARIOS, RunOptions, resolve  # noqa: E402
@@ -241,7 +243,8 @@ def main(argv: list[str] | None = None) -> int:
                **realtime_figures(args.seed, args.realtime_s),
                "startup_s": startup_seconds(),
                "rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1),
-               "load_average_1min": round(os.getloadavg()[0], 2)}     # other work on the machine
+               "load_average_1min": round(os.getloadavg()[0], 2),     # other work on the machine
+               "native_build": native_build()}
     figures["targets"] = TARGETS
     figures["met"] = {
         "tick_us_median": figures["tick_us_median"] <= TARGETS["tick_us_median"],

@@ -19,6 +19,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from benchmarks.run import scenario_stack   # noqa: E402
+from hal.native import native_build         # noqa: E402
 from trials import scenarios                # noqa: E402
 from trials.scenarios import RunOptions     # noqa: E402
 
@@ -41,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
         scenarios.run("mass-drop-tow", RunOptions(seed=0))
         trial_s = time.process_time() - cpu0
         print(f"stack {tick_us:.1f} us/tick CPU ({TICK_S * 1e6 / tick_us:.1f}x)  "
-              f"usv-sim run mass-drop-tow {trial_s:.2f} s CPU", flush=True)
+              f"usv-sim run mass-drop-tow {trial_s:.2f} s CPU  "
+              f"({'compiled' if native_build() else 'pure Python'})", flush=True)
     return 0
 
 

@@ -1,18 +1,23 @@
-"""Compile the stack's hot modules with mypyc, in place (optional; the same source, the same numbers).
+"""Compile the tick's modules with mypyc, in place (optional: the same source, the same numbers).
 
-    python deploy/build_native.py            # build (about a minute); needs gcc and the Python headers
-    python deploy/build_native.py --clean    # remove the compiled modules: pure Python again
+    python3 -m pip install -e '.[native]'     # mypy, which carries mypyc
+    python3 deploy/build_native.py            # build (about a minute); needs gcc and the Python headers
+    python3 deploy/build_native.py --clean    # remove the compiled modules: pure Python again
 
 mypyc (part of mypy) compiles type-annotated Python to C extension modules from the same
-``.py`` files, which stay the code that is read, reviewed and tested.  The compiled modules
-are the tick's path: the drivers and byte protocols, the SITL HAL, the loop, the autopilot
-core, the EKF wrapper and the default controller, and the trial layer's stack pilot.  They
-produce bit-identical results (CI runs ``benchmarks/same_numbers.py`` against the pure build)
-and make a lockstep trial about 1.5x faster; campaigns are what needs it.  The boat and the
-test suite run pure Python unless this is run.  The build records each source's SHA-256 in
-``hal/native-build.json``; importing ``hal`` refuses a compiled module whose source changed
-since (``hal.native``).  Compiled modules must type-check clean under the ``[mypy]`` settings
-of setup.cfg (mypyc refuses them otherwise).
+``.py`` files, which stay the code that is read, reviewed and tested.  The compiled modules are
+the tick's path: the byte protocols and drivers, the SITL HAL and its sensor models, the loop,
+the autopilot core, failsafes and status, the EKF around filterpy, and the trial layer's stack
+pilot.  They give the same numbers to the last bit (CI checks ``benchmarks/same_numbers.py``
+against the pure build and runs the whole suite on both) and make a lockstep trial about 1.5x
+faster: campaigns are what needs it.  Everything else runs pure Python, as does a tree where
+this was never run.  The build records each source's SHA-256 in ``hal/native-build.json``;
+importing ``hal`` refuses a compiled module whose source changed since (``hal.native``).
+Compiled modules must type-check clean under the ``[mypy]`` settings of setup.cfg (mypyc refuses
+them otherwise), and a class that interpreted code derives from, or that derives from an untyped
+library, stays in a plain module (``hal.backends``, ``hal.errors``, ``hal.counting_serial``,
+``autopilot.estimation.covariance``).  The controllers stay plain too: ``trials.margins``
+deep-copies them, which compiled classes do not support.
 """
 from __future__ import annotations
 
@@ -58,7 +63,10 @@ def clean() -> None:
 
 
 def build() -> None:
-    from mypyc.build import mypycify
+    try:
+        from mypyc.build import mypycify
+    except ImportError:
+        sys.exit("mypyc is not installed: python3 -m pip install -e '.[native]'")
     from setuptools import setup
 
     clean()           # a half-built tree never runs: first back to pure Python
