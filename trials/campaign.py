@@ -27,11 +27,13 @@ BATCH_S = 5.0                    # ... or every 5 s of wall time, whichever firs
 CONNECT_TIMEOUT_S = 10
 # The local cluster's own background work, turned down: its tasks only wait seconds each for their
 # run processes, and on a 2-core machine what the cluster burns is taken from the runs (an idle
-# LocalCluster of 2 workers used 14 % of a core with Dask's defaults, 3 % with these).
+# LocalCluster of 2 workers used 14 % of a core with Dask's defaults, 2 % with these).
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,          # the statistical profiler: a sample every 10 ms
     "distributed.admin.tick.interval": "1s",              # the event-loop watchdog: every 20 ms
     "distributed.worker.memory.monitor-interval": "1s",   # the nanny's memory check: every 100 ms
+    "distributed.admin.system-monitor.interval": "5s",    # CPU, memory and disk samples (the
+    "distributed.admin.system-monitor.disk": False,       # dashboard's): every 500 ms
 }
 
 
