@@ -235,8 +235,8 @@ class Autopilot:
         if mode == Mode.TEST:
             p = self.params
             test = self._test = OpenLoopManoeuvre(p.get_int("TEST_TYPE"), p.get("TEST_THR"),
-                                           p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now,
-                                           p.get("TEST_COAST"), p.get_int("TEST_TURN_DIR"))
+                                                  p.get("TEST_DURATION"), p.get("TEST_ZZ_HALF"), now,
+                                                  p.get("TEST_COAST"), p.get_int("TEST_TURN_DIR"))
         if mode != self.mode:
             self._event("mode", f"{self.mode.name} -> {mode.name} ({reason})", now)
             self.nav.leave(self.mode)

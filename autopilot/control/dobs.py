@@ -315,7 +315,7 @@ class DobsController(Controller):
     def reset(self) -> None:
         """Forget the references, integrators and observers; the jets' lag estimate is kept."""
         self.u_r: float | None = None   # speed reference state, set on the first update
-        self.jets: tuple[float, float] | None = None   # modelled delivered jet commands (after the motor lag)
+        self.jets: tuple[float, float] | None = None   # delivered jet commands (after the motor lag)
         self.d_z_hat = 0.0              # integral yaw moment = I*k_i*int(e_psi) [N*m]
 
     def update(self, x: ControlInput) -> ControlOutput:
