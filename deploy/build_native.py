@@ -7,8 +7,8 @@
 mypyc (part of mypy) compiles type-annotated Python to C extension modules from the same
 ``.py`` files, which stay the code that is read, reviewed and tested.  The compiled modules are
 the tick's path: the byte protocols and drivers, the SITL HAL and its sensor models, the loop,
-the autopilot core, failsafes and status, the EKF around filterpy, and the trial layer's stack
-pilot.  They give the same numbers to the last bit (CI checks ``benchmarks/same_numbers.py``
+the autopilot core, failsafes and status, the EKF around filterpy, the controllers, and the trial
+layer's stack pilot.  They give the same numbers to the last bit (CI checks ``benchmarks/same_numbers.py``
 against the pure build and runs the whole suite on both) and make a lockstep trial about 1.5x
 faster: campaigns are what needs it.  Everything else runs pure Python, as does a tree where
 this was never run.  The build records each source's SHA-256 in ``hal/native-build.json``;
@@ -16,8 +16,8 @@ importing ``hal`` refuses a compiled module whose source changed since (``hal.na
 Compiled modules must type-check clean under the ``[mypy]`` settings of setup.cfg (mypyc refuses
 them otherwise), and a class that interpreted code derives from, or that derives from an untyped
 library, stays in a plain module (``hal.backends``, ``hal.errors``, ``hal.counting_serial``,
-``autopilot.estimation.covariance``).  The controllers stay plain too: ``trials.margins``
-deep-copies them, which compiled classes do not support.
+``autopilot.estimation.covariance``, and the controllers' base ``autopilot.control.base``).
+Compiled objects cannot be deep-copied: ``trials.margins`` saves and restores their attributes.
 """
 from __future__ import annotations
 
@@ -41,6 +41,10 @@ NATIVE_MODULES = (
     "hal/interfaces.py", "hal/geodesy.py", "hal/sitl.py", "hal/sitl_sensors.py",
     "autopilot/loop.py", "autopilot/core.py", "autopilot/failsafe.py", "autopilot/status.py",
     "autopilot/estimation/ekf.py",
+    "autopilot/control/signals.py", "autopilot/control/model.py", "autopilot/control/allocation.py",
+    "autopilot/control/observer.py", "autopilot/control/lag.py", "autopilot/control/dobs.py",
+    "autopilot/control/backstepping.py", "autopilot/control/adaptive.py", "autopilot/control/pid.py",
+    "autopilot/control/validation.py",
     "trials/stack.py",
 )
 PACKAGES = ("apps", "autopilot", "ground", "hal", "sim", "sysid", "trials", "vessel")
