@@ -27,7 +27,7 @@ BATCH_S = 5.0                    # ... or every 5 s of wall time, whichever firs
 CONNECT_TIMEOUT_S = 10
 # The local cluster's own background work, turned down: its tasks only wait seconds each for their
 # run processes, and on a 2-core machine what the cluster burns is taken from the runs (an idle
-# LocalCluster of 2 workers used 14 % of a core with Dask's defaults, 2 % with these).
+# LocalCluster of 2 workers used 14 % of a core with Dask's defaults, about 1.5 % with these).
 LOCAL_CLUSTER_CONFIG = {
     "distributed.worker.profile.enabled": False,          # the statistical profiler: a sample every 10 ms
     "distributed.admin.tick.interval": "1s",              # the event-loop watchdog: every 20 ms
