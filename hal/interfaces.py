@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 # re-exported: the abstract backends and the errors live in plain (never compiled) modules
 from hal.backends import AuxOutput, Clock, Compass, Gps, ImuGps, MotorOutput, RcInput
-from hal.errors import MotorOutputError
+from hal.errors import MotorOutputError  # noqa: F401 (re-exported)
 
 GYRO_LIMIT_RAD_S = math.radians(2000.0)   # the widest MEMS gyro range (MTi-G: 300..1000 deg/s)
 ACCEL_LIMIT_M_S2 = 200.0                  # about 20 g (MTi 600/700 series: 16..20 g)
