@@ -127,11 +127,12 @@ def _state(obj):
 
 
 def _restore(obj, state: dict) -> None:
+    """Put back what ``_state`` saved (each saved state is used once, so its copies are reused)."""
     for name, saved in state.items():
         if isinstance(saved, dict) and _attribute_names(getattr(obj, name)) is not None:
             _restore(getattr(obj, name), saved)
         else:
-            setattr(obj, name, saved if _frozen(saved) else copy.deepcopy(saved))
+            setattr(obj, name, saved)
 
 
 def _control_step(ctrl, paths, xc: np.ndarray, meas: np.ndarray, u_d: float, psi_d: float):
