@@ -11,7 +11,10 @@ The binary is given (``--ardurover PATH`` / ``USV_ARDUROVER``); ArduPilot's own 
 ``rover.parm`` are taken from its directory, then the parameter files given, then the
 harness's own (``HARNESS``: telemetry rates and the SITL sensor settings of the run, written
 into the scratch directory).  ardurover runs in a scratch directory in its own process group,
-on free ports (never the ground-station ports 14550/14540), and is stopped by its PID.
+on free ports (never the ground-station ports 14550/14540), and is stopped by its PID: SIGTERM,
+then SIGKILL after ``STOP_GRACE_S``.  In lockstep ardurover sits in its wait for the next physics
+reply, resending its servos, and does not act on SIGTERM until a reply comes; once the harness
+has stopped answering none will, and nothing of its scratch directory is kept.
 
 ardurover reads its MAVLink port on a timer of wall time, while its clock runs as fast as the
 physics answers (hundreds of times real time): a message sent to it could wait a long stretch of
@@ -48,6 +51,7 @@ MODE_NAMES = {MANUAL: "MANUAL", ACRO: "ACRO", STEERING: "STEERING", HOLD: "HOLD"
 
 # Telemetry the harness reads (stream rates of serial 0, Hz), and PID_TUNING of the axes asked for
 SEND_SETTLE_S = 0.002           # wall time after each message sent (module docstring)
+STOP_GRACE_S = 0.5              # wall time SIGTERM is given before SIGKILL (module docstring)
 HARNESS = {"MAV1_EXT_STAT": 10, "MAV1_EXTRA1": 10, "MAV1_POSITION": 10, "MAV1_RAW_CTRL": 10,
            "MAV1_RC_CHAN": 2, "MAV1_RAW_SENS": 25, "MAV1_EXTRA2": 10, "MAV1_EXTRA3": 2, "MAV1_PARAMS": 50}
 
@@ -161,7 +165,7 @@ class Rover:
         if self.proc.poll() is None:
             try:
                 os.killpg(self.proc.pid, signal.SIGTERM)
-                self.proc.wait(timeout=10)
+                self.proc.wait(timeout=STOP_GRACE_S)
             except subprocess.TimeoutExpired:
                 os.killpg(self.proc.pid, signal.SIGKILL)
                 self.proc.wait(timeout=10)
