@@ -27,7 +27,8 @@ and control, not the receiver.
 
 Prints one table (metric, ours, ArduPilot, ratio = ArduPilot / ours, the target) and, with
 ``--json``, the document of docs/peer.md ("The benchmark"); ``--out DIR`` writes
-``DIR/peer.md`` and ``DIR/peer.json`` stamped with the commit and the command.  Runs go to
+``DIR/peer.md``, ``DIR/peer.json`` and the envelope's distributions ``DIR/peer-envelope.png``,
+stamped with the commit and the command.  Runs go to
 ``--workers`` processes (each ArduPilot run its own ardurover on free ports); ``--quick`` is a
 short run for CI (one seed, a few envelope draws).  The exit status is 0 when every run flew
 (the targets are reported, not enforced).
@@ -264,8 +265,51 @@ def build(records: list[dict], seeds: int, version: str, params: str, command: s
             "ardupilot": {"commit": version, "params": params},
             "sensors": {"ours": " ".join(IDEAL_GPS), "ardupilot": SENSORS},
             "rows": rows, "envelope": env, "envelope_report": reports,
+            "envelope_draws": {who: draw_figures(drawn[who]) for who in drawn},
             "envelope_targets": {k: {"ours": f"{op} {v}", "met": met[k]} for k, (op, v) in ENVELOPE_TARGETS.items()},
             "failed": failed}
+
+
+DRAW_FIGURES = ("xtrack_rms_m", "xtrack_max_m", "turn_xtrack_max_m")
+
+
+def draw_figures(records: list[dict]) -> list[dict]:
+    """Each envelope draw's figures, in draw order: what the distributions are drawn from."""
+    def draw(r: dict) -> int:
+        return int(r["label"].split()[-1])
+    return [{"draw": draw(r), "status": r["status"], "thrust_limited": envelope.thrust_limited(r),
+             "mission_complete": r.get("mission_complete"), **{k: r.get(k) for k in DRAW_FIGURES}}
+            for r in sorted(records, key=draw)]
+
+
+def plot_envelope(doc: dict, path: str) -> None:
+    """The envelope's distributions: for each figure of a draw (``DRAW_FIGURES``), the share of
+    the draws at or below a value, both autopilots, the target of ours marked; titled with the
+    command and commit of the document."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    targets = {"xtrack_rms_m": ENVELOPE_TARGETS["xtrack_p95_m"][1], "xtrack_max_m": ENVELOPE_TARGETS["xtrack_max_m"][1],
+               "turn_xtrack_max_m": ENVELOPE_TARGETS["turn_p95_m"][1]}
+    fig, axes = plt.subplots(1, len(DRAW_FIGURES), figsize=(4.2 * len(DRAW_FIGURES), 3.6))
+    for ax, key in zip(axes, DRAW_FIGURES):
+        for who, colour in (("ours", "tab:blue"), ("ardupilot", "tab:red")):
+            v = sorted(d[key] for d in doc["envelope_draws"][who] if d["status"] == "ok"
+                       and isinstance(d.get(key), (int, float)) and math.isfinite(d[key]))
+            if v:
+                ax.step(v, [(i + 1) / len(v) for i in range(len(v))], where="post", color=colour,
+                        label=f"{'ours' if who == 'ours' else 'ArduPilot'} ({len(v)} draws)")
+        ax.axvline(targets[key], color="grey", ls="--", lw=0.8,
+                   label=f"target of ours ({'p95' if key != 'xtrack_max_m' else 'worst'})")
+        ax.axhline(0.95, color="grey", ls=":", lw=0.8)
+        ax.set(xscale="log", xlabel=f"{key} per draw", ylabel="share of draws at or below")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"The current envelope, both autopilots: {doc['command']} at {doc['commit']}", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
 
 
 def _fmt(v) -> str:
@@ -401,7 +445,11 @@ def main(argv: list[str] | None = None) -> int:
         os.makedirs(a.out, exist_ok=True)
         Path(a.out, "peer.md").write_text(text)
         Path(a.out, "peer.json").write_text(json.dumps(doc, indent=2) + "\n")
-        print(f"wrote {a.out}/peer.md and {a.out}/peer.json", file=sys.stderr)
+        written = ["peer.md", "peer.json"]
+        if doc["envelope"]["ours"]["runs"] or doc["envelope"]["ardupilot"]["runs"]:
+            plot_envelope(doc, str(Path(a.out, "peer-envelope.png")))
+            written.append("peer-envelope.png")
+        print(f"wrote {', '.join(f'{a.out}/{w}' for w in written)}", file=sys.stderr)
     return 0 if not doc["failed"] else 1
 
 

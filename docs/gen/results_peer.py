@@ -127,3 +127,5 @@ def peer(ctx, fleet) -> None:
     ctx.snippet("peer.md", bench.markdown(doc), f"seeds 0-{seeds - 1}, {draws} envelope draws each"
                 if seeds > 1 else f"seed 0 only, {draws} envelope draws each")
     ctx.json("peer.json", doc)
+    if draws:
+        bench.plot_envelope(doc, ctx.figure_path("peer-envelope.png"))
