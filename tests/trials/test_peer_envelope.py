@@ -41,3 +41,16 @@ def test_only_the_envelope_flies_no_scenario_and_only_the_scenarios_no_draw():
     assert {j[1] for j in peer.jobs(0, 2, "ardurover", "p")} == {"envelope"}
     assert len(peer.jobs(0, 2, "ardurover", "p")) == 4               # each draw by both
     assert "envelope" not in {j[1] for j in peer.jobs(1, 0, "ardurover", "p")}
+
+
+def test_each_draw_is_kept_in_draw_order_and_the_distributions_are_drawn(tmp_path):
+    records = [record("ours", 1, 1.2), record("ours", 0, 0.8),
+               record("ardupilot", 0, 4.0), record("ardupilot", 1, 9.0, speed_error=0.3)]
+    doc = peer.build(records, 0, "v", "params", "command", "commit")
+    ours, theirs = doc["envelope_draws"]["ours"], doc["envelope_draws"]["ardupilot"]
+    assert [d["draw"] for d in ours] == [0, 1]
+    assert [d["xtrack_max_m"] for d in ours] == [0.8, 1.2]
+    assert [d["thrust_limited"] for d in theirs] == [False, True]
+    path = tmp_path / "peer-envelope.png"
+    peer.plot_envelope(doc, str(path))
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
