@@ -114,7 +114,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from autopilot.control.allocation import allocate_yaw_priority
+from autopilot.control.allocation import allocate_band_priority
 from autopilot.control.backstepping import shaped_acceleration
 from autopilot.control.base import ControlInput, ControlOutput, Controller
 from autopilot.control.model import ControlModel, surge_drag_N
@@ -252,6 +252,7 @@ class DobsSnapshot(NamedTuple):
 
     u_r: float | None
     jets: tuple[float, float] | None
+    tau_z_low: float | None
     d_z_hat: float
     surge_obs: tuple[float, float]
     heading_ref: tuple[float, float]
@@ -282,15 +283,16 @@ class DobsController(Controller):
         """Forget the references, integrators and observers; the jets' lag estimate is kept."""
         self.u_r: float | None = None   # speed reference state, set on the first update
         self.jets: tuple[float, float] | None = None   # delivered jet commands (after the motor lag)
+        self.tau_z_low: float | None = None   # the moment command within the loop's bandwidth [N*m]
         self.d_z_hat = 0.0              # integral yaw moment = I*k_i*int(e_psi) [N*m]
 
     def snapshot(self) -> DobsSnapshot:
-        return DobsSnapshot(self.u_r, self.jets, self.d_z_hat, self.surge_obs.snapshot(),
+        return DobsSnapshot(self.u_r, self.jets, self.tau_z_low, self.d_z_hat, self.surge_obs.snapshot(),
                             self.heading_ref.snapshot(), self.rate_obs.r_hat, self.lag.snapshot())
 
     def restore(self, snapshot: object) -> None:
         assert isinstance(snapshot, DobsSnapshot), "a snapshot of another kind of controller"
-        self.u_r, self.jets, self.d_z_hat, surge_obs, heading_ref, self.rate_obs.r_hat, lag = snapshot
+        self.u_r, self.jets, self.tau_z_low, self.d_z_hat, surge_obs, heading_ref, self.rate_obs.r_hat, lag = snapshot
         self.surge_obs.restore(surge_obs)
         self.heading_ref.restore(heading_ref)
         self.lag.restore(lag)
@@ -328,8 +330,9 @@ class DobsController(Controller):
                   and abs(u_r_dot) < CRUISE_ACCEL_M_S2
                   and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S
                   and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
-        port, stbd, saturated = allocate_yaw_priority(tau_x + self.lag.dither_N(cruise), tau_cmd,
-                                                      model.B_m, T_j)
+        tau_low = self._moment_band(tau_cmd, dt)
+        port, stbd, saturated = allocate_band_priority(tau_x + self.lag.dither_N(cruise), tau_low,
+                                                       tau_cmd, model.B_m, T_j)
         self.lag.update(x.u_dot_m_s2, T_j * (port + stbd), u, -(d_x + JET_THRUST_FALLOFF_N_S_M * u),
                         cruise and not saturated, dt)
 
@@ -342,7 +345,17 @@ class DobsController(Controller):
         return ControlOutput(port, stbd, tau_x, tau_z, saturated, {
             "d_x_hat_N": d_x, "d_z_hat_Nm": d_z, "u_r_m_s": self.u_r,
             "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd,
+            "tau_z_low_Nm": tau_low,
             "motor_lag_s": lag})
+
+    def _moment_band(self, tau_cmd_Nm: float, dt_s: float) -> float:
+        """The moment command's part within the loop's moment bandwidth 1/T_c (docstring 4):
+        a first-order low-pass of time constant T_c  [N*m]."""
+        low = self.tau_z_low
+        T_c = self.gains.moment_time_constant_s
+        low = tau_cmd_Nm if low is None else low + dt_s / (T_c + dt_s) * (tau_cmd_Nm - low)
+        self.tau_z_low = low
+        return low
 
     def _drag_slope(self, u_m_s: float) -> float:
         """dD/du of the nominal Table II fit, eq. (17)  [N/(m/s)]."""
