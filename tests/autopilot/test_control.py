@@ -1,5 +1,6 @@
 """Speed/heading controllers: hand-computed laws, bounds, wrap-around, robustness, closed loop."""
 import math
+import statistics
 
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -244,3 +245,17 @@ def test_default_controller_tows_at_1_m_s_and_reports_running_out_of_thrust_at_1
     assert short["speed_error_after_mps"] > 0.1
     assert short["saturated_after_fraction"] > 0.9
     assert short["heading_error_after_deg"] < 1.0          # yaw priority: heading kept, surge given up
+
+
+def test_default_controller_gives_less_surge_to_moment_noise_through_the_tow():
+    """mass-drop-tow on the EKF (gyro noise in the rate loop): at full thrust into the wind the
+    per-tick yaw priority gave up a mean 0.021-0.023 m/s of speed (seeds 0 and 2) to zero-mean
+    moment noise; the band-priority allocation (dobs docstring 4) keeps it, heading held."""
+    from trials.scenarios import RunOptions, SCENARIOS, resolve, run
+    for seed in (0, 2):
+        opt = RunOptions(seed=seed)
+        doc, tr = run("mass-drop-tow", opt)
+        a, b = resolve(SCENARIOS["mass-drop-tow"], opt)[0].after
+        shortfall = 1.0 - statistics.fmean(u for t, u in zip(tr.t, tr.u) if a <= t <= b)
+        assert shortfall < 0.018
+        assert doc["metrics"]["heading_error_after_deg"] < 0.12
