@@ -51,8 +51,8 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       tau_cmd = tau_m + (T_m/T_c)*(tau_z - tau_m): the delivered moment then follows tau_z
       with T_c instead of T_m (a lead (T_m s + 1)/(T_c s + 1) on a noiseless state).
    c. Yaw-rate observer.  The gyro's white noise, times k_r*I*T_m/T_c, becomes moment
-      noise: near full thrust (the tow) it clips the jets and the yaw-priority allocation
-      gives up surge.  So the law uses r_hat, a complementary filter of the gyro and the
+      noise: near full thrust (the tow) it clips the jets and a per-tick yaw priority gives up
+      surge for it (4).  So the law uses r_hat, a complementary filter of the gyro and the
       modelled moment, r_hat_dot = tau_m/(I_z - N_rdot) + L*(r - r_hat): noise above L is
       cut while the modelled part passes without lag; what the model leaves out (p*r, beta,
       disturbances) is corrected at L.
@@ -64,8 +64,30 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
    d_z_hat is bounded and held (conditional integration) while the moment it would grow
    exceeds what the jets can make.
 
-4. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
-   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.
+4. Allocation: yaw priority by frequency band (allocation.allocate_band_priority).  When a
+   jet would exceed 0..1 the yaw moment is kept before the surge force -- the heading plant is
+   unstable (3), so the moment that holds it must never be traded -- but not all of the moment
+   demand is that moment.  The gyro's noise reaches the demand through k_r and the lead (3b)
+   however well the rate observer (3c) filters, and at full thrust (the tow into the wind) a
+   jet near full cannot swing above full: a per-tick yaw priority then lowers the common mode
+   on every tick a noise swing reaches the top, which rectifies a zero-mean moment noise into a
+   steady loss of surge force.  The surge observer (2) sees the delivered force, so it does not
+   wind up, and for the same reason it never recovers that loss: the boat sits below its speed
+   by the mean loss over h*k_u.  So the demand is split at the loop's own moment bandwidth 1/T_c
+   (the lead makes the delivered moment follow tau_z with T_c; a first-order low-pass of the
+   moment command with T_c gives the part within it), and the allocation keeps, in order:
+   a. the low-frequency moment (the heading's steady and slow demand: wind, tow, turns);
+   b. the surge force, within what (a) leaves;
+   c. the rest of the moment, symmetric about the jets' low-frequency levels and within the
+      room the higher jet has left below full: a zero-mean swing stays zero-mean, so the mean
+      moment and the mean surge force are both what (a) and (b) gave.
+   Away from the top it is the per-tick yaw priority exactly (allocate_yaw_priority: surge is
+   added at low thrust so the jets can make the moment), so the unsaturated loop, its
+   linearised margins (5f) and every trial that does not reach full thrust are unchanged.
+   What (c) cuts lies above the loop's moment bandwidth, where the jets' own lag takes most of
+   it anyway; a split below the heading loop's crossover would take the phase the unstable
+   plant needs whenever the jets sit at full (the loop limit-cycles), which is why the split is
+   1/T_c and not a slower, quieter one.  ``saturated`` reports a request changed to fit.
 
 5. The boat it was not tuned on.  Over the plant box of sim/plant.py (motor lag, surge drag,
    yaw damping, yaw inertia, thrust, jet asymmetry, sensor latency) the heading loop of 3
@@ -77,7 +99,7 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       than that take more phase at crossover than the loop has, and it limit-cycles.  No
       fixed lead covers the box (benchmarks/fixed_lead_search.py searches T_m, T_c, k2 and
       k2_per_speed): a lead built for slow jets multiplies the gyro noise in the moment, and
-      the yaw-priority allocation gives up surge for the noise.
+      at full thrust the jets give up surge for the noise (4).
    So the lead (3b), the delivered-moment model of the rate observer (3c) and the surge
    observer (2) use an on-line estimate of T_m (lag.py):
    c. The estimate comes from the surge channel, where the plant is first order and stable
