@@ -13,12 +13,8 @@ ways to meet that limit:
   kept whenever the jets can produce it at all, and the common-mode thrust (surge force)
   is moved into the feasible band instead.  If even the moment is out of reach, the
   largest moment of the right sign is produced (one jet full, the other off).
-* ``allocate_band_priority`` -- yaw priority by frequency band, for a moment demand that
-  carries noise: the low-frequency part of the yaw moment first, then the surge force, then
-  the rest of the moment within the room the jets have left on both sides of their
-  low-frequency level (see its docstring).
 
-All three return ``(port, stbd, saturated)``; ``saturated`` is True when the request was
+Both return ``(port, stbd, saturated)``; ``saturated`` is True when the request was
 changed to fit the limits.
 """
 from __future__ import annotations
@@ -56,42 +52,6 @@ def allocate_yaw_priority(tau_x_N: float, tau_z_Nm: float, B_m: float,
     diff_c = clamp(diff_N, -half_N, half_N)
     reach = abs(diff_c)
     common_c = clamp(common_N, reach, T_jet_max_N - reach)
-    port = clamp((common_c + diff_c) / T_jet_max_N, 0.0, 1.0)   # guards rounding only
-    stbd = clamp((common_c - diff_c) / T_jet_max_N, 0.0, 1.0)
-    return port, stbd, (diff_c != diff_N or common_c != common_N)
-
-
-def allocate_band_priority(tau_x_N: float, tau_z_low_Nm: float, tau_z_Nm: float, B_m: float,
-                           T_jet_max_N: float) -> tuple[float, float, bool]:
-    """Eq. (16) + eq. (1): the yaw moment's low-frequency part first, then surge, then the rest.
-
-    ``tau_z_low_Nm`` is the low-frequency part of the moment demand ``tau_z_Nm`` (the caller's
-    filter).  Per jet, s = tau_x/2 (common mode), d = tau_z/B, d_l = tau_z_low/B:
-
-    1. d_l is limited to T_jet_max/2, and s to at most T_jet_max - |d_l|: the jets keep the
-       low-frequency moment before the surge force.
-    2. The high-frequency rest d_h = d - d_l moves the jets about their low-frequency levels
-       s +- d_l; it is limited to what the higher of them has left below full,
-       |d_h| <= T_jet_max - s - |d_l|, on BOTH sides.  A jet at full cannot swing above full,
-       so a one-sided limit (eq. 16 clipped, or ``allocate_yaw_priority``, which lowers s on
-       every tick a swing reaches full) rectifies a zero-mean moment noise into a mean loss of
-       surge force; the symmetric limit keeps the mean of both.
-    3. d is limited to T_jet_max/2, and s is raised to |d| if the lower jet would go below
-       off (surge force added for the moment, as ``allocate_yaw_priority`` does at low thrust).
-
-    Where s + |d_l| + |d - d_l| <= T_jet_max it gives what ``allocate_yaw_priority`` gives.
-    """
-    common_N, diff_N = _split(tau_x_N, tau_z_Nm, B_m)
-    half_N = 0.5 * T_jet_max_N
-    low_N = clamp(tau_z_low_Nm / B_m, -half_N, half_N)
-    top_N = T_jet_max_N - abs(low_N)
-    common_c = common_N if common_N < top_N else top_N
-    swing_N = top_N - common_c                                # >= 0 by the line above
-    high_N = diff_N - low_N
-    wanted_N = diff_N if -swing_N <= high_N <= swing_N else low_N + (swing_N if high_N > 0.0 else -swing_N)
-    diff_c = clamp(wanted_N, -half_N, half_N)                  # diff_N itself when it fits (no rounding)
-    reach = abs(diff_c)
-    common_c = common_c if common_c >= reach else reach       # <= T_jet_max - reach by step 2
     port = clamp((common_c + diff_c) / T_jet_max_N, 0.0, 1.0)   # guards rounding only
     stbd = clamp((common_c - diff_c) / T_jet_max_N, 0.0, 1.0)
     return port, stbd, (diff_c != diff_N or common_c != common_N)

@@ -51,8 +51,8 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       tau_cmd = tau_m + (T_m/T_c)*(tau_z - tau_m): the delivered moment then follows tau_z
       with T_c instead of T_m (a lead (T_m s + 1)/(T_c s + 1) on a noiseless state).
    c. Yaw-rate observer.  The gyro's white noise, times k_r*I*T_m/T_c, becomes moment
-      noise: near full thrust (the tow) it clips the jets and a per-tick yaw priority gives up
-      surge for it (4).  So the law uses r_hat, a complementary filter of the gyro and the
+      noise: near full thrust (the tow) it clips the jets and the yaw-priority allocation
+      gives up surge.  So the law uses r_hat, a complementary filter of the gyro and the
       modelled moment, r_hat_dot = tau_m/(I_z - N_rdot) + L*(r - r_hat): noise above L is
       cut while the modelled part passes without lag; what the model leaves out (p*r, beta,
       disturbances) is corrected at L.
@@ -64,30 +64,8 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
    d_z_hat is bounded and held (conditional integration) while the moment it would grow
    exceeds what the jets can make.
 
-4. Allocation: yaw priority by frequency band (allocation.allocate_band_priority).  When a
-   jet would exceed 0..1 the yaw moment is kept before the surge force -- the heading plant is
-   unstable (3), so the moment that holds it must never be traded -- but not all of the moment
-   demand is that moment.  The gyro's noise reaches the demand through k_r and the lead (3b)
-   however well the rate observer (3c) filters, and at full thrust (the tow into the wind) a
-   jet near full cannot swing above full: a per-tick yaw priority then lowers the common mode
-   on every tick a noise swing reaches the top, which rectifies a zero-mean moment noise into a
-   steady loss of surge force.  The surge observer (2) sees the delivered force, so it does not
-   wind up, and for the same reason it never recovers that loss: the boat sits below its speed
-   by the mean loss over h*k_u.  So the demand is split at the loop's own moment bandwidth 1/T_c
-   (the lead makes the delivered moment follow tau_z with T_c; a first-order low-pass of the
-   moment command with T_c gives the part within it), and the allocation keeps, in order:
-   a. the low-frequency moment (the heading's steady and slow demand: wind, tow, turns);
-   b. the surge force, within what (a) leaves;
-   c. the rest of the moment, symmetric about the jets' low-frequency levels and within the
-      room the higher jet has left below full: a zero-mean swing stays zero-mean, so the mean
-      moment and the mean surge force are both what (a) and (b) gave.
-   Away from the top it is the per-tick yaw priority exactly (allocate_yaw_priority: surge is
-   added at low thrust so the jets can make the moment), so the unsaturated loop, its
-   linearised margins (5f) and every trial that does not reach full thrust are unchanged.
-   What (c) cuts lies above the loop's moment bandwidth, where the jets' own lag takes most of
-   it anyway; a split below the heading loop's crossover would take the phase the unstable
-   plant needs whenever the jets sit at full (the loop limit-cycles), which is why the split is
-   1/T_c and not a slower, quieter one.  ``saturated`` reports a request changed to fit.
+4. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
+   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.
 
 5. The boat it was not tuned on.  Over the plant box of sim/plant.py (motor lag, surge drag,
    yaw damping, yaw inertia, thrust, jet asymmetry, sensor latency) the heading loop of 3
@@ -99,7 +77,7 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
       than that take more phase at crossover than the loop has, and it limit-cycles.  No
       fixed lead covers the box (benchmarks/fixed_lead_search.py searches T_m, T_c, k2 and
       k2_per_speed): a lead built for slow jets multiplies the gyro noise in the moment, and
-      at full thrust the jets give up surge for the noise (4).
+      the yaw-priority allocation gives up surge for the noise.
    So the lead (3b), the delivered-moment model of the rate observer (3c) and the surge
    observer (2) use an on-line estimate of T_m (lag.py):
    c. The estimate comes from the surge channel, where the plant is first order and stable
@@ -136,7 +114,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from autopilot.control.allocation import allocate_band_priority
+from autopilot.control.allocation import allocate_yaw_priority
 from autopilot.control.backstepping import shaped_acceleration
 from autopilot.control.base import ControlInput, ControlOutput, Controller
 from autopilot.control.model import ControlModel, surge_drag_N
@@ -274,7 +252,7 @@ class DobsSnapshot(NamedTuple):
 
     u_r: float | None
     jets: tuple[float, float] | None
-    tau_z_low: float | None
+    surge_loss_N: float
     d_z_hat: float
     surge_obs: tuple[float, float]
     heading_ref: tuple[float, float]
@@ -305,16 +283,16 @@ class DobsController(Controller):
         """Forget the references, integrators and observers; the jets' lag estimate is kept."""
         self.u_r: float | None = None   # speed reference state, set on the first update
         self.jets: tuple[float, float] | None = None   # delivered jet commands (after the motor lag)
-        self.tau_z_low: float | None = None   # the moment command within the loop's bandwidth [N*m]
+        self.surge_loss_N = 0.0         # mean surge force the allocation takes at full thrust (docstring 4)
         self.d_z_hat = 0.0              # integral yaw moment = I*k_i*int(e_psi) [N*m]
 
     def snapshot(self) -> DobsSnapshot:
-        return DobsSnapshot(self.u_r, self.jets, self.tau_z_low, self.d_z_hat, self.surge_obs.snapshot(),
+        return DobsSnapshot(self.u_r, self.jets, self.surge_loss_N, self.d_z_hat, self.surge_obs.snapshot(),
                             self.heading_ref.snapshot(), self.rate_obs.r_hat, self.lag.snapshot())
 
     def restore(self, snapshot: object) -> None:
         assert isinstance(snapshot, DobsSnapshot), "a snapshot of another kind of controller"
-        self.u_r, self.jets, self.tau_z_low, self.d_z_hat, surge_obs, heading_ref, self.rate_obs.r_hat, lag = snapshot
+        self.u_r, self.jets, self.surge_loss_N, self.d_z_hat, surge_obs, heading_ref, self.rate_obs.r_hat, lag = snapshot
         self.surge_obs.restore(surge_obs)
         self.heading_ref.restore(heading_ref)
         self.lag.restore(lag)
@@ -352,9 +330,9 @@ class DobsController(Controller):
                   and abs(u_r_dot) < CRUISE_ACCEL_M_S2
                   and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S
                   and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
-        tau_low = self._moment_band(tau_cmd, dt)
-        port, stbd, saturated = allocate_band_priority(tau_x + self.lag.dither_N(cruise), tau_low,
-                                                       tau_cmd, model.B_m, T_j)
+        request = tau_x + self.lag.dither_N(cruise) + self.surge_loss_N
+        port, stbd, saturated = allocate_yaw_priority(request, tau_cmd, model.B_m, T_j)
+        loss = self._allocation_loss(request, T_j * (port + stbd), tau_x, dt)
         self.lag.update(x.u_dot_m_s2, T_j * (port + stbd), u, -(d_x + JET_THRUST_FALLOFF_N_S_M * u),
                         cruise and not saturated, dt)
 
@@ -367,17 +345,19 @@ class DobsController(Controller):
         return ControlOutput(port, stbd, tau_x, tau_z, saturated, {
             "d_x_hat_N": d_x, "d_z_hat_Nm": d_z, "u_r_m_s": self.u_r,
             "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd,
-            "tau_z_low_Nm": tau_low,
-            "motor_lag_s": lag})
+            "motor_lag_s": lag, "surge_loss_N": loss})
 
-    def _moment_band(self, tau_cmd_Nm: float, dt_s: float) -> float:
-        """The moment command's part within the loop's moment bandwidth 1/T_c (docstring 4):
-        a first-order low-pass of time constant T_c  [N*m]."""
-        low = self.tau_z_low
-        T_c = self.gains.moment_time_constant_s
-        low = tau_cmd_Nm if low is None else low + dt_s / (T_c + dt_s) * (tau_cmd_Nm - low)
-        self.tau_z_low = low
-        return low
+    def _allocation_loss(self, request_N: float, delivered_N: float, tau_x_N: float, dt_s: float) -> float:
+        """The mean surge force the yaw-priority allocation took (docstring 4): the request less
+        the delivered force, low-passed at the surge observer's bandwidth, within
+        [0, 2 T_jet_max - tau_x] (never a request above full thrust); it is added to the next
+        request  [N]."""
+        T_j = self.model.T_jet_max_N
+        a = min(1.0, self.gains.surge_observer_bw * dt_s)
+        loss = self.surge_loss_N + a * (request_N - delivered_N - self.surge_loss_N)
+        top = 2.0 * T_j - tau_x_N
+        self.surge_loss_N = clamp(loss, 0.0, top if top > 0.0 else 0.0)
+        return self.surge_loss_N
 
     def _drag_slope(self, u_m_s: float) -> float:
         """dD/du of the nominal Table II fit, eq. (17)  [N/(m/s)]."""

@@ -1,13 +1,10 @@
 """Thrust allocation, eq. (16), and thrust -> command, eq. (1)."""
 import math
-import random
-import statistics
 
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from autopilot.control.allocation import (allocate_band_priority, allocate_clip, allocate_yaw_priority,
-                                         battery_voltage_gain)
+from autopilot.control.allocation import allocate_clip, allocate_yaw_priority, battery_voltage_gain
 
 B_M = 1.83
 T_JET_N = 102.0
@@ -94,51 +91,3 @@ def test_the_voltage_gain_holds_in_any_unit_and_is_off_for_a_zero_maximum_or_ref
     assert battery_voltage_gain(0.5, 0.8, 0.6, 1.0) == pytest.approx((0.8 / 0.6) ** 2)   # below min
     assert battery_voltage_gain(22.0, 0.0, 19.8, 25.2) == 1.0
     assert battery_voltage_gain(22.0, 23.04, -1.0, 0.0) == 1.0
-
-
-# ---------------------------------------------------------------- band priority (dobs docstring 4)
-def noisy_demand_at_full_thrust(seed=1, ticks=4000):
-    """The tow's demand: a steady moment that needs 0.05 of a jet's differential, a surge
-    request at the top that moment leaves (0.95 per jet), and zero-mean moment noise of
-    0.07 per jet (std) -- the gyro noise through the rate gain and the lead."""
-    rng = random.Random(seed)
-    low_Nm = 0.05 * T_JET_N * B_M
-    tau_x = 2.0 * 0.95 * T_JET_N
-    return low_Nm, tau_x, [low_Nm + rng.gauss(0.0, 0.07 * T_JET_N * B_M) for _ in range(ticks)]
-
-
-def test_band_priority_keeps_the_mean_moment_and_the_surge_under_moment_noise_at_full_thrust():
-    low_Nm, tau_x, demands = noisy_demand_at_full_thrust()
-    band = [realised(*allocate_band_priority(tau_x, low_Nm, tau_z, B_M, T_JET_N)[:2]) for tau_z in demands]
-    assert statistics.fmean(f for f, _ in band) == pytest.approx(tau_x, rel=1e-9)    # surge kept
-    assert statistics.fmean(m for _, m in band) == pytest.approx(low_Nm, rel=1e-9)   # mean moment kept
-    # the per-tick yaw priority keeps every tick's moment and pays for the noise with mean surge
-    yaw = [realised(*allocate_yaw_priority(tau_x, tau_z, B_M, T_JET_N)[:2]) for tau_z in demands]
-    assert statistics.fmean(f for f, _ in yaw) < tau_x - 0.03 * T_JET_N
-
-
-def test_band_priority_serves_the_noise_where_the_jets_have_room_on_both_sides():
-    low_Nm, _, demands = noisy_demand_at_full_thrust()
-    tau_x = 2.0 * 0.70 * T_JET_N                       # 0.25 per jet of room above the steady level
-    swing = [realised(*allocate_band_priority(tau_x, low_Nm, tau_z, B_M, T_JET_N)[:2])[1] - low_Nm
-             for tau_z in demands]
-    asked = [tau_z - low_Nm for tau_z in demands]
-    assert statistics.pstdev(swing) > 0.99 * statistics.pstdev(asked)
-    assert max(map(abs, swing)) <= 0.25 * T_JET_N * B_M + 1e-9     # within the room per jet
-
-
-def test_band_priority_gives_the_low_frequency_moment_before_surge():
-    port, stbd, saturated = allocate_band_priority(2.0 * T_JET_N, 30.0, 30.0, B_M, T_JET_N)
-    f, m = realised(port, stbd)
-    assert m == pytest.approx(30.0) and port == pytest.approx(1.0) and saturated
-    assert f == pytest.approx(2.0 * (T_JET_N - 30.0 / B_M))
-
-
-@settings(max_examples=400, deadline=None)
-@given(forces, forces, forces)
-def test_band_priority_is_yaw_priority_away_from_the_top(tau_x, tau_low, tau_z):
-    common, low, diff = 0.5 * tau_x, tau_low / B_M, tau_z / B_M
-    band = allocate_band_priority(tau_x, tau_low, tau_z, B_M, T_JET_N)
-    assert all(0.0 <= c <= 1.0 for c in band[:2])
-    if abs(low) <= 0.5 * T_JET_N and common + abs(low) + abs(diff - low) <= T_JET_N:
-        assert band == allocate_yaw_priority(tau_x, tau_z, B_M, T_JET_N)
