@@ -332,7 +332,7 @@ class DobsController(Controller):
                   and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
         request = tau_x + self.lag.dither_N(cruise) + self.surge_loss_N
         port, stbd, saturated = allocate_yaw_priority(request, tau_cmd, model.B_m, T_j)
-        loss = self._allocation_loss(request, T_j * (port + stbd), tau_x, dt)
+        loss = self._allocation_loss(request - T_j * (port + stbd) if saturated else 0.0, tau_x, dt)
         self.lag.update(x.u_dot_m_s2, T_j * (port + stbd), u, -(d_x + JET_THRUST_FALLOFF_N_S_M * u),
                         cruise and not saturated, dt)
 
@@ -347,14 +347,14 @@ class DobsController(Controller):
             "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd,
             "motor_lag_s": lag, "surge_loss_N": loss})
 
-    def _allocation_loss(self, request_N: float, delivered_N: float, tau_x_N: float, dt_s: float) -> float:
-        """The mean surge force the yaw-priority allocation took (docstring 4): the request less
-        the delivered force, low-passed at the surge observer's bandwidth, within
-        [0, 2 T_jet_max - tau_x] (never a request above full thrust); it is added to the next
-        request  [N]."""
+    def _allocation_loss(self, taken_N: float, tau_x_N: float, dt_s: float) -> float:
+        """The mean surge force the yaw-priority allocation took (docstring 4): ``taken_N``, the
+        request less the force allocated (0 on a tick it did not change), low-passed at the surge
+        observer's bandwidth, within [0, 2 T_jet_max - tau_x] (never a request above full
+        thrust); it is added to the next request  [N]."""
         T_j = self.model.T_jet_max_N
         a = min(1.0, self.gains.surge_observer_bw * dt_s)
-        loss = self.surge_loss_N + a * (request_N - delivered_N - self.surge_loss_N)
+        loss = self.surge_loss_N + a * (taken_N - self.surge_loss_N)
         top = 2.0 * T_j - tau_x_N
         self.surge_loss_N = clamp(loss, 0.0, top if top > 0.0 else 0.0)
         return self.surge_loss_N

@@ -260,3 +260,31 @@ def test_default_controller_gives_less_surge_to_moment_noise_through_the_tow():
         shortfall = 1.0 - statistics.fmean(u for t, u in zip(tr.t, tr.u) if a <= t <= b)
         assert shortfall < 0.018
         assert doc["metrics"]["heading_error_after_deg"] < 0.12
+
+
+def _fly_dobs_open_loop(u_m_s, u_d_m_s, rate_noise_rad_s, ticks=2000, zero_loss=False):
+    """DOBS fed a steady state with a noisy yaw rate; per tick (law's tau_x, delivered surge
+    force, the fed-forward allocation loss)."""
+    import random
+    c = make_controller("dobs")
+    rng, T = random.Random(3), c.model.T_jet_max_N
+    rows = []
+    for k in range(ticks):
+        if zero_loss:
+            c.surge_loss_N = 0.0
+        o = c.update(ControlInput(0.02 * k, 0.02, u_m_s, 0.0, rng.gauss(0.0, rate_noise_rad_s), 0.3,
+                                  u_d_m_s, 0.3, 0.0))
+        rows.append((o.tau_x_N, T * (o.port + o.stbd), o.diagnostics["surge_loss_N"]))
+    return c, rows
+
+
+def test_dobs_feeds_forward_the_surge_the_allocation_takes_at_full_thrust_only():
+    c, calm = _fly_dobs_open_loop(1.0, 1.0, 0.0)
+    assert all(loss == 0.0 for _, _, loss in calm)             # nothing clipped: nothing added
+    c, noisy = _fly_dobs_open_loop(1.3, 1.4, math.radians(0.5))
+    T = c.model.T_jet_max_N
+    assert all(0.0 <= loss <= max(0.0, 2.0 * T - tau_x) + 1e-9 for tau_x, _, loss in noisy)
+    assert statistics.fmean(loss for _, _, loss in noisy[500:]) > 10.0
+    _, without = _fly_dobs_open_loop(1.3, 1.4, math.radians(0.5), zero_loss=True)
+    delivered = statistics.fmean(f for _, f, _ in noisy[500:])
+    assert delivered > statistics.fmean(f for _, f, _ in without[500:]) + 5.0   # mean surge made up
