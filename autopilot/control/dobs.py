@@ -25,7 +25,7 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
 
    With d_x_hat -> d_x, e_u_dot = -k_u e_u.  A first-order observer plus the proportional
    law is an integral controller whose integrator is fed the *delivered* force, so it
-   cannot wind up while a jet is saturated.
+   cannot wind up while a jet is saturated (what the allocation takes is fed forward, 4).
 
 3. Heading.  The plant the heading law has to hold (vessel/, linearised on a straight run
    at v = r = 0, jets at trim; sim.vessel.VesselDynamics.nu_r_dot by differences) is
@@ -65,7 +65,26 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
    exceeds what the jets can make.
 
 4. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
-   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.
+   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.  Every tick's
+   moment is kept, its noise too (3c): the heading plant is unstable (3), and the moment's
+   fast part is the phase that holds it -- an allocation that dropped the moment's fast part
+   at full thrust to keep surge would leave the loop a low-passed moment whenever the jets sit
+   at full, and it limit-cycles (most at high speed, where p is largest).
+   The cost: at full thrust (the tow into the wind) a jet near full cannot swing above full,
+   so the allocation lowers the common mode on every tick a noise swing reaches the top, and a
+   zero-mean moment noise becomes a steady loss of surge force.  The surge observer (2) sees
+   the delivered force, so it does not wind up -- and for the same reason never makes that
+   loss up: the boat would sit below its speed by the mean loss over h*k_u.  So the loss is
+   fed forward: the surge force the allocation took (the request less what it allocated, on
+   the ticks it changed the request), low-passed at the surge observer's bandwidth, is added
+   to the next request.  It is bounded to [0, 2 T_jet_max - tau_x] -- it never asks for more
+   than full thrust, so where the speed is out of reach it is zero and nothing winds up -- and
+   it is exactly zero where nothing is clipped, so the unsaturated loop, its linearised
+   margins (5f) and every trial that does not reach full thrust are unchanged.  With the
+   common mode asked up to full, the allocation keeps the per-tick moment and takes only
+   what the moment really needs on average, which at full thrust is the mean |tau_z| rather
+   than |mean tau_z|: the speed still gives way when the mean moment (a gust on the bow)
+   leaves the jets too little, by design.
 
 5. The boat it was not tuned on.  Over the plant box of sim/plant.py (motor lag, surge drag,
    yaw damping, yaw inertia, thrust, jet asymmetry, sensor latency) the heading loop of 3
