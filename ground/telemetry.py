@@ -45,6 +45,7 @@ NAMED_VALUE_NAMES = {                # controller diagnostic -> NAMED_VALUE_FLOA
     "r_hat_rad_s": "DOBS_RHAT",      # DOBS yaw-rate observer, rad/s
     "tau_z_cmd_Nm": "DOBS_TAUZ",     # DOBS commanded yaw moment, N*m
     "motor_lag_s": "DOBS_TM",        # DOBS estimate of the jets' time constant, s
+    "surge_loss_N": "DOBS_XLOSS",    # DOBS surge force the allocation takes at full thrust, fed forward, N
     "throttle": "PID_THR",           # PID throttle, 0..1
     "steering": "PID_STEER",         # PID steering, -1..1
     "rate_d_rad_s": "PID_RATE",      # PID desired yaw rate, rad/s
