@@ -250,8 +250,8 @@ def test_default_controller_tows_at_1_m_s_and_reports_running_out_of_thrust_at_1
 def test_default_controller_gives_less_surge_to_moment_noise_through_the_tow():
     """mass-drop-tow on the EKF (gyro noise in the rate loop): at full thrust into the wind a
     per-tick yaw priority gives up a steady part of the speed to zero-mean moment noise (the
-    bound below fails on it, seeds 0 and 2); feeding the allocation's mean surge loss forward (dobs docstring 4)
-    keeps that part, and the heading with it."""
+    bound below fails on it, seeds 0 and 2); feeding the allocation's mean surge loss forward
+    (dobs docstring 4) makes that part up, and the heading is held."""
     from trials.scenarios import RunOptions, SCENARIOS, resolve, run
     for seed in (0, 2):
         opt = RunOptions(seed=seed)
