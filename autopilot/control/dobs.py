@@ -25,7 +25,7 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
 
    With d_x_hat -> d_x, e_u_dot = -k_u e_u.  A first-order observer plus the proportional
    law is an integral controller whose integrator is fed the *delivered* force, so it
-   cannot wind up while a jet is saturated.
+   cannot wind up while a jet is saturated (what the allocation takes is fed forward, 4).
 
 3. Heading.  The plant the heading law has to hold (vessel/, linearised on a straight run
    at v = r = 0, jets at trim; sim.vessel.VesselDynamics.nu_r_dot by differences) is
@@ -65,7 +65,26 @@ lightship model, at full scale (no 0.5 / 0.05 anti-chatter factors), and adds:
    exceeds what the jets can make.
 
 4. Yaw-priority allocation (allocation.allocate_yaw_priority): when a jet would exceed
-   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.
+   0..1 the yaw moment is kept and surge is given up; ``saturated`` reports it.  Every tick's
+   moment is kept, its noise too (3c): the heading plant is unstable (3), and the moment's
+   fast part is the phase that holds it -- an allocation that dropped the moment's fast part
+   at full thrust to keep surge would leave the loop a low-passed moment whenever the jets sit
+   at full, and it limit-cycles (most at high speed, where p is largest).
+   The cost: at full thrust (the tow into the wind) a jet near full cannot swing above full,
+   so the allocation lowers the common mode on every tick a noise swing reaches the top, and a
+   zero-mean moment noise becomes a steady loss of surge force.  The surge observer (2) sees
+   the delivered force, so it does not wind up -- and for the same reason never makes that
+   loss up: the boat would sit below its speed by the mean loss over h*k_u.  So the loss is
+   fed forward: the surge force the allocation took (the request less what it allocated, on
+   the ticks it changed the request), low-passed at the surge observer's bandwidth, is added
+   to the next request.  It is bounded to [0, 2 T_jet_max - tau_x] -- it never asks for more
+   than full thrust, so where the speed is out of reach it is zero and nothing winds up -- and
+   it is exactly zero where nothing is clipped, so the unsaturated loop, its linearised
+   margins (5f) and every trial that does not reach full thrust are unchanged.  With the
+   common mode asked up to full, the allocation keeps the per-tick moment and takes only
+   what the moment really needs on average, which at full thrust is the mean |tau_z| rather
+   than |mean tau_z|: the speed still gives way when the mean moment (a gust on the bow)
+   leaves the jets too little, by design.
 
 5. The boat it was not tuned on.  Over the plant box of sim/plant.py (motor lag, surge drag,
    yaw damping, yaw inertia, thrust, jet asymmetry, sensor latency) the heading loop of 3
@@ -252,6 +271,7 @@ class DobsSnapshot(NamedTuple):
 
     u_r: float | None
     jets: tuple[float, float] | None
+    surge_loss_N: float
     d_z_hat: float
     surge_obs: tuple[float, float]
     heading_ref: tuple[float, float]
@@ -282,15 +302,16 @@ class DobsController(Controller):
         """Forget the references, integrators and observers; the jets' lag estimate is kept."""
         self.u_r: float | None = None   # speed reference state, set on the first update
         self.jets: tuple[float, float] | None = None   # delivered jet commands (after the motor lag)
+        self.surge_loss_N = 0.0         # mean surge force the allocation takes at full thrust (docstring 4)
         self.d_z_hat = 0.0              # integral yaw moment = I*k_i*int(e_psi) [N*m]
 
     def snapshot(self) -> DobsSnapshot:
-        return DobsSnapshot(self.u_r, self.jets, self.d_z_hat, self.surge_obs.snapshot(),
+        return DobsSnapshot(self.u_r, self.jets, self.surge_loss_N, self.d_z_hat, self.surge_obs.snapshot(),
                             self.heading_ref.snapshot(), self.rate_obs.r_hat, self.lag.snapshot())
 
     def restore(self, snapshot: object) -> None:
         assert isinstance(snapshot, DobsSnapshot), "a snapshot of another kind of controller"
-        self.u_r, self.jets, self.d_z_hat, surge_obs, heading_ref, self.rate_obs.r_hat, lag = snapshot
+        self.u_r, self.jets, self.surge_loss_N, self.d_z_hat, surge_obs, heading_ref, self.rate_obs.r_hat, lag = snapshot
         self.surge_obs.restore(surge_obs)
         self.heading_ref.restore(heading_ref)
         self.lag.restore(lag)
@@ -328,8 +349,9 @@ class DobsController(Controller):
                   and abs(u_r_dot) < CRUISE_ACCEL_M_S2
                   and abs(self.heading_ref.r) < CRUISE_TURN_RATE_RAD_S
                   and abs(u - self.u_r) < CRUISE_SPEED_ERROR_M_S)
-        port, stbd, saturated = allocate_yaw_priority(tau_x + self.lag.dither_N(cruise), tau_cmd,
-                                                      model.B_m, T_j)
+        request = tau_x + self.lag.dither_N(cruise) + self.surge_loss_N
+        port, stbd, saturated = allocate_yaw_priority(request, tau_cmd, model.B_m, T_j)
+        loss = self._allocation_loss(request - T_j * (port + stbd) if saturated else 0.0, tau_x, dt)
         self.lag.update(x.u_dot_m_s2, T_j * (port + stbd), u, -(d_x + JET_THRUST_FALLOFF_N_S_M * u),
                         cruise and not saturated, dt)
 
@@ -342,7 +364,19 @@ class DobsController(Controller):
         return ControlOutput(port, stbd, tau_x, tau_z, saturated, {
             "d_x_hat_N": d_x, "d_z_hat_Nm": d_z, "u_r_m_s": self.u_r,
             "psi_r_rad": self.heading_ref.psi, "r_hat_rad_s": r_hat, "tau_z_cmd_Nm": tau_cmd,
-            "motor_lag_s": lag})
+            "motor_lag_s": lag, "surge_loss_N": loss})
+
+    def _allocation_loss(self, taken_N: float, tau_x_N: float, dt_s: float) -> float:
+        """The mean surge force the yaw-priority allocation took (docstring 4): ``taken_N``, the
+        request less the force allocated (0 on a tick it did not change), low-passed at the surge
+        observer's bandwidth, within [0, 2 T_jet_max - tau_x] (never a request above full
+        thrust); it is added to the next request  [N]."""
+        T_j = self.model.T_jet_max_N
+        a = min(1.0, self.gains.surge_observer_bw * dt_s)
+        loss = self.surge_loss_N + a * (taken_N - self.surge_loss_N)
+        top = 2.0 * T_j - tau_x_N
+        self.surge_loss_N = clamp(loss, 0.0, top if top > 0.0 else 0.0)
+        return self.surge_loss_N
 
     def _drag_slope(self, u_m_s: float) -> float:
         """dD/du of the nominal Table II fit, eq. (17)  [N/(m/s)]."""
