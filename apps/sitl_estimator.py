@@ -1,9 +1,9 @@
 """The estimator of a simulated vehicle: the EKF, with the simulator's truth as its reference.
 
 In SITL the control log's true-state columns come from the simulator (``reference``).  With
-``fly_on_truth`` (``usv-sim run --feedback truth``, for debugging a controller or a guidance
-law apart from the EKF) navigation and the controller fly on the true state instead of the
-estimate; the EKF still runs and is still reported.
+``fly_on_truth`` (``usv-sim run --feedback truth``, for debugging a controller or a guidance law
+apart from the EKF) the estimator is a :class:`TruthEstimator`: navigation and the controller
+fly on the true state instead of the estimate; the EKF still runs and is still reported.
 """
 from __future__ import annotations
 
@@ -15,24 +15,26 @@ from autopilot.navigation.navigator import NavState
 
 
 class SimulatorEstimator(Estimator):
+    """The EKF, the simulator's true state its reference (the control log's truth columns)."""
+
     def __init__(self, params: EkfParams | None, t0_s: float, origin_deg: tuple[float, float] | None,
-                 truth: Callable[[], Any], true_lat_lon: Callable[[], tuple[float, float]],
-                 fly_on_truth: bool = False) -> None:
+                 truth: Callable[[], Any], true_lat_lon: Callable[[], tuple[float, float]]) -> None:
         super().__init__(params, t0_s, origin_deg)
         self.truth = truth
         self.true_lat_lon = true_lat_lon
-        self.fly_on_truth = fly_on_truth
 
     def reference(self) -> Any:
         return self.truth()
 
+
+class TruthEstimator(SimulatorEstimator):
+    """``fly_on_truth``: navigation and the controller fly on the true state; the EKF still runs
+    and is still reported."""
+
     def usable(self) -> bool:
-        return self.fly_on_truth or super().usable()
+        return True
 
     def _update_state(self, now: float) -> None:
-        if not self.fly_on_truth:
-            super()._update_state(now)
-            return
         assert self.frame is not None                 # update() starts the EKF first
         s = self.truth()
         n, e, _ = self.frame.to_ned(*self.true_lat_lon())
@@ -40,7 +42,13 @@ class SimulatorEstimator(Estimator):
         self._state_ok = True
 
     def feedback(self) -> tuple[float, float, float, float, float]:
-        if not self.fly_on_truth:
-            return super().feedback()
         s = self.truth()
         return s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad, s.u_dot_m_s2
+
+
+def simulator_estimator(params: EkfParams | None, t0_s: float, origin_deg: tuple[float, float] | None,
+                        truth: Callable[[], Any], true_lat_lon: Callable[[], tuple[float, float]],
+                        fly_on_truth: bool = False) -> SimulatorEstimator:
+    """The estimator of a simulated vehicle; ``fly_on_truth``: one that flies on the true state."""
+    return (TruthEstimator if fly_on_truth else SimulatorEstimator)(params, t0_s, origin_deg, truth,
+                                                                    true_lat_lon)

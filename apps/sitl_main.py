@@ -36,7 +36,7 @@ import time
 import tomllib
 from typing import Sequence
 
-from apps.sitl_estimator import SimulatorEstimator
+from apps.sitl_estimator import simulator_estimator
 from apps.stack import Stack, build_stack
 from ground import link as ground_link
 from ground import mission_file
@@ -156,8 +156,8 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
         hal = dataclasses.replace(hal, clock=PacedClock(hal.clock, speedup, lateness_s))
     if feedback not in FEEDBACKS:
         raise ConfigError(f"feedback {feedback!r}: one of {', '.join(FEEDBACKS)}")
-    estimator = SimulatorEstimator(None, hal.clock.now(), config.estimation.origin_deg,
-                                   lambda: sitl.truth, sitl.true_lat_lon, feedback == "truth")
+    estimator = simulator_estimator(None, hal.clock.now(), config.estimation.origin_deg,
+                                    lambda: sitl.truth, sitl.true_lat_lon, feedback == "truth")
     stack = build_stack(config, hal, estimator=estimator, cost_timer=time.perf_counter)
     if sim.power is not None:       # the simulated boat's monitor and packs
         stack.params.set_many(battery_values(sim.power.spec))

@@ -336,11 +336,11 @@ class Autopilot:
         if isinstance(demand, JetDemand):
             self._output = (demand.port, demand.stbd, math.nan, math.nan, False)
             return demand.port, demand.stbd
-        u_d = demand.u_d_m_s if demand.u_d_m_s <= self.speeds.SPEED_MAX else self.speeds.SPEED_MAX
-        self._flown = Setpoint(u_d, demand.psi_d_rad)
+        limit = self.speeds.SPEED_MAX          # a NaN speed flies at it too
+        self._flown = sp = demand if demand.u_d_m_s <= limit else Setpoint(limit, demand.psi_d_rad)
         u, v, r, psi, u_dot = self.estimator.feedback()
-        out = self.battery.compensate(self.controller.update(ControlInput(now, dt_s, u, v, r, psi, u_d,
-                                                                          demand.psi_d_rad, u_dot)))
+        out = self.battery.compensate(self.controller.update(ControlInput(now, dt_s, u, v, r, psi, sp.u_d_m_s,
+                                                                          sp.psi_d_rad, u_dot)))
         self._output = (out.port, out.stbd, out.tau_x_N, out.tau_z_Nm, out.saturated)
         self.recorder.diagnostics = out.diagnostics
         return out.port, out.stbd

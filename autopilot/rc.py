@@ -26,6 +26,7 @@ drive the boat the moment the safety pilot lets go.
 """
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -95,7 +96,7 @@ def switch_position(pulse_us: int) -> int | None:
     """Position 1..6 of a six-position switch at ``pulse_us`` (None: not a valid pulse)."""
     if not PULSE_MIN_US < pulse_us < PULSE_MAX_US:
         return None
-    return next((i for i, edge in enumerate(SWITCH_EDGES_US, 1) if pulse_us <= edge), SWITCH_POSITIONS)
+    return bisect.bisect_left(SWITCH_EDGES_US, pulse_us) + 1     # the first edge at or above it
 
 
 class PilotInput:

@@ -14,6 +14,7 @@ from typing import Any
 
 from autopilot.control.base import ControlInput, Controller
 from autopilot.logs import ControlLog
+from autopilot.modes import ModeNumber
 from autopilot.status import Estimate, SensorHealth, VehicleStatus
 
 LOG_FIELDS = (
@@ -56,8 +57,8 @@ class StatusRecorder:
             port = stbd = 0.0
         frame, setpoint = ap.pilot.frame, ap.setpoint
         self._parts = (
-            now, ap.mode, ap.armed, ap.estimator.estimate, setpoint.u_d_m_s, setpoint.psi_d_rad, port, stbd,
-            getattr(ap.hal.motors, "last_pulses_us", (0, 0)),
+            now, ap.active.number, ap.armed, ap.estimator.estimate, setpoint.u_d_m_s, setpoint.psi_d_rad,
+            port, stbd, getattr(ap.hal.motors, "last_pulses_us", (0, 0)),
             frame.channels if frame is not None else (),
             m.rc_present(now), ap._motors_ok, m.active_names(), self.diagnostics,
             ap.nav.home, ap.nav.status_parts(ap.active.flies_mission), ap.fence.status,
@@ -88,29 +89,29 @@ class StatusRecorder:
                               motors=motors_ok and "motors" not in failsafes,
                               ahrs="ahrs" not in failsafes)
         return VehicleStatus(
-            t_s=now, mode=mode, armed=armed, estimate=estimate, u_d_m_s=u_d, psi_d_rad=psi_d,
+            t_s=now, mode=ModeNumber(mode), armed=armed, estimate=estimate, u_d_m_s=u_d, psi_d_rad=psi_d,
             motor_port=port, motor_stbd=stbd, pwm_us=pwm, rc_channels=rc, health=health,
             failsafes=failsafes, controller=self.ap.controller.name, diagnostics=diagnostics,
             home=home, nav=self.ap.nav.status_of(nav), fence=fence, gps=gps, batteries=batteries)
 
     def write_log_row(self) -> None:
-        """One control-log row of the last tick."""
+        """One control-log row of the last tick (its status values; the log task runs right
+        after the tick)."""
         if self.log is None:
             return
         ap = self.ap
-        now = self._parts[0]          # the last tick's time
+        now, mode, armed, e, u_d, psi_d = self._parts[:6]      # the last tick's
         truth = ap.estimator.reference()
         true6 = ((truth.north_m, truth.east_m, truth.psi_rad, truth.u_m_s, truth.v_m_s,
                   truth.r_rad_s) if truth is not None else _NAN6)
-        e = ap.estimator.estimate
         est7 = ((e.north_m, e.east_m, e.psi_rad, e.u_m_s, e.v_m_s, e.r_rad_s, e.pos_sigma_m)
                 if e is not None else _NAN6 + (math.nan,))
         stats = ap.loop_stats
         cost = stats.cost_s.last * 1e6 if stats is not None else math.nan
         overruns = stats.overruns if stats is not None else 0
         port, stbd, tau_x, tau_z, saturated = ap._output
-        diag, setpoint = self.diagnostics, ap.setpoint
-        self.log.write((now, float(ap.mode), float(ap.armed), float(ap.monitor.bits),
-                        *true6, *est7, setpoint.u_d_m_s, setpoint.psi_d_rad, port, stbd, tau_x, tau_z,
+        diag = self.diagnostics
+        self.log.write((now, float(mode), float(armed), float(ap.monitor.bits),
+                        *true6, *est7, u_d, psi_d, port, stbd, tau_x, tau_z,
                         float(saturated), cost, float(overruns),
                         *[diag.get(k, math.nan) for k in self._diag_names]))

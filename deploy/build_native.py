@@ -24,7 +24,8 @@ What is not compiled, and why (mypyc's rules, not the layout's):
 
 * ``hal/interfaces.py`` and ``autopilot/control/base.py``: the contracts.  Interpreted classes
   derive from their abstract classes (the null backends, the vehicle's clock, test doubles), and
-  an interpreted class cannot derive from a compiled one;
+  an interpreted class cannot derive from a compiled one (the values the backends pass,
+  ``hal/values.py``, are compiled);
 * ``hal/errors.py``: mypyc compiles no class derived from OSError, TimeoutError or RuntimeError,
   so the drivers' errors are kept out of the compiled ``hal/serialio.py`` and ``hal/xsens.py``;
 * ``hal/pty.py``: its ``CountingSerial`` derives from pyserial's ``Serial``, whose layout mypyc
@@ -54,7 +55,7 @@ guard = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(guard)
 
 NATIVE_MODULES = (
-    "hal/stats.py", "hal/serialio.py", "hal/xsens.py", "hal/maestro.py", "hal/sbus.py", "hal/nmea.py",
+    "hal/stats.py", "hal/values.py", "hal/serialio.py", "hal/xsens.py", "hal/maestro.py", "hal/sbus.py", "hal/nmea.py",
     "hal/geodesy.py", "hal/sitl.py", "hal/sitl_sensors.py",
     "autopilot/loop.py", "autopilot/core.py", "autopilot/failsafe.py", "autopilot/status.py",
     "autopilot/inputs.py", "autopilot/rc.py", "autopilot/fence_monitor.py", "autopilot/reporting.py",
@@ -64,6 +65,7 @@ NATIVE_MODULES = (
     "autopilot/modes/base.py", "autopilot/modes/manual.py", "autopilot/modes/hold.py",
     "autopilot/modes/loiter.py", "autopilot/modes/auto.py", "autopilot/modes/rtl.py",
     "autopilot/modes/guided.py", "autopilot/modes/test.py", "autopilot/modes/smart_rtl.py",
+    "autopilot/navigation/breadcrumbs.py",
     "autopilot/estimation/ekf.py", "autopilot/estimation/estimator.py", "apps/sitl_estimator.py",
     "autopilot/control/signals.py", "autopilot/control/model.py", "autopilot/control/allocation.py",
     "autopilot/control/observer.py", "autopilot/control/lag.py", "autopilot/control/dobs.py",

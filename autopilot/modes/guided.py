@@ -24,34 +24,33 @@ class Guided(Mode):
     takes_targets: ClassVar[bool] = True
 
     def __init__(self, params: ParamRegistry) -> None:
-        self.u_d_m_s = 0.0
-        self.psi_d_rad = 0.0
+        self.held = Setpoint(0.0, 0.0)                       # the ground station's speed, heading
         self.target: tuple[float, float] | None = None      # lat, lon deg
         self.target_speed_m_s: float | None = None           # None: the waypoint speed
         self.leg: GoThenStay | None = None
 
     def enter(self, ctx: ModeContext) -> tuple[bool, str]:
         self.target = self.target_speed_m_s = self.leg = None
-        self.u_d_m_s = 0.0
-        self.psi_d_rad = ctx.heading_rad()
+        self.held = Setpoint(0.0, ctx.heading_rad())
         return True, ""
 
     def held_setpoint(self) -> Setpoint | None:
-        return Setpoint(self.u_d_m_s, self.psi_d_rad) if self.leg is None else None
+        return self.held if self.leg is None else None
 
     def set_speed(self, ctx: ModeContext, u_d_m_s: float) -> tuple[bool, str]:
         if self.target is not None:
             self.target_speed_m_s = u_d_m_s if u_d_m_s > 0.0 else None
         else:
-            self.u_d_m_s = u_d_m_s
+            self.held = Setpoint(u_d_m_s, self.held.psi_d_rad)
         return True, f"speed {u_d_m_s:.2f} m/s"
 
     def set_heading(self, ctx: ModeContext, psi_d_rad: float) -> tuple[bool, str]:
         psi = psi_d_rad % (2.0 * math.pi)
+        u_d_m_s = self.held.u_d_m_s
         if self.target is not None:                # a heading setpoint replaces the target
             self.target = self.target_speed_m_s = self.leg = None
-            self.u_d_m_s = 0.0
-        self.psi_d_rad = psi
+            u_d_m_s = 0.0
+        self.held = Setpoint(u_d_m_s, psi)
         return True, f"heading {math.degrees(psi):.1f} deg"
 
     def go_to(self, ctx: ModeContext, lat_deg: float, lon_deg: float,
@@ -68,7 +67,7 @@ class Guided(Mode):
 
     def update(self, ctx: ModeContext, state: NavState | None) -> Demand:
         if self.leg is None:
-            return Setpoint(self.u_d_m_s, self.psi_d_rad)
+            return self.held
         assert state is not None
         nav = ctx.nav
         nav.track(state)
@@ -77,9 +76,9 @@ class Guided(Mode):
 
     def clamp_speeds(self, ctx: ModeContext, limit_m_s: float) -> list[str]:
         notes = []
-        if self.u_d_m_s > limit_m_s:
-            notes.append(f"GUIDED {self.u_d_m_s:.2f} -> {limit_m_s:.2f}")
-            self.u_d_m_s = limit_m_s
+        if self.held.u_d_m_s > limit_m_s:
+            notes.append(f"GUIDED {self.held.u_d_m_s:.2f} -> {limit_m_s:.2f}")
+            self.held = Setpoint(limit_m_s, self.held.psi_d_rad)
         if self.target_speed_m_s is not None and self.target_speed_m_s > limit_m_s:
             notes.append(f"go-to {self.target_speed_m_s:.2f} -> {limit_m_s:.2f}")
             self.target_speed_m_s = limit_m_s
