@@ -12,9 +12,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from autopilot.battery_monitor import BatteryMonitor
 from autopilot.control.base import ControlInput, Controller
+from autopilot.estimation.estimator import Estimator
+from autopilot.failsafe import FailsafeMonitor
+from autopilot.fence_monitor import FenceMonitor
 from autopilot.logs import ControlLog
 from autopilot.modes import ModeNumber
+from autopilot.rc import PilotInput
 from autopilot.status import Estimate, SensorHealth, VehicleStatus
 
 LOG_FIELDS = (
@@ -38,11 +43,19 @@ def log_fields(controller: Controller) -> tuple[str, ...]:
 
 
 class StatusRecorder:
-    """The last tick's status and control-log row of an autopilot ``ap``."""
+    """The last tick's status and control-log row of an autopilot ``ap``.  The parts that live
+    as long as it are kept here by their types (a compiled build reads them directly, not
+    through the untyped ``ap``: core imports this module, not the other way round)."""
 
     def __init__(self, ap: Any, log: ControlLog | None) -> None:
         self.ap = ap
         self.log = log
+        self.monitor: FailsafeMonitor = ap.monitor
+        self.pilot: PilotInput = ap.pilot
+        self.estimator: Estimator = ap.estimator
+        self.fence: FenceMonitor = ap.fence
+        self.battery: BatteryMonitor = ap.battery
+        self.pulses_of = ap.hal.motors          # its ``last_pulses_us`` where the backend has them
         self.diagnostics: dict[str, float] = {}
         self._diag_names = tuple(name[len("diag_"):] for name in log.fields[len(LOG_FIELDS):]) \
             if log is not None else ()
@@ -51,18 +64,17 @@ class StatusRecorder:
 
     def take(self, now: float) -> None:
         """Take the tick's status values (the mutable ones by value)."""
-        ap, m = self.ap, self.ap.monitor
-        port, stbd = ap._output[0], ap._output[1]
-        if not ap.armed:
-            port = stbd = 0.0
-        frame, setpoint = ap.pilot.frame, ap.setpoint
+        ap, m, est, nav = self.ap, self.monitor, self.estimator, self.ap.nav
+        active, armed, output, setpoint = ap.active, ap.armed, ap._output, ap.setpoint
+        port, stbd = (output[0], output[1]) if armed else (0.0, 0.0)
+        frame = self.pilot.frame
         self._parts = (
-            now, ap.active.number, ap.armed, ap.estimator.estimate, setpoint.u_d_m_s, setpoint.psi_d_rad,
-            port, stbd, getattr(ap.hal.motors, "last_pulses_us", (0, 0)),
+            now, active.number, armed, est.estimate, setpoint.u_d_m_s, setpoint.psi_d_rad,
+            port, stbd, getattr(self.pulses_of, "last_pulses_us", (0, 0)),
             frame.channels if frame is not None else (),
             m.rc_present(now), ap._motors_ok, m.active_names(), self.diagnostics,
-            ap.nav.home, ap.nav.status_parts(ap.active.flies_mission), ap.fence.status,
-            ap.estimator.last_fix, ap.battery.status)
+            nav.home, nav.status_parts(active.flies_mission), self.fence.status,
+            est.last_fix, self.battery.status)
         self._status = None
 
     @property
@@ -101,7 +113,7 @@ class StatusRecorder:
             return
         ap = self.ap
         now, mode, armed, e, u_d, psi_d = self._parts[:6]      # the last tick's
-        truth = ap.estimator.reference()
+        truth = self.estimator.reference()
         true6 = ((truth.north_m, truth.east_m, truth.psi_rad, truth.u_m_s, truth.v_m_s,
                   truth.r_rad_s) if truth is not None else _NAN6)
         est7 = ((e.north_m, e.east_m, e.psi_rad, e.u_m_s, e.v_m_s, e.r_rad_s, e.pos_sigma_m)
@@ -111,7 +123,7 @@ class StatusRecorder:
         overruns = stats.overruns if stats is not None else 0
         port, stbd, tau_x, tau_z, saturated = ap._output
         diag = self.diagnostics
-        self.log.write((now, float(mode), float(armed), float(ap.monitor.bits),
+        self.log.write((now, float(mode), float(armed), float(self.monitor.bits),
                         *true6, *est7, u_d, psi_d, port, stbd, tau_x, tau_z,
                         float(saturated), cost, float(overruns),
                         *[diag.get(k, math.nan) for k in self._diag_names]))
