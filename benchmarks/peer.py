@@ -270,7 +270,9 @@ def build(records: list[dict], seeds: int, version: str, params: str, command: s
             "failed": failed}
 
 
-DRAW_FIGURES = ("xtrack_rms_m", "xtrack_max_m", "turn_xtrack_max_m")
+DRAW_FIGURES = {               # each draw's figure: the envelope target on its distribution, and its statistic
+    "xtrack_rms_m": ("xtrack_p95_m", "p95"), "xtrack_max_m": ("xtrack_max_m", "worst"),
+    "turn_xtrack_max_m": ("turn_p95_m", "p95")}
 
 
 def draw_figures(records: list[dict]) -> list[dict]:
@@ -289,8 +291,6 @@ def plot_envelope(doc: dict, path: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    targets = {"xtrack_rms_m": ENVELOPE_TARGETS["xtrack_p95_m"][1], "xtrack_max_m": ENVELOPE_TARGETS["xtrack_max_m"][1],
-               "turn_xtrack_max_m": ENVELOPE_TARGETS["turn_p95_m"][1]}
     fig, axes = plt.subplots(1, len(DRAW_FIGURES), figsize=(4.2 * len(DRAW_FIGURES), 3.6))
     for ax, key in zip(axes, DRAW_FIGURES):
         for who, colour in (("ours", "tab:blue"), ("ardupilot", "tab:red")):
@@ -299,8 +299,8 @@ def plot_envelope(doc: dict, path: str) -> None:
             if v:
                 ax.step(v, [(i + 1) / len(v) for i in range(len(v))], where="post", color=colour,
                         label=f"{'ours' if who == 'ours' else 'ArduPilot'} ({len(v)} draws)")
-        ax.axvline(targets[key], color="grey", ls="--", lw=0.8,
-                   label=f"target of ours ({'p95' if key != 'xtrack_max_m' else 'worst'})")
+        target, statistic = DRAW_FIGURES[key]
+        ax.axvline(ENVELOPE_TARGETS[target][1], color="grey", ls="--", lw=0.8, label=f"target of ours ({statistic})")
         ax.axhline(0.95, color="grey", ls=":", lw=0.8)
         ax.set(xscale="log", xlabel=f"{key} per draw", ylabel="share of draws at or below")
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
