@@ -63,8 +63,10 @@ found: the boat brakes into it (TURN_DECEL_M_S2, keeping way on: in a current a 
 drifts less than a slow one), and at the wheel-over point the heading is stepped to the next
 leg's (its crab included) -- ``wheel_over_m``: the boat keeps closing the new line for
 T_lag + dchi / (2 r_t) after the step, and the drift outward across it adds over the whole
-turn; the point moves back when the boat comes in faster than planned.  The LOS term takes
-over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
+turn; the point moves back when the boat comes in faster than planned (for the speed coasting
+leaves it at the point, not the speed it has now: far from the turn it still has room to brake),
+and the turn is flown at the turn's speed (off heading, the speed floor of a planned turn).  The
+LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
 the turn in one direction: a heading change of more than 135 deg is committed to the side it
 started on and fed to the controller as a heading at most 90 deg ahead, until less than 90 deg
@@ -437,8 +439,9 @@ class PathFollower:
         speed = min(leg.speed_m_s, turn_entry_speed(to_go, leg.end_speed_m_s) if leg.wheel_over_m
                     else braking_speed(to_go, leg.end_speed_m_s, p.brake_tc_s))
         heading_err = abs(wrap_pi(psi_cmd - psi))
-        if heading_err > math.radians(30.0):
-            speed = min(speed, max(p.speed_min_m_s, leg.speed_m_s * math.cos(min(heading_err, 1.5))))
+        if heading_err > math.radians(30.0):    # far off heading: slower (a planned turn: at its speed)
+            floor = min(leg.speed_m_s, p.turn_speed_m_s) if self.turning else p.speed_min_m_s
+            speed = min(speed, max(floor, leg.speed_m_s * math.cos(min(heading_err, 1.5))))
         self.psi_d = psi_cmd % (2.0 * math.pi)
         self.u_d = speed
         return self._leg_done(x_e, y_e, u)
@@ -449,12 +452,23 @@ class PathFollower:
             return True
         if x_e < leg.length_m:
             self._before_line = True
-            if leg.wheel_over_m > 0.0:     # the wheel-over point for the speed the boat has now
-                u_turn = min(max(u, leg.end_speed_m_s), leg.end_speed_m_s + WO_SPEED_MARGIN_M_S)
-                wo = min(wheel_over_m(leg.turn_rad, u_turn, leg.drift_out_m_s, self.p),
-                         leg.wheel_over_max_m)
+            if leg.wheel_over_m > 0.0:     # the wheel-over point for the speed the boat will have there
+                wo = self._wheel_over_now(leg, leg.length_m - x_e, u)
                 if leg.length_m - x_e <= wo and abs(y_e) <= wo + leg.radius_m:
                     self._wheeled_over = True
                     return True
             return self.dist_m <= leg.radius_m
         return self._before_line          # crossed the line square to the leg at the waypoint
+
+    def _wheel_over_now(self, leg: Leg, to_corner_m: float, u: float) -> float:
+        """The wheel-over distance for the speed the boat will have at it: what it keeps after
+        coasting (``braking_speed``'s law) from here to the point, never below the turn's speed
+        nor above it by more than WO_SPEED_MARGIN_M_S.  The speed it has *now* would put the
+        point at the cruise speed's distance, before braking has begun (two fixed-point steps:
+        the point and the speed at it depend on each other)."""
+        p, wo = self.p, leg.wheel_over_m
+        for _ in range(2):
+            u_there = max(leg.end_speed_m_s, u - max(0.0, to_corner_m - wo) / p.brake_tc_s)
+            u_turn = min(u_there, leg.end_speed_m_s + WO_SPEED_MARGIN_M_S)
+            wo = min(wheel_over_m(leg.turn_rad, u_turn, leg.drift_out_m_s, p), leg.wheel_over_max_m)
+        return wo

@@ -123,6 +123,42 @@ def test_speed_brakes_toward_the_turn():
     assert f.u_d < 1.0
 
 
+def test_the_wheel_over_point_waits_for_the_braking_a_boat_at_cruise_speed_still_has_room_for():
+    # 1.5 m/s toward a 90 deg turn planned at 0.6 m/s: at the distance a boat still at 1.5 m/s
+    # would need, there is room to coast down first, so the heading is not stepped there
+    leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 40.0), P)
+    at_cruise = wheel_over_m(leg.turn_rad, leg.end_speed_m_s + 0.6, 0.0, P)
+    assert at_cruise > leg.wheel_over_m
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert not f.update(100.0 - at_cruise + 0.1, 0.0, 0.0, 1.5, 0.0, 0.02)
+    # a boat that did not brake, at the planned point, wheels over earlier than planned
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert f.update(100.0 - leg.wheel_over_m - 1.0, 0.0, 0.0, 1.5, 0.0, 0.02)
+    # ... and one at the turn's speed exactly where planned
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert not f.update(100.0 - leg.wheel_over_m - 0.1, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)
+    assert f.update(100.0 - leg.wheel_over_m + 0.1, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)
+
+
+def test_a_planned_turn_is_flown_at_the_turn_speed_not_slowed_to_the_least():
+    # the wheel-over point assumes the boat keeps closing the new line at the turn's speed
+    leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 40.0), P)
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert f.update(100.0 - leg.wheel_over_m + 0.1, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)
+    f.set_leg(make_leg((100.0, 0.0), (100.0, 40.0), 1.5, 2.0, None, P))
+    f.update(100.0 - leg.wheel_over_m, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)   # 90 deg off heading
+    assert f.turning and f.u_d == pytest.approx(P.turn_speed_m_s)
+    # off heading outside a planned turn (joining a leg from astern): the least speed
+    f = PathFollower(P)
+    f.set_leg(make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, None, P))
+    f.update(0.0, 0.0, math.pi / 2, 0.6, 0.0, 0.02)
+    assert not f.turning and f.u_d == pytest.approx(P.speed_min_m_s)
+
+
 def test_turn_commit_never_dithers_through_a_reversal():
     turn = TurnCommit()
     psi_target = math.pi                       # dead astern of a boat heading north
