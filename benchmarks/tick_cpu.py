@@ -27,6 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from benchmarks.run import scenario_stack   # noqa: E402
 from usv_native import native_build         # noqa: E402
 from trials import scenarios                # noqa: E402
+from trials.run_request import positive_int  # noqa: E402
 from trials.scenarios import RunOptions     # noqa: E402
 
 TICK_S = 0.02
@@ -35,7 +36,7 @@ SEGMENT_S = 5.0           # the stack run is timed in segments this long (simula
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--repeat", type=positive_int, default=2)
     a = parser.parse_args(argv)
     scenarios.run("accel", RunOptions(seed=0))     # imports and the plant's compiled kernel loaded
     least: list[float] = []                         # each segment's least CPU s over the repeats
