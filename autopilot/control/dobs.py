@@ -374,8 +374,7 @@ class DobsController(Controller):
         T_j = self.model.T_jet_max_N
         a = min(1.0, self.gains.surge_observer_bw * dt_s)
         loss = self.surge_loss_N + a * (taken_N - self.surge_loss_N)
-        top = 2.0 * T_j - tau_x_N
-        self.surge_loss_N = clamp(loss, 0.0, top if top > 0.0 else 0.0)
+        self.surge_loss_N = clamp(loss, 0.0, max(0.0, 2.0 * T_j - tau_x_N))
         return self.surge_loss_N
 
     def _drag_slope(self, u_m_s: float) -> float:

@@ -453,8 +453,9 @@ class PathFollower:
         if x_e < leg.length_m:
             self._before_line = True
             if leg.wheel_over_m > 0.0:     # the wheel-over point for the speed the boat will have there
-                wo = self._wheel_over_now(leg, leg.length_m - x_e, u)
-                if leg.length_m - x_e <= wo and abs(y_e) <= wo + leg.radius_m:
+                to_corner = leg.length_m - x_e
+                wo = self._wheel_over_now(leg, to_corner, u)
+                if to_corner <= wo and abs(y_e) <= wo + leg.radius_m:
                     self._wheeled_over = True
                     return True
             return self.dist_m <= leg.radius_m
