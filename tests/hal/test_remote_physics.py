@@ -159,7 +159,9 @@ def test_a_frame_answered_without_time_passing_is_stepped_again(physics_with):
 
 def test_a_physics_whose_time_never_advances_is_an_error(physics_with):
     peer = physics_with(lambda packet, n: [state_at(5.0)])
-    p = JsonPhysics("127.0.0.1", peer.port, timeout_s=0.3)
+    # each exchange must be answered within timeout_s too: 1 s leaves a loaded machine's peer
+    # thread time to answer, so that it is the stuck time that runs out, not one reply's wait
+    p = JsonPhysics("127.0.0.1", peer.port, timeout_s=1.0)
     with pytest.raises(PhysicsLinkError, match="its time stays at 5.0 s"):
         p.step()
 
