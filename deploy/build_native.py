@@ -10,8 +10,8 @@ written for the compiler.  The compiled modules (``NATIVE_MODULES``) are the tic
 byte protocols and drivers, the SITL HAL and its sensor models, the loop, the autopilot core,
 failsafes and status, the EKF around filterpy, the controllers, and the trial layer's stack
 pilot.  They give the same numbers to the last bit (CI checks ``benchmarks/same_numbers.py``
-against the pure build and runs the whole suite on both).  Everything else runs pure Python,
-as does a tree where this was never run.  See docs/compiled-build.md.
+against the pure build; docs/compiled-build.md says which tests to run on a built tree).
+Everything else runs pure Python, as does a tree where this was never run.
 
 Packaging.  Each ``X.py`` gets an extension module ``X.cpython-*.so`` beside it, which Python
 loads in preference to the source; all of them load their code from one shared library,

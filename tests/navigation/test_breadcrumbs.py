@@ -17,12 +17,20 @@ def at(n: float, e: float) -> NavState:
 
 
 @pytest.fixture
-def trail():
-    params = default_registry()
-    events: list[tuple[str, str]] = []
-    t = Breadcrumbs(params, lambda kind, detail: events.append((kind, detail)))
-    t.params, t.events = params, events
-    return t
+def params():
+    return default_registry()
+
+
+@pytest.fixture
+def events() -> list[tuple[str, str]]:
+    return []
+
+
+@pytest.fixture
+def trail(params, events):
+    """A trail on ``params``, its events in ``events`` (kept apart: a compiled build's
+    Breadcrumbs takes no attributes it does not declare)."""
+    return Breadcrumbs(params, lambda kind, detail: events.append((kind, detail)))
 
 
 def fly(trail: Breadcrumbs, points, t0: float = 0.0, dt: float = 0.5) -> float:
@@ -94,8 +102,8 @@ def test_a_new_trail_is_simplified_as_it_grows(trail):
     assert trail.points == [(0.0, 0.0), (0.0, 2.1 * (SIMPLIFY_EVERY - 1))]
 
 
-def test_memory_is_bounded_and_a_full_trail_without_loops_is_unusable(trail):
-    trail.params.set("SRTL_POINTS", 40)
+def test_memory_is_bounded_and_a_full_trail_without_loops_is_unusable(trail, params, events):
+    params.set("SRTL_POINTS", 40)
     spiral = [(r * math.cos(r / 4.0), r * math.sin(r / 4.0)) for r in np.arange(2.0, 400.0, 1.5)]
     peak = 0
     t = 0.0
@@ -106,13 +114,13 @@ def test_memory_is_bounded_and_a_full_trail_without_loops_is_unusable(trail):
         if trail.problem:
             break
     assert peak <= 40 and trail.problem == "buffer full"
-    assert ("smart_rtl", "SmartRTL deactivated: buffer full") in trail.events
+    assert ("smart_rtl", "SmartRTL deactivated: buffer full") in events
     trail.record(t, at(0.0, 0.0), True)
     assert trail.points == []                    # until the next arming
 
 
-def test_circling_round_and_round_stays_within_the_bound_by_pruning(trail):
-    trail.params.set("SRTL_POINTS", 40)
+def test_circling_round_and_round_stays_within_the_bound_by_pruning(trail, params):
+    params.set("SRTL_POINTS", 40)
     laps = [(15.0 * math.sin(a), 15.0 * math.cos(a)) for a in np.arange(0.0, 20 * math.pi, 0.13)]
     fly(trail, laps)
     assert trail.problem == "" and len(trail.points) <= 40
@@ -140,7 +148,7 @@ def test_nothing_is_recorded_while_it_is_flown_back_and_points_are_dropped_once_
     assert trail.points == [(0.0, 0.0), (0.0, 3.0)]
 
 
-def test_srtl_points_zero_disables_it_from_the_next_arming(trail):
-    trail.params.set("SRTL_POINTS", 0)
+def test_srtl_points_zero_disables_it_from_the_next_arming(trail, params):
+    params.set("SRTL_POINTS", 0)
     fly(trail, [(0.0, 0.0), (0.0, 5.0)])
     assert trail.points == [] and trail.problem.startswith("disabled")
