@@ -3,9 +3,9 @@ import math
 
 import pytest
 
-from autopilot.navigation.guidance import (GuidanceParams, PathFollower, TurnCommit, alos_drift_rate,
-                                           alos_heading, drift_update, ilos_heading, los_heading,
-                                           make_leg, path_errors, turn_speed, wheel_over_m)
+from autopilot.navigation.guidance import (WO_SPEED_MARGIN_M_S, GuidanceParams, PathFollower, TurnCommit,
+                                           alos_drift_rate, alos_heading, drift_update, ilos_heading,
+                                           los_heading, make_leg, path_errors, turn_speed, wheel_over_m)
 
 P = GuidanceParams()
 
@@ -127,7 +127,7 @@ def test_the_wheel_over_point_waits_for_the_braking_a_boat_at_cruise_speed_still
     # 1.5 m/s toward a 90 deg turn planned at 0.6 m/s: at the distance a boat still at 1.5 m/s
     # would need, there is room to coast down first, so the heading is not stepped there
     leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 40.0), P)
-    at_cruise = wheel_over_m(leg.turn_rad, leg.end_speed_m_s + 0.6, 0.0, P)
+    at_cruise = wheel_over_m(leg.turn_rad, leg.end_speed_m_s + WO_SPEED_MARGIN_M_S, 0.0, P)
     assert at_cruise > leg.wheel_over_m
     f = PathFollower(P)
     f.set_leg(leg)
