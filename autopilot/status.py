@@ -9,17 +9,20 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+from hal.geodesy import LocalFrame
 from hal.interfaces import GpsFix
 
 
 class Estimate(NamedTuple):
-    """Navigation solution (EKF), local north-east frame from the configured origin."""
+    """Navigation solution (EKF) in the filter's local north-east ``frame``.
+
+    Latitude and longitude (``lat_lon_deg``) are worked out from the local position when asked
+    for: the link and the logs want them a few times a second, the tick that makes the estimate
+    never does, and a geodetic conversion at the loop rate is work for nobody."""
 
     t_s: float
     north_m: float
     east_m: float
-    lat_deg: float
-    lon_deg: float
     psi_rad: float
     u_m_s: float
     v_m_s: float
@@ -29,6 +32,12 @@ class Estimate(NamedTuple):
     psi_sigma_rad: float
     healthy: bool
     gps_ok: bool
+    frame: LocalFrame
+
+    @property
+    def lat_lon_deg(self) -> tuple[float, float]:
+        lat_deg, lon_deg, _ = self.frame.to_geodetic(self.north_m, self.east_m, 0.0)
+        return lat_deg, lon_deg
 
 
 @dataclass(frozen=True, slots=True)

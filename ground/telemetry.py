@@ -177,8 +177,9 @@ def global_position_int(status: VehicleStatus, ctx: TelemetryContext):
     if est is None:
         return []
     vn, ve = ned_velocity(est)
+    lat_deg, lon_deg = est.lat_lon_deg
     return [mav.MAVLink_global_position_int_message(
-        ctx.time_boot_ms, int(round(est.lat_deg * 1e7)), int(round(est.lon_deg * 1e7)),
+        ctx.time_boot_ms, int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7)),
         int(round(altitude_m(status) * 1000.0)), 0,
         int(round(vn * 100)), int(round(ve * 100)), 0, heading_cdeg(est.psi_rad))]
 
@@ -217,7 +218,7 @@ def gps_raw_int(status: VehicleStatus, ctx: TelemetryContext):
     fix = mav.GPS_FIX_TYPE_3D_FIX if status.health.gps else mav.GPS_FIX_TYPE_NO_FIX
     raw = status.gps
     lat, lon = (raw.lat_deg, raw.lon_deg) if raw is not None else \
-        (est.lat_deg, est.lon_deg) if est is not None else (0.0, 0.0)
+        est.lat_lon_deg if est is not None else (0.0, 0.0)
     h_acc_mm = min(int(round(raw.hacc_m * 1000.0)), UINT32_MAX) if raw is not None else 0
     if est is None:
         return [mav.MAVLink_gps_raw_int_message(

@@ -237,7 +237,7 @@ class _Recorder:
         if nav._station:
             self.station_point = self._to_sim(*nav.keeper.point)
         est = st.estimate
-        en, ee = (self.sitl.frame.to_ned(est.lat_deg, est.lon_deg)[:2] if est is not None
+        en, ee = (self.sitl.frame.to_ned(*est.lat_lon_deg)[:2] if est is not None
                   else (math.nan, math.nan))
         tr.t.append(sim.t_s - self.pilot.offset_s)
         tr.north.append(north)

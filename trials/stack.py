@@ -154,7 +154,7 @@ class StackPilot:
         if e is None:
             return
         true_n, true_e, true_psi, true_u, _, _ = self.sim.x     # the true state (sitl.truth's fields)
-        n, east, _ = self.sitl.frame.to_ned(e.lat_deg, e.lon_deg, 0.0)
+        n, east, _ = self.sitl.frame.to_ned(*e.lat_lon_deg, 0.0)
         d_pos = math.hypot(n - true_n, east - true_e)
         d_psi = wrap_pi(true_psi - e.psi_rad)
         a = self._err

@@ -274,13 +274,12 @@ class NavigationEkf:
     def estimate(self, t_s: float | None = None) -> Estimate:
         """The navigation solution, stamped ``t_s`` (default: the filter's time)."""
         n, e, psi, u, v, r, bg, _, _ = self._kf.x[:, 0].tolist()
-        lat_deg, lon_deg, _ = self.frame.to_geodetic(n, e, 0.0)
         stamp = self.t_s if t_s is None else t_s
         P = self._kf.P
         pos_sigma_m, psi_sigma_rad = math.sqrt(P.item(N, N) + P.item(E, E)), math.sqrt(P.item(PSI, PSI))
-        return Estimate(0.0 if stamp is None else stamp, n, e, lat_deg, lon_deg, psi, u, v, r, bg,
+        return Estimate(0.0 if stamp is None else stamp, n, e, psi, u, v, r, bg,
                         pos_sigma_m, psi_sigma_rad, self._healthy(pos_sigma_m, psi_sigma_rad),
-                        self.gps_ok)
+                        self.gps_ok, self.frame)
 
     # ------------------------------------------------------------------ prediction
     def predict(self, t_s: float, imu: ImuSample | None) -> None:

@@ -376,7 +376,7 @@ def test_estimate_reports_geodetic_position_and_sigmas(frame):
     est = ekf.estimate(0.5)
     assert est.t_s == 0.5
     assert est.north_m == pytest.approx(100.0, abs=0.1) and est.east_m == pytest.approx(-50.0, abs=0.1)
-    assert est.lat_deg == pytest.approx(lat, abs=1e-6) and est.lon_deg == pytest.approx(lon, abs=1e-6)
+    assert est.lat_lon_deg == (pytest.approx(lat, abs=1e-6), pytest.approx(lon, abs=1e-6))
     assert est.pos_sigma_m < 3.0 and est.psi_sigma_rad > 1.0
     assert est.gps_ok and not est.healthy             # heading not yet known
 

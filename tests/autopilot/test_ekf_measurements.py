@@ -64,7 +64,7 @@ def test_the_estimate_reports_the_state_its_sigmas_and_the_filter_time():
     assert (est.u_m_s, est.v_m_s, est.r_rad_s, est.gyro_bias_rad_s) == (1.2, -0.3, 0.05, 0.002)
     assert est.pos_sigma_m == pytest.approx(3.0) and est.psi_sigma_rad == pytest.approx(0.05)
     lat, lon, _ = FRAME.to_geodetic(30.0, -40.0)
-    assert (est.lat_deg, est.lon_deg) == (pytest.approx(lat, abs=1e-12), pytest.approx(lon, abs=1e-12))
+    assert est.lat_lon_deg == (pytest.approx(lat, abs=1e-12), pytest.approx(lon, abs=1e-12))
 
 
 def test_a_state_given_as_integers_keeps_its_wrapped_heading():

@@ -7,10 +7,11 @@ from autopilot.modes import ModeNumber
 from autopilot.status import Estimate, SensorHealth, VehicleStatus
 from ground import telemetry
 from ground.dialect import mavlink2 as mav
+from hal.geodesy import LocalFrame
 from hal.interfaces import GpsFix
 
 CTX = telemetry.TelemetryContext(60_000, 1.7e9, 0, 0)
-ESTIMATE = Estimate(60.0, 1.0, 2.0, 26.0585, -80.1140, 0.3, 1.2, 0.0, 0.0, 0.0, 0.8, 0.02, True, True)
+ESTIMATE = Estimate(60.0, 1.0, 2.0, 0.3, 1.2, 0.0, 0.0, 0.0, 0.8, 0.02, True, True, LocalFrame(26.0585, -80.1140))
 NMEA_FIX = GpsFix(59.9, 26.05851, -80.11401, -21.4, 1.1, 0.3, True, num_sats=9, hacc_m=1.5,
                   source="nmea")
 
@@ -39,3 +40,11 @@ def test_satellites_unknown_only_where_the_receiver_does_not_count_them():
     assert telemetry.gps_raw_int(status(gps=xsens), CTX)[0].satellites_visible == 255
     assert telemetry.gps_raw_int(status(), CTX)[0].satellites_visible == 255       # no fix yet
     assert telemetry.vfr_hud(status(), CTX)[0].alt == 0.0
+
+
+def test_position_is_the_estimates_local_position_in_its_frame():
+    lat, lon, _ = ESTIMATE.frame.to_geodetic(1.0, 2.0, 0.0)          # 1 m north, 2 m east
+    pos, = telemetry.global_position_int(status(), CTX)
+    assert (pos.lat, pos.lon) == (round(lat * 1e7), round(lon * 1e7)) != (260585000, -801140000)
+    raw, = telemetry.gps_raw_int(status(), CTX)                           # no raw fix yet
+    assert (raw.lat, raw.lon) == (pos.lat, pos.lon)

@@ -108,7 +108,7 @@ def test_set_home_here_and_elsewhere_moves_home_position(sitl_rig):
     rig.step()
     est = rig.autopilot.status.estimate
     home = rig.wait_for("HOME_POSITION", lambda m: abs(m.latitude - SITL_START[0] * 1e7) > 100)
-    assert home.latitude * 1e-7 == pytest.approx(est.lat_deg, abs=2e-5)
+    assert home.latitude * 1e-7 == pytest.approx(est.lat_lon_deg[0], abs=2e-5)
     lat, lon = offset(-100, 100)
     ack = rig.command(mav.MAV_CMD_DO_SET_HOME, 0, 0, 0, 0, *e7(lat, lon), 0, kind="int")
     assert ack.result == mav.MAV_RESULT_ACCEPTED

@@ -101,7 +101,7 @@ def test_fence_refuses_arming_outside_and_a_breach_starts_rtl_in_the_same_tick(b
 
     def watch():
         est = ap.status.estimate       # the fence is flown on the estimate
-        if not crossed and sitl.frame.to_ned(est.lat_deg, est.lon_deg)[0] > 60.0:
+        if not crossed and sitl.frame.to_ned(*est.lat_lon_deg)[0] > 60.0:
             crossed.append((ap.status.t_s, ap.mode))
     stack.add_task(50, watch, "watch")
     stack.run(60.0)
