@@ -1,4 +1,4 @@
-"""The estimator of a simulated vehicle: the EKF, with the simulator's truth as its reference.
+"""The estimator of a simulated vehicle: the EKF, with the simulator's true pose as its reference.
 
 In SITL the control log's true-state columns come from the simulator (``reference``).  With
 ``fly_on_truth`` (``usv-sim run --feedback truth``, for debugging a controller or a guidance law
@@ -7,7 +7,7 @@ fly on the true state instead of the estimate; the EKF still runs and is still r
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 from autopilot.estimation.estimator import Estimator
 from autopilot.estimation.params import EkfParams
@@ -15,16 +15,21 @@ from autopilot.navigation.navigator import NavState
 
 
 class SimulatorEstimator(Estimator):
-    """The EKF, the simulator's true state its reference (the control log's truth columns)."""
+    """The EKF, the simulator's true pose its reference (the control log's truth columns).
+
+    ``truth``: the simulator's whole true state (with u_dot_m_s2); ``true_pose``: its
+    (north, east, psi, u, v, r); ``true_lat_lon``: its position in degrees."""
 
     def __init__(self, params: EkfParams | None, t0_s: float, origin_deg: tuple[float, float] | None,
-                 truth: Callable[[], Any], true_lat_lon: Callable[[], tuple[float, float]]) -> None:
+                 truth: Callable[[], Any], true_pose: Callable[[], Sequence[float]],
+                 true_lat_lon: Callable[[], tuple[float, float]]) -> None:
         super().__init__(params, t0_s, origin_deg)
         self.truth = truth
+        self.true_pose = true_pose
         self.true_lat_lon = true_lat_lon
 
-    def reference(self) -> Any:
-        return self.truth()
+    def reference(self) -> Sequence[float]:
+        return self.true_pose()
 
 
 class TruthEstimator(SimulatorEstimator):
@@ -47,8 +52,9 @@ class TruthEstimator(SimulatorEstimator):
 
 
 def simulator_estimator(params: EkfParams | None, t0_s: float, origin_deg: tuple[float, float] | None,
-                        truth: Callable[[], Any], true_lat_lon: Callable[[], tuple[float, float]],
+                        truth: Callable[[], Any], true_pose: Callable[[], Sequence[float]],
+                        true_lat_lon: Callable[[], tuple[float, float]],
                         fly_on_truth: bool = False) -> SimulatorEstimator:
     """The estimator of a simulated vehicle; ``fly_on_truth``: one that flies on the true state."""
     return (TruthEstimator if fly_on_truth else SimulatorEstimator)(params, t0_s, origin_deg, truth,
-                                                                    true_lat_lon)
+                                                                    true_pose, true_lat_lon)

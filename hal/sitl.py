@@ -424,6 +424,11 @@ class SitlHal:
     def truth(self) -> TrueState:
         return self.sim.state
 
+    def true_pose(self) -> tuple[float, float, float, float, float, float]:
+        """The simulated boat's true (north, east, psi, u, v, r): the plant's state vector, without
+        the accelerations and jet thrusts ``truth`` works out."""
+        return self.sim.x
+
     def true_lat_lon(self) -> tuple[float, float]:
         """The simulated boat's true position, degrees (for ``--feedback truth`` navigation)."""
         lat, lon, _ = self.frame.to_geodetic(self.sim.x[0], self.sim.x[1])

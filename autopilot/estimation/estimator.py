@@ -10,7 +10,7 @@ vehicle never knows which it has.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Sequence
 
 from autopilot.estimation.ekf import NavigationEkf
 from autopilot.estimation.params import EkfParams
@@ -95,9 +95,9 @@ class Estimator:
         """The last state there was a position for (the start state before any)."""
         return self._last
 
-    def reference(self) -> Any:
-        """The true state when it is known (a simulator's, with north_m, east_m, psi_rad, u_m_s,
-        v_m_s, r_rad_s), else None: the control log's truth columns."""
+    def reference(self) -> Sequence[float] | None:
+        """The true (north_m, east_m, psi_rad, u_m_s, v_m_s, r_rad_s) when it is known (a
+        simulator's), else None: the control log's truth columns."""
         return None
 
     def feedback(self) -> tuple[float, float, float, float, float]:
