@@ -187,14 +187,18 @@ def test_control_log_rows_and_events(tmp_path):
     from autopilot.config import AutopilotConfig, LogConfig
     from autopilot.logs import log_files, read_log
 
-    stack, _ = build_sitl_stack(AutopilotConfig(log=LogConfig(dir=str(tmp_path))))
+    stack, sitl = build_sitl_stack(AutopilotConfig(log=LogConfig(dir=str(tmp_path))))
     ap = stack.autopilot
     stack.run(1.0)
     ap.arm()
     ap.set_mode(ModeNumber.GUIDED)
     stack.run(3.0)
+    s = sitl.truth                                          # the plant's state at the last row
     stack.close()
     data = read_log(log_files(str(tmp_path)))
+    true_fields = ("true_north_m", "true_east_m", "true_psi_rad", "true_u_m_s", "true_v_m_s", "true_r_rad_s")
+    assert tuple(data.column(name)[-1] for name in true_fields) == \
+        (s.north_m, s.east_m, s.psi_rad, s.u_m_s, s.v_m_s, s.r_rad_s) != (0.0,) * 6
     assert len(data.rows) == 151
     assert data.column("t_s")[-1] == pytest.approx(3.0)
     assert data.column("mode")[-1] == float(ModeNumber.GUIDED)
