@@ -17,8 +17,8 @@ class Estimate(NamedTuple):
     """Navigation solution (EKF) in the filter's local north-east ``frame``.
 
     Latitude and longitude (``lat_lon_deg``) are worked out from the local position when asked
-    for: the link and the logs want them a few times a second, the tick that makes the estimate
-    never does, and a geodetic conversion at the loop rate is work for nobody."""
+    for: the link wants them a few times a second and the tick that makes the estimate never, so
+    a geodetic conversion at the loop rate would be work for nobody."""
 
     t_s: float
     north_m: float
