@@ -7,29 +7,24 @@ fly on the true state instead of the estimate; the EKF still runs and is still r
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Sequence
+from typing import Sequence
 
 from autopilot.estimation.estimator import Estimator
 from autopilot.estimation.params import EkfParams
 from autopilot.navigation.navigator import NavState
+from hal.sitl import SitlHal
 
 
 class SimulatorEstimator(Estimator):
-    """The EKF, the simulator's true pose its reference (the control log's truth columns).
-
-    ``truth``: the simulator's whole true state (with u_dot_m_s2); ``true_pose``: its
-    (north, east, psi, u, v, r); ``true_lat_lon``: its position in degrees."""
+    """The EKF, the simulator's true pose its reference (the control log's truth columns)."""
 
     def __init__(self, params: EkfParams | None, t0_s: float, origin_deg: tuple[float, float] | None,
-                 truth: Callable[[], Any], true_pose: Callable[[], Sequence[float]],
-                 true_lat_lon: Callable[[], tuple[float, float]]) -> None:
+                 sitl: SitlHal) -> None:
         super().__init__(params, t0_s, origin_deg)
-        self.truth = truth
-        self.true_pose = true_pose
-        self.true_lat_lon = true_lat_lon
+        self.sitl = sitl
 
     def reference(self) -> Sequence[float]:
-        return self.true_pose()
+        return self.sitl.true_pose()
 
 
 class TruthEstimator(SimulatorEstimator):
@@ -41,20 +36,18 @@ class TruthEstimator(SimulatorEstimator):
 
     def _update_state(self, now: float) -> None:
         assert self.frame is not None                 # update() starts the EKF first
-        s = self.truth()
-        n, e, _ = self.frame.to_ned(*self.true_lat_lon())
+        s = self.sitl.truth
+        n, e, _ = self.frame.to_ned(*self.sitl.true_lat_lon())
         self._last = NavState(now, n, e, s.psi_rad, s.u_m_s, s.v_m_s, s.r_rad_s, now - self._last.t_s)
         self._state_ok = True
 
     def feedback(self) -> tuple[float, float, float, float, float]:
-        s = self.truth()
+        s = self.sitl.truth
         return s.u_m_s, s.v_m_s, s.r_rad_s, s.psi_rad, s.u_dot_m_s2
 
 
 def simulator_estimator(params: EkfParams | None, t0_s: float, origin_deg: tuple[float, float] | None,
-                        truth: Callable[[], Any], true_pose: Callable[[], Sequence[float]],
-                        true_lat_lon: Callable[[], tuple[float, float]],
-                        fly_on_truth: bool = False) -> SimulatorEstimator:
-    """The estimator of a simulated vehicle; ``fly_on_truth``: one that flies on the true state."""
-    return (TruthEstimator if fly_on_truth else SimulatorEstimator)(params, t0_s, origin_deg, truth,
-                                                                    true_pose, true_lat_lon)
+                        sitl: SitlHal, fly_on_truth: bool = False) -> SimulatorEstimator:
+    """The estimator of the vehicle ``sitl`` simulates; ``fly_on_truth``: one that flies on the
+    true state."""
+    return (TruthEstimator if fly_on_truth else SimulatorEstimator)(params, t0_s, origin_deg, sitl)

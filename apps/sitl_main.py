@@ -157,8 +157,7 @@ def build_sitl_stack(config: AutopilotConfig | None = None, *, seed: int = 0,
     if feedback not in FEEDBACKS:
         raise ConfigError(f"feedback {feedback!r}: one of {', '.join(FEEDBACKS)}")
     estimator = simulator_estimator(None, hal.clock.now(), config.estimation.origin_deg,
-                                    lambda: sitl.truth, sitl.true_pose, sitl.true_lat_lon,
-                                    feedback == "truth")
+                                    sitl, feedback == "truth")
     stack = build_stack(config, hal, estimator=estimator, cost_timer=time.perf_counter)
     if sim.power is not None:       # the simulated boat's monitor and packs
         stack.params.set_many(battery_values(sim.power.spec))

@@ -114,7 +114,7 @@ class StatusRecorder:
         ap = self.ap
         now, mode, armed, e, u_d, psi_d = self._parts[:6]      # the last tick's
         truth = self.estimator.reference()
-        true6 = tuple(truth) if truth is not None else _NAN6
+        true6 = truth if truth is not None else _NAN6
         est7 = ((e.north_m, e.east_m, e.psi_rad, e.u_m_s, e.v_m_s, e.r_rad_s, e.pos_sigma_m)
                 if e is not None else _NAN6 + (math.nan,))
         stats = ap.loop_stats
