@@ -61,11 +61,15 @@ boat on: at the heading loop's 8 deg/s a one-jet turn runs at about 0.6 m/s (NAV
 the speed turns sharper than 20 deg are flown at), a 4.3 m radius.  So a turn is planned, not
 found: the boat brakes into it (TURN_DECEL_M_S2, keeping way on: in a current a brisk turn
 drifts less than a slow one), and at the wheel-over point the heading is stepped to the next
-leg's (its crab included) -- ``wheel_over_m``: the boat keeps closing the new line for
-T_lag + dchi / (2 r_t) after the step, and the drift outward across it adds over the whole
-turn; the point moves back when the boat comes in faster than planned (for the speed coasting
-leaves it at the point, not the speed it has now: far from the turn it still has room to brake),
-and the turn is flown at the turn's speed (off heading, the speed floor of a planned turn).  The
+leg's (its crab included).  The point is predicted, not looked up: within ``wheel_over_max_m``
+of the corner each tick rolls the turn forward from the present state (``turn_rollout_m``: the
+heading loop's step response, the speed it is flown at, the crab of the next leg, the drift
+estimate added to the velocity over ground) and the heading is stepped once stepping it now
+would bring the boat onto the next line -- or at ``wheel_over_m``'s point if that comes first
+(the boat keeps closing the new line for T_lag + dchi / (2 r_t) after the step, and the drift
+outward across it adds over the whole turn; ``PathFollower._wheel_over_now`` says why both),
+which also plans the braking into the turn.  The turn is flown at the turn's speed (off
+heading, the speed floor of a planned turn, until the heading is within 30 deg).  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
 the turn in one direction: a heading change of more than 135 deg is committed to the side it
@@ -220,6 +224,73 @@ def wheel_over_m(turn_rad: float, u_turn_m_s: float, drift_out_m_s: float, p: Gu
     return across / math.sin(turn_rad)
 
 
+TURN_ACCEL_RAD_S2 = math.radians(3.0)  # the heading reference's acceleration limit (DOBS heading_ref_accel_max)
+ROLLOUT_DT_S = 0.25                    # the turn rollout's step (the heading loop's lag is 6.7 s)
+ROLLOUT_HORIZON_S = 60.0               # ... and its longest run (a 110 deg turn settles within 30 s)
+HEADING_SLOW_RAD = math.radians(30.0)  # off heading by more than this the leg's speed is reduced
+
+
+def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: float,
+                   drift_ne: tuple[float, float], u_leg_m_s: float, u_turn_m_s: float,
+                   p: GuidanceParams) -> float:
+    """Where the boat would end across the next line if its heading were stepped to it now:
+    the least distance it keeps before the line (negative: it crosses it by that much).
+
+    A forward simulation of the turn from the present state, y0 its cross-track error on the
+    next line (module docstring: turns):
+    * the heading follows the heading loop's reference (DOBS ``HeadingReference``): critically
+      damped with omega = 2 / T_lag (T_lag = NAV_TURN_LAG, a ramp's lag), its rate limited to
+      r_t = NAV_TURN_RATE and its acceleration to TURN_ACCEL_RAD_S2, toward
+      psi_t = pi_next - beta, the crab the next leg asks for (``alos_heading``, for the speed
+      through the water the boat has then, as ``PathFollower.update`` commands it);
+    * the speed through the water u_r = u - c . h(psi) follows the speed the guidance commands
+      (the leg's over ground, lower while more than 30 deg off heading, never below the turn's
+      speed), up through the speed loop's lag SPEED_LOOP_LAG_S, down no faster than drag
+      alone: quadratic, u_r' = -u_r^2 / (T_b U_0), matched to NAV_BRAKE_TC's linear law
+      (``braking_speed``) at the design speed U_0 = DESIGN_SPEED_M_S (a boat slowing from
+      2 m/s loses speed faster than T_b alone says); while the heading still swings by more
+      than 30 deg, toward the turn's speed, u_r' = -(u_r^2 - u_turn^2) / (T_b U_0) (a one-jet
+      turn runs at NAV_TURN_SPEED: turning takes thrust, and the turning jet pushes the boat
+      on as at that speed);
+    * the velocity over ground is u_r h(psi) + c (Fossen's relative velocity plus the
+      current), c = ``drift_ne``.
+    It ends when the boat stops closing the line, or as the heading settles."""
+    side = 1.0 if y0_m >= 0.0 else -1.0
+    cn, ce = drift_ne
+    sin_n, cos_n = math.sin(pi_next), math.cos(pi_next)
+    across = -cn * sin_n + ce * cos_n                  # the drift across the next line, c . n(pi_next)
+    w = 2.0 / p.turn_lag_s
+    psi, r, d = psi0, max(-p.turn_rate_rad_s, min(p.turn_rate_rad_s, r0)), side * y0_m
+    u_r = u0 - (cn * math.cos(psi0) + ce * math.sin(psi0))
+    t, dt = 0.0, ROLLOUT_DT_S
+    while t < ROLLOUT_HORIZON_S:
+        c, s_ = math.cos(psi), math.sin(psi)
+        psi_t = alos_heading(pi_next, 0.0, math.inf, across, u_r)
+        err = wrap_pi(psi_t - psi)
+        u_cmd = u_leg_m_s
+        if abs(err) > HEADING_SLOW_RAD:
+            u_cmd = min(u_cmd, max(u_turn_m_s, u_leg_m_s * math.cos(min(abs(err), 1.5))))
+        u_cmd -= cn * c + ce * s_                      # over ground -> through the water
+        u_coast = 0.0                                  # drag alone slows the boat toward this
+        if abs(err) > HEADING_SLOW_RAD:                # turning: one jet pushes as at the turn speed
+            u_cmd = u_coast = max(u_cmd, u_turn_m_s)
+        vn, ve = u_r * c + cn, u_r * s_ + ce
+        d_dot = side * (-vn * sin_n + ve * cos_n)
+        if d_dot >= 0.0 and t > 0.0:                   # no longer closing the line
+            return d
+        if abs(err) < 0.01 and abs(r) < 0.01:          # the heading has settled
+            return d
+        d += dt * d_dot
+        accel = max(-TURN_ACCEL_RAD_S2, min(TURN_ACCEL_RAD_S2, w * w * err - 2.0 * w * r))
+        r = max(-p.turn_rate_rad_s, min(p.turn_rate_rad_s, r + dt * accel))
+        psi += dt * r
+        u_floor = min(u_coast, u_r)
+        drag = (u_r * u_r - u_floor * u_floor) / (p.brake_tc_s * DESIGN_SPEED_M_S)
+        u_r += dt * max(-drag, (u_cmd - u_r) / SPEED_LOOP_LAG_S)
+        t += dt
+    return d
+
+
 def turn_entry_speed(distance_m: float, final_m_s: float) -> float:
     """Largest speed from which the boat slows to ``final`` within ``distance`` before a turn:
     at TURN_DECEL_M_S2, the drag's deceleration at cruise speed -- a turn keeps way on (a
@@ -334,11 +405,13 @@ class PathFollower:
         self.y_int = 0.0
         self.adapt_s = 0.0            # time the adaptation ran on this leg
         self.turning = False          # flying the turn onto this leg (heading stepped to it)
+        self._planned_turn = False    # ... and not yet within 30 deg of its heading (speed floor)
         self._wheeled_over = False    # the leg ended at its wheel-over point
         self._turn_side = 0.0         # side of the new line the turn began on
         self._beta: float | None = None   # ALOS crab of the last tick, and its filtered rate
         self._beta_rate = 0.0
         self._before_line = False
+        self._rollout_at_x = -math.inf   # along-track position of the next turn rollout
         self.x_e = self.y_e = self.dist_m = 0.0
         self.psi_d = self.u_d = 0.0
 
@@ -371,6 +444,7 @@ class PathFollower:
     def set_leg(self, leg: Leg) -> None:
         self.leg = leg
         self.turning, self._wheeled_over = self._wheeled_over, False
+        self._planned_turn = self.turning
         self._turn_side = 0.0
         self._beta, self._beta_rate = None, 0.0
         self.w_hat = 0.0
@@ -384,6 +458,7 @@ class PathFollower:
             self.y_int = 0.0
         self.adapt_s = 0.0
         self._before_line = False
+        self._rollout_at_x = -math.inf
 
     def update(self, n: float, e: float, psi: float, u: float, r: float, dt: float,
                v: float = 0.0) -> bool:
@@ -439,34 +514,62 @@ class PathFollower:
         speed = min(leg.speed_m_s, turn_entry_speed(to_go, leg.end_speed_m_s) if leg.wheel_over_m
                     else braking_speed(to_go, leg.end_speed_m_s, p.brake_tc_s))
         heading_err = abs(wrap_pi(psi_cmd - psi))
+        if heading_err <= HEADING_SLOW_RAD:
+            self._planned_turn = False
         if heading_err > math.radians(30.0):    # far off heading: slower (a planned turn: at its speed)
-            floor = min(leg.speed_m_s, p.turn_speed_m_s) if self.turning else p.speed_min_m_s
+            floor = min(leg.speed_m_s, p.turn_speed_m_s) if self._planned_turn else p.speed_min_m_s
             speed = min(speed, max(floor, leg.speed_m_s * math.cos(min(heading_err, 1.5))))
         self.psi_d = psi_cmd % (2.0 * math.pi)
         self.u_d = speed
-        return self._leg_done(x_e, y_e, u)
+        return self._leg_done(x_e, y_e, n, e, psi, u, r)
 
-    def _leg_done(self, x_e: float, y_e: float, u: float) -> bool:
+    def _leg_done(self, x_e: float, y_e: float, n: float, e: float, psi: float, u: float,
+                  r: float) -> bool:
         leg = self.leg
         if self.dist_m <= leg.radius_m and leg.wheel_over_m == 0.0:
             return True
         if x_e < leg.length_m:
             self._before_line = True
-            if leg.wheel_over_m > 0.0:     # the wheel-over point for the speed the boat will have there
-                to_corner = leg.length_m - x_e
-                wo = self._wheel_over_now(leg, to_corner, u)
-                if to_corner <= wo and abs(y_e) <= wo + leg.radius_m:
-                    self._wheeled_over = True
-                    return True
+            if leg.wheel_over_m > 0.0 and self._wheel_over_now(leg, n, e, psi, u, r, y_e, x_e):
+                self._wheeled_over = True
+                return True
             return self.dist_m <= leg.radius_m
         return self._before_line          # crossed the line square to the leg at the waypoint
 
-    def _wheel_over_now(self, leg: Leg, to_corner_m: float, u: float) -> float:
-        """The wheel-over distance for the speed the boat will have at it: what it keeps after
+    def _wheel_over_now(self, leg: Leg, n: float, e: float, psi: float, u: float, r: float,
+                        y_e: float, x_e: float) -> bool:
+        """Wheel over when stepping the heading now would bring the boat onto the next line:
+        ``turn_rollout_m`` from the present state, within ``wheel_over_max_m`` of the corner --
+        or at the formula's point (``_wheel_over_formula``) if that comes first.  The rollout
+        alone turns later than the formula where it under-predicts the advance (the one-jet
+        turn runs faster through the water than NAV_TURN_SPEED in a following current; a
+        current along the first line is in no sensor until the heading changes): on the
+        default survey that overshoots the second turn and the heading swings 105 deg beyond
+        the turns (target 90); the earlier of the two keeps main's turns there and turns
+        earlier than main where the rollout sees the drift carry the boat on.
+        A rollout that leaves the boat d short of the line is run again once the boat has come
+        half that much closer (so about ten per turn, the last within a tick of the point)."""
+        to_corner = leg.length_m - x_e
+        if to_corner > leg.wheel_over_max_m or abs(y_e) > leg.wheel_over_max_m + leg.radius_m:
+            return False
+        wo = self._wheel_over_formula(leg, to_corner, u)
+        if to_corner <= wo and abs(y_e) <= wo + leg.radius_m:
+            return True                   # the formula's point came first (see the docstring)
+        if x_e < self._rollout_at_x:
+            return False
+        nn, ne = leg.next_dest
+        pi_next = math.atan2(ne - leg.be, nn - leg.bn)
+        _, y_next = path_errors(n, e, leg.bn, leg.be, math.cos(pi_next), math.sin(pi_next))
+        short_m = turn_rollout_m(y_next, psi, r, u, pi_next, self.drift_ne, leg.speed_m_s,
+                                 leg.end_speed_m_s, self.p)
+        self._rollout_at_x = x_e + 0.5 * short_m / max(0.5, math.sin(leg.turn_rad))
+        return short_m <= 0.0
+
+    def _wheel_over_formula(self, leg: Leg, to_corner_m: float, u: float) -> float:
+        """``wheel_over_m`` for the speed the boat will have at the point: what it keeps after
         coasting (``braking_speed``'s law) from here to the point, never below the turn's speed
-        nor above it by more than WO_SPEED_MARGIN_M_S.  The speed it has *now* would put the
-        point at the cruise speed's distance, before braking has begun (two fixed-point steps:
-        the point and the speed at it depend on each other)."""
+        nor above it by more than WO_SPEED_MARGIN_M_S (two fixed-point steps: the point and
+        the speed at it depend on each other)."""
         p, wo = self.p, leg.wheel_over_m
         for _ in range(2):
             u_there = max(leg.end_speed_m_s, u - max(0.0, to_corner_m - wo) / p.brake_tc_s)

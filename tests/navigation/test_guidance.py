@@ -5,9 +5,26 @@ import pytest
 
 from autopilot.navigation.guidance import (WO_SPEED_MARGIN_M_S, GuidanceParams, PathFollower, TurnCommit,
                                            alos_drift_rate, alos_heading, drift_update, ilos_heading,
-                                           los_heading, make_leg, path_errors, turn_speed, wheel_over_m)
+                                           los_heading, make_leg, path_errors, turn_rollout_m,
+                                           turn_speed, wheel_over_m)
 
 P = GuidanceParams()
+
+
+def rollout_point(leg, u, drift=(0.0, 0.0), p=P):
+    """Distance before the corner at which ``turn_rollout_m`` first puts a boat on the leg's
+    line (heading along it, no yaw rate, surge u) onto the next line (bisection)."""
+    pi_next = math.atan2(leg.next_dest[1] - leg.be, leg.next_dest[0] - leg.bn)
+    lo, hi = 0.0, leg.wheel_over_max_m
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        n, e = leg.bn - mid * leg.cos_p, leg.be - mid * leg.sin_p
+        _, y = path_errors(n, e, leg.bn, leg.be, math.cos(pi_next), math.sin(pi_next))
+        if turn_rollout_m(y, leg.pi_h, 0.0, u, pi_next, drift, leg.speed_m_s, leg.end_speed_m_s, p) <= 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
 
 
 def follower(law="alos", origin=(0.0, 0.0), dest=(100.0, 0.0), next_dest=None, speed=1.5):
@@ -103,13 +120,17 @@ def test_turn_speed_and_wheel_over_from_the_turn_angle():
     assert wheel_over_m(math.radians(170.0), u90, 0.0, P) == 0.0     # a reversal stops at the point
     leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 20.0), P)
     assert leg.wheel_over_m > 0.0 and leg.end_speed_m_s == pytest.approx(u90)
+    # the heading is stepped where the rollout of the turn ends on the next line: a little
+    # beyond the formula's point, which leaves out that the boat speeds up out of the turn
+    wo = rollout_point(leg, u90)
+    assert leg.wheel_over_m < wo < leg.wheel_over_m + 2.5
     f = PathFollower(P)
     f.set_leg(leg)
-    assert not f.update(100.0 - leg.wheel_over_m - 1.0, 0.0, 0.0, u90, 0.0, 0.02)
-    assert f.update(100.0 - leg.wheel_over_m + 0.1, 0.0, 0.0, u90, 0.0, 0.02)   # the turn begins
+    assert not f.update(100.0 - wo - 1.0, 0.0, 0.0, u90, 0.0, 0.02)
+    assert f.update(100.0 - wo + 0.1, 0.0, 0.0, u90, 0.0, 0.02)   # the turn begins
     f.set_leg(make_leg((100.0, 0.0), (100.0, 20.0), 1.5, 2.0, None, P))
     assert f.turning                                # the next leg opens with the heading stepped
-    f.update(100.0 - leg.wheel_over_m, 0.0, 0.0, u90, 0.0, 0.02)
+    f.update(100.0 - wo, 0.0, 0.0, u90, 0.0, 0.02)
     assert f.psi_d == pytest.approx(math.pi / 2)    # its path angle, no LOS term (no drift)
 
 
@@ -136,11 +157,41 @@ def test_the_wheel_over_point_waits_for_the_braking_a_boat_at_cruise_speed_still
     f = PathFollower(P)
     f.set_leg(leg)
     assert f.update(100.0 - leg.wheel_over_m - 1.0, 0.0, 0.0, 1.5, 0.0, 0.02)
-    # ... and one at the turn's speed exactly where planned
+    # ... and one at the turn's speed where its rollout puts it
+    wo = rollout_point(leg, leg.end_speed_m_s)
     f = PathFollower(P)
     f.set_leg(leg)
-    assert not f.update(100.0 - leg.wheel_over_m - 0.1, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)
-    assert f.update(100.0 - leg.wheel_over_m + 0.1, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)
+    assert not f.update(100.0 - wo - 0.1, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)
+    assert f.update(100.0 - wo + 0.1, 0.0, 0.0, leg.end_speed_m_s, 0.0, 0.02)
+
+
+def test_the_wheel_over_point_follows_the_drift_learnt_after_the_leg_began():
+    # east, then north, at the turn's speed; a current toward the east (0.3 m/s), learnt only
+    # on this leg (the leg's formula point knows none): the rollout carries the boat on across
+    # the next line during the turn, so it turns earlier than in still water
+    leg = make_leg((0.0, 0.0), (0.0, 100.0), 1.5, 2.0, (40.0, 100.0), P)
+    u = leg.end_speed_m_s
+    still = rollout_point(leg, u)
+    wo = rollout_point(leg, u, (0.0, 0.3))
+    assert wo > still + 1.0 and still > leg.wheel_over_m
+    f = PathFollower(P)
+    f.set_leg(leg)
+    f.drift_ne = (0.0, 0.3)
+    assert not f.update(0.0, 100.0 - wo - 0.1, math.pi / 2, u, 0.0, 0.02)
+    assert f.update(0.0, 100.0 - wo + 0.1, math.pi / 2, u, 0.0, 0.02)
+
+
+def test_a_boat_already_swinging_toward_the_next_line_wheels_over_later():
+    leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 40.0), P)
+    u = leg.end_speed_m_s
+    wo = rollout_point(leg, u)
+    assert wo - 0.5 > leg.wheel_over_m           # (before the formula's point)
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert not f.update(100.0 - wo + 0.5, 0.0, 0.0, u, P.turn_rate_rad_s, 0.02)
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert f.update(100.0 - wo + 0.5, 0.0, 0.0, u, 0.0, 0.02)
 
 
 def test_a_planned_turn_is_flown_at_the_turn_speed_not_slowed_to_the_least():
@@ -157,6 +208,20 @@ def test_a_planned_turn_is_flown_at_the_turn_speed_not_slowed_to_the_least():
     f.set_leg(make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, None, P))
     f.update(0.0, 0.0, math.pi / 2, 0.6, 0.0, 0.02)
     assert not f.turning and f.u_d == pytest.approx(P.speed_min_m_s)
+
+
+def test_a_turn_that_crosses_the_next_line_early_keeps_the_turn_speed():
+    # across the new line still 90 deg off its heading (LOS from there): the turn goes on at
+    # the turn's speed, not the least speed a boat joining a leg from astern slows to
+    leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 40.0), P)
+    f = PathFollower(P)
+    f.set_leg(leg)
+    assert f.update(95.0, 0.0, 0.0, P.turn_speed_m_s, 0.0, 0.02)
+    f.set_leg(make_leg((100.0, 0.0), (100.0, 40.0), 1.5, 2.0, None, P))
+    f.update(95.0, 0.0, 0.0, P.turn_speed_m_s, 0.0, 0.02)
+    assert f.turning
+    f.update(101.0, 0.5, 0.0, P.turn_speed_m_s, 0.0, 0.02)      # across the line, heading north
+    assert not f.turning and f.u_d == pytest.approx(P.turn_speed_m_s)
 
 
 def test_turn_commit_never_dithers_through_a_reversal():
