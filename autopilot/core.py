@@ -68,6 +68,17 @@ def boat_length_m(config: AutopilotConfig) -> float:
         raise ConfigError(f"{config.path}: [vehicle].vessel_file: {exc}".replace("\n", " ")) from None
 
 
+def hull_sway(config: AutopilotConfig) -> tuple[float, float]:
+    """The hull's sway in turns (``navigation.hull``) on the configured vessel's nominal model."""
+    import vessel
+    from autopilot.navigation.hull import turn_sway_coefficients
+    try:
+        vehicle = vessel.load_vehicle(config.vehicle.vessel_file)
+        return turn_sway_coefficients(vessel.hydro_for(vehicle, config.vehicle.condition))
+    except (TypeError, ValueError, OSError) as exc:
+        raise ConfigError(f"{config.path}: [vehicle]: {exc}".replace("\n", " ")) from None
+
+
 def build_controller(config: AutopilotConfig) -> Controller:
     """The configured controller on the nominal model of the configured condition."""
     import vessel
@@ -100,7 +111,8 @@ class Autopilot:
         self._event = self.events.add
         self.monitor = FailsafeMonitor(self.params, now)
         self.aux = AuxOutputs(hal)
-        self.nav = Navigator(self.params, boat_length_m(config), self._event, actions=self)
+        self.nav = Navigator(self.params, boat_length_m(config), self._event, actions=self,
+                             hull_sway=hull_sway(config))
         self.fence = FenceMonitor(self.params, self.nav)
         self.battery = BatteryMonitor(self.params, hal.power, self.monitor, self.disarm)
         self.pilot, self.imu = PilotInput(self.params, self._event), ImuInput(self.params, self._event)

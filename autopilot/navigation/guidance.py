@@ -20,9 +20,13 @@ Laws (heading setpoints for the speed/heading controllers; each a short pure fun
   y_e = 0 the equilibrium is sin(beta) = w / U exactly; at constant speed the law is Fossen's
   with gamma = gamma_w / (U cos beta).  w_hat = c_hat . n(pi_h) + w_res:
   - c_hat, the drift vector north/east, is measured: the body sway over ground v is the drift
-    across the bow (``drift_update``), so every heading the boat holds teaches one component,
-    and a new leg starts with the crab its direction needs (a lawnmower's alternating legs
-    would otherwise start with the previous crab reversed, 23 deg wrong);
+    across the bow (``drift_across_bow``, ``drift_update``), so every heading the boat holds
+    teaches one component, and a new leg starts with the crab its direction needs (a
+    lawnmower's alternating legs would otherwise start with the previous crab reversed,
+    23 deg wrong).  A turning hull sways by itself (its bow points inside the turn:
+    ``hull_sway_m_s``, from the vessel model, ``hull.turn_sway_coefficients``), so with that
+    sway taken out turns teach the drift too -- every heading the bow sweeps, the component
+    along the line just flown among them, which no sway shows while the bow is on it;
   - w_res, Fossen's adaptation w_res' = gamma_w Delta y_e / sqrt(Delta^2 + y_e^2), takes out
     what the measurement leaves (leeway, a compass or EKF bias).
 * ``ilos``  psi_d = pi_h - atan((y_e + sigma y_int) / Delta),
@@ -49,7 +53,8 @@ How Delta and the gains follow from the boat (parameters NAV_*, autopilot/params
    y'' + (U/Delta) y' + gamma_w y = 0 is overdamped for sqrt(gamma_w) << U/Delta;
    gamma_w = 1e-3 1/s^2 (sqrt = 0.03 rad/s).  The drift estimate's gain starts at 0.5 1/s
    (learnt within seconds) and decays as 1/t to 0.05 1/s, a 20 s average of the sway, whose
-   noise on the estimate would otherwise wander the crab.
+   noise on the estimate would otherwise wander the crab -- along each direction on its own
+   (``drift_update``): a new heading learns the component it newly shows at the start gain.
    Adaptation runs only on the commanded heading (within 15 deg) above 0.3 m/s, not in turns.
 
 Waypoint switching: the leg is done when the boat enters the acceptance circle (a leg that
@@ -65,10 +70,11 @@ leg's (its crab included).  The point is predicted, not looked up: within ``whee
 of the corner each tick rolls the turn forward from the present state (``turn_rollout_m``: the
 heading loop's step response, the speed it is flown at, the crab of the next leg, the drift
 estimate added to the velocity over ground) and the heading is stepped once stepping it now
-would bring the boat onto the next line -- or at ``wheel_over_m``'s point if that comes first
-(the boat keeps closing the new line for T_lag + dchi / (2 r_t) after the step, and the drift
-outward across it adds over the whole turn; ``PathFollower._wheel_over_now`` says why both),
-which also plans the braking into the turn.  The turn is flown at the turn's speed (off
+would bring the boat onto the next line -- or at ``wheel_over_m``'s still-water point if that
+comes first (the boat keeps closing the new line for T_lag + dchi / (2 r_t) after the step;
+``PathFollower._wheel_over_now`` says why both, and why the drift is the rollout's alone).
+``wheel_over_m`` with the drift outward across the next line added over the whole turn plans
+the braking into the turn.  The turn is flown at the turn's speed (off
 heading, the speed floor of a planned turn, until the heading is within 30 deg).  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
@@ -104,7 +110,10 @@ ADAPT_MAX_HEADING_ERR_RAD = math.radians(15.0)   # the adaptation runs only on t
 ADAPT_MIN_SPEED_M_S = 0.3
 SPEED_FLOOR_M_S = 0.3                # U in asin(w/U) never below this
 DESIGN_SPEED_M_S = 1.5               # the lookahead parameter is Delta at this speed
-DRIFT_MAX_YAW_RATE_RAD_S = math.radians(2.0)   # the drift estimate learns on straight runs only
+DRIFT_MAX_YAW_RATE_RAD_S = math.radians(2.0)   # without a model of the hull's sway: straight runs only
+DRIFT_TURN_MAX_YAW_RATE_RAD_S = math.radians(12.0)   # with it: turns too, up to this yaw rate
+# (chosen: half as much again as NAV_TURN_RATE's heading steps; a faster swing is a transient,
+# which the steady-turn sway of ``hull_sway_m_s`` does not describe)
 
 
 @dataclass(frozen=True, slots=True)
@@ -145,6 +154,8 @@ class GuidanceParams:
     speed_min_m_s: float = 0.3
     brake_tc_s: float = 10.0          # NAV_BRAKE_TC: the boat slows as u' = -u / this, jets idle
     arrive_speed_m_s: float = 0.5     # speed at a waypoint where the boat stops
+    hull_sway_a_m: float = 0.0        # the hull's sway in a steady turn, v_h^2 = (a u_r + b |r|) |r|
+    hull_sway_b_m2: float = 0.0       # (``hull_sway_m_s``; a = b = 0: not modelled, no learning in turns)
 
 
 # ---------------------------------------------------------------------------- pure functions
@@ -182,20 +193,58 @@ def ilos_integral_rate(y_e: float, lookahead_m: float, y_int: float, sigma: floa
     return lookahead_m * y_e / (lookahead_m * lookahead_m + s * s)
 
 
-def drift_update(cn: float, ce: float, psi: float, u: float, v: float, r: float, dt: float,
-                 gain_1_s: float) -> tuple[float, float]:
-    """One step of the drift estimate c_hat (north, east m/s) from the sway over ground.
+def hull_sway_m_s(u_r_m_s: float, r_rad_s: float, a_m: float, b_m2: float) -> float:
+    """The hull's own sway through the water in a steady turn: v_h = -sgn(r) sqrt((a u_r + b |r|) |r|).
 
-    The ground velocity is U_r h(psi) + c (h the bow direction, U_r the speed through the
-    water): its component across the bow, the body sway over ground v, is c . n(psi) with
-    n = (-sin psi, cos psi), the starboard normal.  So v measures the drift across the bow, and
-    c_hat' = k (v - c_hat . n) n learns each component the boat's headings expose (straight
-    running only: in a turn the hull's own sway would count as drift)."""
-    if abs(r) > DRIFT_MAX_YAW_RATE_RAD_S or u < ADAPT_MIN_SPEED_M_S:
-        return cn, ce                 # (the same tuple: nothing learnt)
+    The sway row of the manoeuvring model in a steady turn (v', r' = 0) with quadratic sway
+    damping: the centripetal term and the yaw damping's sway force, (m - X_udot - Y_r') u_r r
+    + Y_rr |r| r, are held by the cross-flow drag (Y_v' + Y_vv) |v| v (``hull.turn_sway_coefficients``
+    derives a and b from the vessel model); the bow points inside the turn, so v_h is outward."""
+    q = (a_m * max(0.0, u_r_m_s) + b_m2 * abs(r_rad_s)) * abs(r_rad_s)
+    return -math.copysign(math.sqrt(q), r_rad_s) if q > 0.0 else 0.0
+
+
+def drift_across_bow(cn: float, ce: float, psi: float, u: float, v: float, r: float,
+                     p: GuidanceParams) -> float | None:
+    """The drift across the bow this tick measures (module docstring: ALOS), or None: the body
+    sway over ground v less the hull's own sway in a turn (``hull_sway_m_s``, at the speed
+    through the water u_r = u - c_hat . h(psi)).  Without a model of the hull's sway
+    (a = b = 0) only straight running measures it (|r| <= DRIFT_MAX_YAW_RATE_RAD_S); with it
+    turns do too, up to DRIFT_TURN_MAX_YAW_RATE_RAD_S."""
+    modelled = p.hull_sway_a_m > 0.0 or p.hull_sway_b_m2 > 0.0
+    if u < ADAPT_MIN_SPEED_M_S or abs(r) > (DRIFT_TURN_MAX_YAW_RATE_RAD_S if modelled
+                                           else DRIFT_MAX_YAW_RATE_RAD_S):
+        return None
+    if not modelled:
+        return v
+    u_r = u - (cn * math.cos(psi) + ce * math.sin(psi))
+    return v - hull_sway_m_s(u_r, r, p.hull_sway_a_m, p.hull_sway_b_m2)
+
+
+def drift_update(c_ne: tuple[float, float], info: tuple[float, float, float], psi: float, z: float,
+                 dt: float, gain_1_s: float) -> tuple[tuple[float, float], tuple[float, float, float]]:
+    """One step of the drift estimate c_hat (north, east m/s) from z, the drift across the bow
+    (``drift_across_bow``): returns c_hat and its information.
+
+    z measures c . n(psi), n = (-sin psi, cos psi) the starboard normal: one component of c per
+    heading.  A least-squares estimate weighs each direction by what it has learnt there:
+    the information I (north-north, north-east, east-east; seconds of measurement) grows by
+    n n^T dt along n, but no further than 1/k along it (k = ``gain_1_s``, the settled gain: an
+    average over 1/k, not the sway's noise), and c_hat' = I^-1 n (z - c_hat . n), I as it was
+    before this step.  So the
+    gain along a direction is 1/(t + 1/k0) after t of measurement there, down to k (k0 the
+    start gain, I = 1/k0 at the start): a heading held for minutes has settled the drift across
+    it, and a new heading learns its new component at once (the drift along the first line,
+    in no sway until the bow turns, is learnt in the turn that ends it)."""
     nn, ne = -math.sin(psi), math.cos(psi)
-    k = gain_1_s * dt * (v - (cn * nn + ce * ne))
-    return cn + k * nn, ce + k * ne
+    i_nn, i_ne, i_ee = info
+    cn, ce = c_ne
+    det = i_nn * i_ee - i_ne * i_ne
+    k = dt * (z - (cn * nn + ce * ne)) / det                            # I^-1 n dt (z - c_hat . n)
+    c_new = (cn + k * (i_ee * nn - i_ne * ne), ce + k * (i_nn * ne - i_ne * nn))
+    learnt = i_nn * nn * nn + 2.0 * i_ne * nn * ne + i_ee * ne * ne     # n^T I n
+    add = min(dt, max(0.0, 1.0 / gain_1_s - learnt))
+    return c_new, (i_nn + add * nn * nn, i_ne + add * nn * ne, i_ee + add * ne * ne)
 
 
 def turn_speed(turn_rad: float, leg_speed_m_s: float, p: GuidanceParams) -> float:
@@ -401,6 +450,8 @@ class PathFollower:
         self.turn = TurnCommit()
         self.drift_ne = (0.0, 0.0)
         self.drift_learnt_s = 0.0     # time the drift estimate has learnt (its gain decays with it)
+        t0 = 1.0 / params.drift_gain_start_1_s
+        self._drift_info = (t0, 0.0, t0)   # what each direction has taught it, s (``drift_update``)
         self.w_hat = 0.0              # ALOS: drift across the path beyond the feedforward
         self.y_int = 0.0
         self.adapt_s = 0.0            # time the adaptation ran on this leg
@@ -416,15 +467,19 @@ class PathFollower:
         self.psi_d = self.u_d = 0.0
 
     def learn_drift(self, psi: float, u: float, v: float, r: float, dt: float) -> None:
-        """Update the drift estimate (gain 1/(t + 1/k0) down to k: fast at first, then an average
-        long enough not to pass the sway's noise on to the heading)."""
-        before = self.drift_ne
-        self.drift_ne = drift_update(*before, psi, u, v, r, dt, self.drift_gain())
-        if self.drift_ne is not before:
-            self.drift_learnt_s += dt
+        """Update the drift estimate from this tick's sway over ground (``drift_across_bow``,
+        ``drift_update``: a gain 1/(t + 1/k0) down to k along each direction the bow's normal
+        has pointed for t)."""
+        z = drift_across_bow(*self.drift_ne, psi, u, v, r, self.p)
+        if z is None:
+            return
+        self.drift_ne, self._drift_info = drift_update(self.drift_ne, self._drift_info, psi, z, dt,
+                                                       self.p.drift_gain_1_s)
+        self.drift_learnt_s += dt
 
     def drift_gain(self) -> float:
-        """The drift estimate's gain now, 1/(t + 1/k0) floored at the settled gain k (1/s)."""
+        """The drift estimate's gain along a heading held the whole time it has learnt,
+        1/(t + 1/k0) floored at the settled gain k (1/s; ``drift_update``)."""
         p = self.p
         return max(p.drift_gain_1_s, 1.0 / (self.drift_learnt_s + 1.0 / p.drift_gain_start_1_s))
 
@@ -437,6 +492,7 @@ class PathFollower:
     def set_speed(self, speed_m_s: float) -> None:
         """A new leg speed (DO_CHANGE_SPEED, set_speed) on the leg being flown."""
         leg = self.leg
+        assert leg is not None        # (a leg is set before it is flown)
         if speed_m_s != leg.speed_m_s:
             self.leg = make_leg((leg.an, leg.ae), (leg.bn, leg.be), speed_m_s, leg.radius_m,
                                 leg.next_dest, self.p, self.drift_ne)
@@ -463,6 +519,7 @@ class PathFollower:
     def update(self, n: float, e: float, psi: float, u: float, r: float, dt: float,
                v: float = 0.0) -> bool:
         leg, p = self.leg, self.p
+        assert leg is not None        # (a leg is set before it is flown)
         x_e, y_e = path_errors(n, e, leg.an, leg.ae, leg.cos_p, leg.sin_p)
         self.x_e, self.y_e = x_e, y_e
         self.dist_m = math.hypot(leg.bn - n, leg.be - e)
@@ -526,6 +583,7 @@ class PathFollower:
     def _leg_done(self, x_e: float, y_e: float, n: float, e: float, psi: float, u: float,
                   r: float) -> bool:
         leg = self.leg
+        assert leg is not None        # (a leg is set before it is flown)
         if self.dist_m <= leg.radius_m and leg.wheel_over_m == 0.0:
             return True
         if x_e < leg.length_m:
@@ -539,14 +597,15 @@ class PathFollower:
     def _wheel_over_now(self, leg: Leg, n: float, e: float, psi: float, u: float, r: float,
                         y_e: float, x_e: float) -> bool:
         """Wheel over when stepping the heading now would bring the boat onto the next line:
-        ``turn_rollout_m`` from the present state, within ``wheel_over_max_m`` of the corner --
-        or at the formula's point (``_wheel_over_formula``) if that comes first.  The rollout
-        alone turns later than the formula where it under-predicts the advance (the one-jet
-        turn runs faster through the water than NAV_TURN_SPEED in a following current; a
-        current along the first line is in no sensor until the heading changes): on the
-        default survey that overshoots the second turn and the heading swings 105 deg beyond
-        the turns (target 90); the earlier of the two keeps main's turns there and turns
-        earlier than main where the rollout sees the drift carry the boat on.
+        ``turn_rollout_m`` from the present state and the drift estimate, within
+        ``wheel_over_max_m`` of the corner -- or at the formula's still-water point
+        (``_wheel_over_formula``) if that comes first.  The rollout alone turns later than the
+        formula where it under-predicts the advance (the one-jet turn runs faster through the
+        water than NAV_TURN_SPEED in a following current): on the default survey the heading
+        then swings further beyond the turns than the navigation benchmark allows.  The drift
+        enters through the rollout only: the formula's drift term (the drift outward over the
+        whole turn time) over-anticipates, turning so early that the boat ends short of the
+        next line, since part of the turn is flown heading into the drift.
         A rollout that leaves the boat d short of the line is run again once the boat has come
         half that much closer (so about ten per turn, the last within a tick of the point)."""
         to_corner = leg.length_m - x_e
@@ -557,6 +616,7 @@ class PathFollower:
             return True                   # the formula's point came first (see the docstring)
         if x_e < self._rollout_at_x:
             return False
+        assert leg.next_dest is not None    # (a wheel-over point has a next leg)
         nn, ne = leg.next_dest
         pi_next = math.atan2(ne - leg.be, nn - leg.bn)
         _, y_next = path_errors(n, e, leg.bn, leg.be, math.cos(pi_next), math.sin(pi_next))
@@ -566,13 +626,14 @@ class PathFollower:
         return short_m <= 0.0
 
     def _wheel_over_formula(self, leg: Leg, to_corner_m: float, u: float) -> float:
-        """``wheel_over_m`` for the speed the boat will have at the point: what it keeps after
-        coasting (``braking_speed``'s law) from here to the point, never below the turn's speed
-        nor above it by more than WO_SPEED_MARGIN_M_S (two fixed-point steps: the point and
-        the speed at it depend on each other)."""
+        """``wheel_over_m`` in still water for the speed the boat will have at the point: what
+        it keeps after coasting (``braking_speed``'s law) from here to the point, never below
+        the turn's speed nor above it by more than WO_SPEED_MARGIN_M_S (two fixed-point steps:
+        the point and the speed at it depend on each other).  (The leg's own ``wheel_over_m``,
+        drift included, plans the braking into the turn.)"""
         p, wo = self.p, leg.wheel_over_m
         for _ in range(2):
             u_there = max(leg.end_speed_m_s, u - max(0.0, to_corner_m - wo) / p.brake_tc_s)
             u_turn = min(u_there, leg.end_speed_m_s + WO_SPEED_MARGIN_M_S)
-            wo = min(wheel_over_m(leg.turn_rad, u_turn, leg.drift_out_m_s, p), leg.wheel_over_max_m)
+            wo = min(wheel_over_m(leg.turn_rad, u_turn, 0.0, p), leg.wheel_over_max_m)
         return wo

@@ -61,8 +61,11 @@ class WpParameters:
                             at_most="SPEED_MAX")
 
 
-def guidance_params(p: NavParameters, boat_length_m: float) -> GuidanceParams:
+def guidance_params(p: NavParameters, boat_length_m: float,
+                    hull_sway: tuple[float, float] = (0.0, 0.0)) -> GuidanceParams:
     return GuidanceParams(
+        hull_sway_a_m=hull_sway[0],
+        hull_sway_b_m2=hull_sway[1],
         law=LAWS[p.NAV_GUIDANCE],
         lookahead_m=p.NAV_LOOKAHEAD * boat_length_m,
         lookahead_min_m=boat_length_m,
@@ -85,8 +88,9 @@ class Navigator:
     """Mission, fence and rally stores, home, and the guidance of legs and station keeping."""
 
     def __init__(self, params: ParamRegistry, boat_length_m: float, event: Any,
-                 actions: Any = None) -> None:
+                 actions: Any = None, hull_sway: tuple[float, float] = (0.0, 0.0)) -> None:
         self.boat_length_m = boat_length_m
+        self.hull_sway = hull_sway            # (a, b) of the hull's sway in turns (guidance.hull_sway_m_s)
         self.actions = actions            # the vehicle: its aux outputs and set_home (DO items)
         self._event = event                   # event(kind, detail)
         self.executor = MissionExecutor()
@@ -102,7 +106,7 @@ class Navigator:
         self.loit_p = LoitParameters()
         self.fence_p = FenceParameters()
         self.rally_p = RallyParameters()
-        self.follower = PathFollower(guidance_params(self.nav_p, boat_length_m))
+        self.follower = PathFollower(guidance_params(self.nav_p, boat_length_m, hull_sway))
         self.keeper = StationKeeper(loiter_params(self.loit_p, self.nav_p))
         self._local_fence = LocalFence((), ())
         self._mission_ne: dict[int, tuple[float, float]] = {}
@@ -130,7 +134,7 @@ class Navigator:
 
     def _set_nav(self, p: NavParameters) -> None:
         self.nav_p = p
-        self.follower.p = guidance_params(p, self.boat_length_m)
+        self.follower.p = guidance_params(p, self.boat_length_m, self.hull_sway)
         self.keeper.p = loiter_params(self.loit_p, p)
 
     def _set_loit(self, p: LoitParameters) -> None:

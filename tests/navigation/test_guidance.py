@@ -4,7 +4,8 @@ import math
 import pytest
 
 from autopilot.navigation.guidance import (WO_SPEED_MARGIN_M_S, GuidanceParams, PathFollower, TurnCommit,
-                                           alos_drift_rate, alos_heading, drift_update, ilos_heading,
+                                           alos_drift_rate, alos_heading, drift_across_bow, drift_update,
+                                           ilos_heading,
                                            los_heading, make_leg, path_errors, turn_rollout_m,
                                            turn_speed, wheel_over_m)
 
@@ -57,12 +58,14 @@ def test_alos_crab_angle_pays_the_drift_exactly_on_the_line():
 
 
 def test_drift_estimate_learns_the_component_across_the_bow():
-    cn, ce = 0.0, 0.0
+    c, info = (0.0, 0.0), (2.0, 0.0, 2.0)
     for _ in range(5000):     # heading north, 0.3 m/s drift east shows as sway to starboard
-        cn, ce = drift_update(cn, ce, 0.0, 1.5, 0.3, 0.0, 0.02, 0.1)
-    assert ce == pytest.approx(0.3, abs=1e-3) and cn == pytest.approx(0.0)
-    # in a turn (|r| above 2 deg/s) nothing is learnt
-    assert drift_update(0.0, 0.0, 0.0, 1.5, 0.3, math.radians(5.0), 0.02, 0.1) == (0.0, 0.0)
+        c, info = drift_update(c, info, 0.0, 0.3, 0.02, 0.1)
+    assert c[1] == pytest.approx(0.3, abs=1e-3) and c[0] == pytest.approx(0.0)
+    assert info == (2.0, 0.0, pytest.approx(10.0))        # learnt across the bow only, 1/k at most
+    # without a model of the hull's sway a turn (|r| above 2 deg/s) measures nothing
+    assert drift_across_bow(0.0, 0.0, 0.0, 1.5, 0.3, math.radians(5.0), P) is None
+    assert drift_across_bow(0.0, 0.0, 0.0, 1.5, 0.3, math.radians(1.0), P) == 0.3
 
 
 def test_switching_on_the_acceptance_circle():

@@ -8,9 +8,9 @@ import pytest
 
 from autopilot.navigation.guidance import (ADAPT_MIN_SPEED_M_S, DRIFT_MAX_YAW_RATE_RAD_S, REVERSAL_RAD,
                                            TURN_DECEL_M_S2, GuidanceParams, PathFollower, TurnCommit,
-                                           alos_drift_rate, alos_heading, braking_speed, drift_update,
-                                           ilos_heading, ilos_integral_rate, los_heading, make_leg,
-                                           path_errors, turn_entry_speed, turn_speed, wheel_over_m)
+                                           alos_drift_rate, alos_heading, braking_speed, drift_across_bow,
+                                           drift_update, ilos_heading, ilos_integral_rate, los_heading,
+                                           make_leg, path_errors, turn_entry_speed, turn_speed, wheel_over_m)
 
 U = 1.5                     # speed through the water, m/s
 HEADING_TAU_S = 3.0         # the boat's heading follows the command as a first-order lag
@@ -110,15 +110,17 @@ def test_the_drift_estimate_learns_fast_at_first_then_averages_and_not_in_turns(
     assert f.drift_ne == before
     f.learn_drift(0.0, 0.1, 0.3, 0.0, 0.02)              # too slow: nothing either
     assert f.drift_ne == before
-    f.drift_learnt_s = 100.0                             # long after the start: the floor gain
-    f.learn_drift(0.0, 1.5, 0.3, 0.0, 0.5)
-    expected = before[1] + max(p.drift_gain_1_s, 1.0 / (100.0 + 1.0 / p.drift_gain_start_1_s)) * 0.5 \
-        * (0.3 - before[1])
-    assert f.drift_ne == pytest.approx((0.0, expected)) and f.drift_learnt_s == pytest.approx(100.5)
+    for _ in range(int(1.0 / p.drift_gain_1_s / 0.02)):  # the heading held long: the floor gain
+        f.learn_drift(0.0, 1.5, 0.3, 0.0, 0.02)
+    before = f.drift_ne
+    f.learn_drift(0.0, 1.5, 0.0, 0.0, 0.5)
+    assert f.drift_ne == pytest.approx((0.0, before[1] - p.drift_gain_1_s * 0.5 * before[1]))
     f2 = PathFollower(GuidanceParams())
-    f2.drift_learnt_s = 0.5
+    for _ in range(25):                                  # 0.5 s learnt (no drift)
+        f2.learn_drift(0.0, 1.5, 0.0, 0.0, 0.02)
     f2.learn_drift(0.0, 1.5, 0.3, 0.0, 0.02)             # gain 1 / (0.5 + 2): between the two
     assert f2.drift_ne[1] == pytest.approx(1.0 / 2.5 * 0.02 * 0.3)
+    assert f2.drift_learnt_s == pytest.approx(0.52)
 
 
 def test_a_new_speed_rebuilds_the_leg_and_its_turn():
@@ -143,11 +145,13 @@ def test_the_crab_saturates_beyond_0_95_of_the_speed_either_side():
 
 
 def test_the_drift_estimate_on_an_east_heading_and_at_its_limits():
-    cn = ce = 0.0
+    c, info = (0.0, 0.0), (2.0, 0.0, 2.0)
     for _ in range(3000):      # heading east: sway to starboard is a drift to the south
-        cn, ce = drift_update(cn, ce, math.pi / 2, 1.5, 0.3, 0.0, 0.02, 0.1)
-    assert (cn, ce) == (pytest.approx(-0.3, abs=2e-3), pytest.approx(0.0, abs=1e-9))
-    at_limit = drift_update(0.1, -0.2, 0.4, ADAPT_MIN_SPEED_M_S, 0.3, DRIFT_MAX_YAW_RATE_RAD_S, 0.5, 0.1)
+        c, info = drift_update(c, info, math.pi / 2, 0.3, 0.02, 0.1)
+    assert c == (pytest.approx(-0.3, abs=2e-3), pytest.approx(0.0, abs=1e-9))
+    p = GuidanceParams()
+    assert drift_across_bow(0.1, -0.2, 0.4, ADAPT_MIN_SPEED_M_S, 0.3, DRIFT_MAX_YAW_RATE_RAD_S, p) == 0.3
+    at_limit, _ = drift_update((0.1, -0.2), (10.0, 0.0, 10.0), 0.4, 0.3, 0.5, 0.1)
     nn, ne = -math.sin(0.4), math.cos(0.4)
     k = 0.1 * 0.5 * (0.3 - (0.1 * nn - 0.2 * ne))
     assert at_limit == pytest.approx((0.1 + k * nn, -0.2 + k * ne))      # still learning there

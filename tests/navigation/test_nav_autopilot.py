@@ -100,8 +100,10 @@ def test_fence_refuses_arming_outside_and_a_breach_starts_rtl_in_the_same_tick(b
     crossed = []
 
     def watch():
-        est = ap.status.estimate       # the fence is flown on the estimate
-        if not crossed and sitl.frame.to_ned(*est.lat_lon_deg)[0] > 60.0:
+        # the fence is flown on the estimate, in the autopilot's own frame (the simulator's
+        # frame puts the fence's edge a few millimetres elsewhere: a tick at 2 m/s is 40 mm)
+        state = ap.nav.state
+        if not crossed and ap.nav.fence_outside(state.north_m, state.east_m):
             crossed.append((ap.status.t_s, ap.mode))
     stack.add_task(50, watch, "watch")
     stack.run(60.0)
