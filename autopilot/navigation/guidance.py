@@ -70,11 +70,10 @@ leg's (its crab included).  The point is predicted, not looked up: within ``whee
 of the corner each tick rolls the turn forward from the present state (``turn_rollout_m``: the
 heading loop's step response, the speed it is flown at, the crab of the next leg, the drift
 estimate added to the velocity over ground) and the heading is stepped once stepping it now
-would bring the boat onto the next line -- or at ``wheel_over_m``'s still-water point if that
-comes first (the boat keeps closing the new line for T_lag + dchi / (2 r_t) after the step;
-``PathFollower._wheel_over_now`` says why both, and why the drift is the rollout's alone).
-``wheel_over_m`` with the drift outward across the next line added over the whole turn plans
-the braking into the turn.  The turn is flown at the turn's speed (off
+would bring the boat onto the next line -- or at ``wheel_over_m``'s point if that comes first
+(the boat keeps closing the new line for T_lag + dchi / (2 r_t) after the step, and the drift
+outward across it adds while it closes; ``PathFollower._wheel_over_now`` says why both).
+``wheel_over_m`` with that drift added over the whole turn plans the braking into the turn.  The turn is flown at the turn's speed (off
 heading, the speed floor of a planned turn, until the heading is within 30 deg).  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
@@ -257,19 +256,22 @@ def turn_speed(turn_rad: float, leg_speed_m_s: float, p: GuidanceParams) -> floa
     return min(leg_speed_m_s, p.turn_speed_m_s)
 
 
-def wheel_over_m(turn_rad: float, u_turn_m_s: float, drift_out_m_s: float, p: GuidanceParams) -> float:
+def wheel_over_m(turn_rad: float, u_turn_m_s: float, drift_out_m_s: float, p: GuidanceParams,
+                 drift_whole_turn: bool = True) -> float:
     """Distance before the waypoint at which the heading is stepped to the next leg, so that the
     boat arrives on the next leg's line as its heading settles (module docstring: turns).
 
     The heading loop answers a step of dchi within the lag T_lag plus the time dchi / (2 r_t)
-    (a rate-limited ramp), so the boat keeps closing the new line for that long:
-    D = u_turn (T_lag + dchi / (2 r_t)) sin(dchi) across it, plus what the drift across the new
-    line, outward, adds over the whole turn (T_lag + dchi / r_t); d_wo = D / sin(dchi)."""
+    (a rate-limited ramp), so the boat keeps closing the new line for that long, t_close:
+    D = u_turn t_close sin(dchi) across it, plus what the drift across the new line, outward,
+    adds: over the whole turn (T_lag + dchi / r_t; where the braking into the turn is planned),
+    or, ``drift_whole_turn`` False, only while the boat closes the line (t_close: the point
+    itself -- after that the crab brings it back); d_wo = D / sin(dchi)."""
     if turn_rad >= REVERSAL_RAD or turn_rad < 1e-3:
         return 0.0
     t_close = p.turn_lag_s + 0.5 * turn_rad / p.turn_rate_rad_s
-    t_turn = p.turn_lag_s + turn_rad / p.turn_rate_rad_s
-    across = u_turn_m_s * t_close * math.sin(turn_rad) + max(0.0, drift_out_m_s) * t_turn
+    t_drift = p.turn_lag_s + turn_rad / p.turn_rate_rad_s if drift_whole_turn else t_close
+    across = u_turn_m_s * t_close * math.sin(turn_rad) + max(0.0, drift_out_m_s) * t_drift
     return across / math.sin(turn_rad)
 
 
@@ -598,14 +600,14 @@ class PathFollower:
                         y_e: float, x_e: float) -> bool:
         """Wheel over when stepping the heading now would bring the boat onto the next line:
         ``turn_rollout_m`` from the present state and the drift estimate, within
-        ``wheel_over_max_m`` of the corner -- or at the formula's still-water point
-        (``_wheel_over_formula``) if that comes first.  The rollout alone turns later than the
-        formula where it under-predicts the advance (the one-jet turn runs faster through the
-        water than NAV_TURN_SPEED in a following current): on the default survey the heading
-        then swings further beyond the turns than the navigation benchmark allows.  The drift
-        enters through the rollout only: the formula's drift term (the drift outward over the
-        whole turn time) over-anticipates, turning so early that the boat ends short of the
-        next line, since part of the turn is flown heading into the drift.
+        ``wheel_over_max_m`` of the corner -- or at the formula's point (``_wheel_over_formula``)
+        if that comes first.  The rollout alone turns later than the formula where it
+        under-predicts the advance (the one-jet turn runs faster through the water than
+        NAV_TURN_SPEED): on the default survey's short crossing legs the heading then swings
+        further beyond the turns than the navigation benchmark allows.  The formula counts the
+        drift outward only while the boat still closes the next line: over the whole turn (the
+        braking plan's ``wheel_over_m``) it turns so early on wide lawnmowers in an outward
+        current that the boat ends short of the next line.
         A rollout that leaves the boat d short of the line is run again once the boat has come
         half that much closer (so about ten per turn, the last within a tick of the point)."""
         to_corner = leg.length_m - x_e
@@ -626,14 +628,16 @@ class PathFollower:
         return short_m <= 0.0
 
     def _wheel_over_formula(self, leg: Leg, to_corner_m: float, u: float) -> float:
-        """``wheel_over_m`` in still water for the speed the boat will have at the point: what
-        it keeps after coasting (``braking_speed``'s law) from here to the point, never below
-        the turn's speed nor above it by more than WO_SPEED_MARGIN_M_S (two fixed-point steps:
-        the point and the speed at it depend on each other).  (The leg's own ``wheel_over_m``,
-        drift included, plans the braking into the turn.)"""
+        """``wheel_over_m`` (the drift counted while the boat closes the line) for the speed the
+        boat will have at the point: what it keeps after coasting (``braking_speed``'s law) from
+        here to the point, never below the turn's speed nor above it by more than
+        WO_SPEED_MARGIN_M_S (two fixed-point steps: the point and the speed at it depend on each
+        other).  (The leg's own ``wheel_over_m``, the drift over the whole turn, plans the
+        braking into the turn.)"""
         p, wo = self.p, leg.wheel_over_m
         for _ in range(2):
             u_there = max(leg.end_speed_m_s, u - max(0.0, to_corner_m - wo) / p.brake_tc_s)
             u_turn = min(u_there, leg.end_speed_m_s + WO_SPEED_MARGIN_M_S)
-            wo = min(wheel_over_m(leg.turn_rad, u_turn, 0.0, p), leg.wheel_over_max_m)
+            wo = min(wheel_over_m(leg.turn_rad, u_turn, leg.drift_out_m_s, p, drift_whole_turn=False),
+                     leg.wheel_over_max_m)
         return wo

@@ -1,5 +1,5 @@
-"""The drift estimate in turns: the hull's own sway from the vessel model, a gain per direction,
-and the wheel-over point that the drift moves through the turn's rollout only."""
+"""The drift estimate in turns: the hull's own sway from the vessel model, a gain per direction;
+and the wheel-over point in a drift: the rollout's, bounded by the drift while the boat closes the line."""
 import math
 
 import pytest
@@ -90,23 +90,23 @@ def test_each_direction_has_its_own_gain():
     assert info == pytest.approx(settled_east)             # (the settled one at k, no more learnt)
 
 
-def test_the_drift_moves_the_wheel_over_point_through_the_rollout_only():
+def test_the_wheel_over_point_counts_the_drift_while_the_boat_closes_the_line():
     # north, then east; 0.3 m/s toward the north carries the boat on across the next line in
-    # the turn: the rollout, with that drift, wheels over where the boat comes onto the line,
-    # later than the formula's drift term (drift outward x the whole turn time) would
+    # the turn: the heading is stepped earlier than in still water, by what the drift adds
+    # while the boat closes the line -- not over the whole turn (the braking plan's point)
     drift = (0.3, 0.0)
     p = GuidanceParams()
     leg = make_leg((0.0, 0.0), (100.0, 0.0), 1.5, 2.0, (100.0, 40.0), p, drift)
     u = leg.end_speed_m_s
-    wo = rollout_point(leg, u, drift)
-    assert wheel_over_m(leg.turn_rad, u, 0.0, p) < wo - 1.0                   # drift: earlier ...
-    assert wheel_over_m(leg.turn_rad, u, leg.drift_out_m_s, p) > wo + 1.0     # ... but not that early
+    closing = wheel_over_m(leg.turn_rad, u, leg.drift_out_m_s, p, drift_whole_turn=False)
+    assert wheel_over_m(leg.turn_rad, u, 0.0, p) < rollout_point(leg, u, drift) < closing
+    assert leg.wheel_over_m == wheel_over_m(leg.turn_rad, u, leg.drift_out_m_s, p) > closing + 1.0
     f = PathFollower(p)
     f.set_leg(leg)
     f.drift_ne = drift
-    assert not f.update(100.0 - wo - 1.0, 0.0, 0.0, u, 0.0, 0.02)
-    assert not f.update(100.0 - wo - 0.1, 0.0, 0.0, u, 0.0, 0.02)
-    assert f.update(100.0 - wo + 0.1, 0.0, 0.0, u, 0.0, 0.02)
+    assert not f.update(100.0 - leg.wheel_over_m + 0.5, 0.0, 0.0, u, 0.0, 0.02)
+    assert not f.update(100.0 - closing - 0.1, 0.0, 0.0, u, 0.0, 0.02)
+    assert f.update(100.0 - closing + 0.1, 0.0, 0.0, u, 0.0, 0.02)
 
 
 def test_the_autopilot_knows_its_hull_sway_from_the_vessel_file():
