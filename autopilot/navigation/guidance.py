@@ -73,8 +73,9 @@ estimate added to the velocity over ground) and the heading is stepped once step
 would bring the boat onto the next line -- or at ``wheel_over_m``'s point if that comes first
 (the boat keeps closing the new line for T_lag + dchi / (2 r_t) after the step, and the drift
 outward across it adds while it closes; ``PathFollower._wheel_over_now`` says why both).
-``wheel_over_m`` with that drift added over the whole turn plans the braking into the turn.  The turn is flown at the turn's speed (off
-heading, the speed floor of a planned turn, until the heading is within 30 deg).  The
+``wheel_over_m`` with that drift added over the whole turn plans the braking into the turn.
+The turn is flown at the turn's speed (off heading, the speed floor of a planned turn, until
+the heading is within 30 deg).  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
 the turn in one direction: a heading change of more than 135 deg is committed to the side it
