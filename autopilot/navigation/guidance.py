@@ -88,6 +88,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Iterator
 
 from autopilot.params import param
 from hal.geodesy import wrap_pi
@@ -306,13 +307,43 @@ def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: floa
       on as at that speed);
     * the velocity over ground is u_r h(psi) + c (Fossen's relative velocity plus the
       current), c = ``drift_ne``.
-    It ends when the boat stops closing the line, or as the heading settles."""
+    (``turn_steps``.)  It ends when the boat stops closing the line, or as the heading settles."""
     side = 1.0 if y0_m >= 0.0 else -1.0
-    cn, ce = drift_ne
     sin_n, cos_n = math.sin(pi_next), math.cos(pi_next)
-    across = -cn * sin_n + ce * cos_n                  # the drift across the next line, c . n(pi_next)
+    d = side * y0_m
+    for t, err, r, vn, ve in turn_steps(psi0, r0, u0, pi_next, drift_ne, u_leg_m_s, u_turn_m_s, p):
+        d_dot = side * (-vn * sin_n + ve * cos_n)
+        if d_dot >= 0.0 and t > 0.0:                   # no longer closing the line
+            return d
+        if abs(err) < 0.01 and abs(r) < 0.01:          # the heading has settled
+            return d
+        d += ROLLOUT_DT_S * d_dot
+    return d
+
+
+def turn_end_ne(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tuple[float, float],
+                u_leg_m_s: float, u_turn_m_s: float, p: GuidanceParams) -> tuple[float, float]:
+    """Where a turn onto heading ``pi_next`` begun now ends (within TURN_DONE_RAD of the heading
+    the leg asks for, its crab included), north/east from the boat, m: the turn rollout's
+    steps (``turn_steps``) integrated over ground."""
+    dn = de = 0.0
+    for _, err, _, vn, ve in turn_steps(psi0, r0, u0, pi_next, drift_ne, u_leg_m_s, u_turn_m_s, p):
+        if abs(err) < TURN_DONE_RAD:
+            break
+        dn += ROLLOUT_DT_S * vn
+        de += ROLLOUT_DT_S * ve
+    return dn, de
+
+
+def turn_steps(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tuple[float, float],
+               u_leg_m_s: float, u_turn_m_s: float, p: GuidanceParams) -> Iterator[tuple[float, float, float, float, float]]:
+    """The turn rollout's steps (``turn_rollout_m``'s model), every ROLLOUT_DT_S up to
+    ROLLOUT_HORIZON_S: (t s, heading error to the leg's heading rad, yaw rate rad/s, velocity
+    over ground north, east m/s) at the start of each step."""
+    cn, ce = drift_ne
+    across = -cn * math.sin(pi_next) + ce * math.cos(pi_next)   # the drift across the next line
     w = 2.0 / p.turn_lag_s
-    psi, r, d = psi0, max(-p.turn_rate_rad_s, min(p.turn_rate_rad_s, r0)), side * y0_m
+    psi, r = psi0, max(-p.turn_rate_rad_s, min(p.turn_rate_rad_s, r0))
     u_r = u0 - (cn * math.cos(psi0) + ce * math.sin(psi0))
     t, dt = 0.0, ROLLOUT_DT_S
     while t < ROLLOUT_HORIZON_S:
@@ -326,13 +357,7 @@ def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: floa
         u_coast = 0.0                                  # drag alone slows the boat toward this
         if abs(err) > HEADING_SLOW_RAD:                # turning: one jet pushes as at the turn speed
             u_cmd = u_coast = max(u_cmd, u_turn_m_s)
-        vn, ve = u_r * c + cn, u_r * s_ + ce
-        d_dot = side * (-vn * sin_n + ve * cos_n)
-        if d_dot >= 0.0 and t > 0.0:                   # no longer closing the line
-            return d
-        if abs(err) < 0.01 and abs(r) < 0.01:          # the heading has settled
-            return d
-        d += dt * d_dot
+        yield t, err, r, u_r * c + cn, u_r * s_ + ce
         accel = max(-TURN_ACCEL_RAD_S2, min(TURN_ACCEL_RAD_S2, w * w * err - 2.0 * w * r))
         r = max(-p.turn_rate_rad_s, min(p.turn_rate_rad_s, r + dt * accel))
         psi += dt * r
@@ -340,7 +365,6 @@ def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: floa
         drag = (u_r * u_r - u_floor * u_floor) / (p.brake_tc_s * DESIGN_SPEED_M_S)
         u_r += dt * max(-drag, (u_cmd - u_r) / SPEED_LOOP_LAG_S)
         t += dt
-    return d
 
 
 def turn_entry_speed(distance_m: float, final_m_s: float) -> float:

@@ -20,7 +20,8 @@ from autopilot.navigation.breadcrumbs import Breadcrumbs
 from autopilot.navigation.executor import MissionExecutor
 from autopilot.navigation.fence import FENCE_TYPE_CIRCLE, FENCE_TYPE_POLYGON, Circle, FenceParameters, \
     FenceSet, LocalFence
-from autopilot.navigation.guidance import LAWS, GuidanceParams, NavParameters, PathFollower, make_leg
+from autopilot.navigation.guidance import LAWS, TURN_DONE_RAD, GuidanceParams, NavParameters, PathFollower, \
+    make_leg, turn_end_ne
 from autopilot.navigation.items import MissionItem
 from autopilot.navigation.loiter import DRIFT_MIN_M_S, LoiterParams, LoitParameters, StationKeeper
 from autopilot.navigation.mission import Mission, MissionError
@@ -28,7 +29,7 @@ from autopilot.navigation.rally import RallyParameters, RallySet
 from autopilot.params import ParamRegistry, param
 from autopilot.speed_limit import SpeedParameters
 from autopilot.status import NavStatus
-from hal.geodesy import LocalFrame
+from hal.geodesy import LocalFrame, wrap_pi
 
 STOPPING_MIN_M_S = 0.3        # slower than this the stopping point is where the boat is
 APPROACH_TURN_RADII = 2.5     # a station is approached up the drift from this many turning circles off
@@ -337,15 +338,19 @@ class Navigator:
 
     def fly_leg(self, origin: tuple[float, float] | None, dest: tuple[float, float] | None,
                 speed_m_s: float, radius_m: float, next_dest: tuple[float, float] | None,
-                key: object) -> bool:
+                key: object, join: bool = False) -> bool:
         """Follow the leg origin -> dest at ``speed_m_s``, at most SPEED_MAX (a leg planned
-        at the speed it is flown); True when dest is reached."""
+        at the speed it is flown); True when dest is reached.  ``join``: only dest is the
+        operator's (RTL, GUIDED), so the leg begins where the turn onto it ends
+        (``join_point``) -- the boat is not entering it at a planned wheel-over point."""
         assert origin is not None and dest is not None
         speed_m_s = min(speed_m_s, self.speeds.SPEED_MAX)
         t, n, e, psi, u, v, r, dt = self.state
         follower = self.follower
         if key != self._key:
             self._key = key
+            if join:
+                origin = self.join_point(origin, dest, speed_m_s)
             follower.set_leg(make_leg(origin, dest, speed_m_s, radius_m, next_dest, follower.p,
                                       follower.drift_ne))
         elif follower.leg is not None and speed_m_s != follower.leg.speed_m_s:
@@ -355,6 +360,32 @@ class Navigator:
         self._following = True
         self._station = False
         return done
+
+    def join_point(self, origin: tuple[float, float], dest: tuple[float, float],
+                   speed_m_s: float) -> tuple[float, float]:
+        """Where a leg to ``dest`` that the boat joins from its present state begins: where the
+        turn onto it ends (``turn_end_ne``: the turn rollout, the drift estimate added), so
+        the line runs from where the boat can first hold it.  A forward-only jet boat cannot
+        pivot: a line from where it stands, pointing away, is one it swings a turning
+        diameter off and then converges onto, overshooting it.  ``origin`` is kept when the
+        boat already points along the leg (within TURN_DONE_RAD), or when what would be left of
+        the leg after the turn is shorter than twice the turn's own displacement (too near
+        ``dest`` for a line to be planned from the turn's end).
+        The leg's heading and the turn depend on each other: two fixed-point steps."""
+        _, n, e, psi, u, _, r, _ = self.state
+        follower = self.follower
+        pi_leg = math.atan2(dest[1] - e, dest[0] - n)
+        if abs(wrap_pi(pi_leg - psi)) <= TURN_DONE_RAD:
+            return origin
+        jn, je = n, e
+        for _ in range(2):
+            dn, de = turn_end_ne(psi, r, u, pi_leg, follower.drift_ne, speed_m_s,
+                                 follower.p.turn_speed_m_s, follower.p)
+            jn, je = n + dn, e + de
+            pi_leg = math.atan2(dest[1] - je, dest[0] - jn)
+        if math.hypot(dest[0] - jn, dest[1] - je) < 2.0 * math.hypot(jn - n, je - e):
+            return origin
+        return jn, je
 
     def keep_station(self, point: tuple[float, float] | None, key: object) -> None:
         assert point is not None
@@ -471,10 +502,12 @@ class GoThenStay:
                     self.origin = nav.position_ne()
             if self.approach is not None and not self._at_approach:
                 self._at_approach = nav.fly_leg(self.origin, self.approach, speed_m_s, nav.wp_radius(),
-                                                self.target, ("approach", self))
+                                                self.target, ("approach", self), join=True)
                 return
+            # (identities: no id() reused); from the approach point the turn onto the last
+            # part is the approach leg's wheel-over, not a join
             self.arrived = nav.fly_leg(self.approach or self.origin, self.target, speed_m_s,
-                                       nav.wp_radius(), None, ("go", self))   # (identities: no id() reused)
+                                       nav.wp_radius(), None, ("go", self), join=self.approach is None)
             if self.arrived:
                 nav.event("mission", "reached destination")
             return

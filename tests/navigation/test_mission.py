@@ -34,6 +34,7 @@ class FakeVehicle:
         self.at_dest = False
         self.legs, self.stations, self.events, self.servos, self.relays, self.homes = [], [], [], [], [], []
         self.speeds = []
+        self.joined = []          # the keys of the legs flown as joins (only their destination given)
 
     def now(self): return self.t
     def position_ne(self): return (0.0, 0.0)
@@ -42,9 +43,11 @@ class FakeVehicle:
     def default_speed(self): return 1.0
     def wp_radius(self): return 2.0
 
-    def fly_leg(self, origin, dest, speed, radius, next_dest, key):
+    def fly_leg(self, origin, dest, speed, radius, next_dest, key, join=False):
         if not self.legs or self.legs[-1][-1] != key:
             self.legs.append((origin, dest, radius, next_dest, key))
+            if join:
+                self.joined.append(key)
         self.speeds.append(speed)
         arrived, self.at_dest = self.at_dest, False     # one arrival per tick at most
         return arrived
@@ -199,6 +202,7 @@ def test_do_items_run_when_their_nav_item_starts_and_condition_delay_holds_them(
     assert ex.nav_index == 2
     run(ex, v, seconds=2.0)
     assert ex.nav_index == 6 and v.legs[-1][1] == (-1.0, -1.0)  # RTL to the return point
+    assert v.joined == [v.legs[-1][-1]]        # ... joined from the site: only home is given
     run(ex, v, arrive=True)
     assert v.events[-1] == "Mission Complete"
 
