@@ -116,7 +116,8 @@ def test_guided_holds_the_heading_then_flies_setpoints_and_targets(ctx):
     lat, lon, _ = ctx.frame.to_geodetic(0.0, 80.0)              # a target due east
     assert mode.go_to(ctx, lat, lon, 1.5) == (True, f"going to {lat:.7f}, {lon:.7f}")
     demand = mode.update(ctx, ctx.at(0.02, psi_rad=math.radians(30.0)))
-    assert isinstance(demand, Setpoint) and 45.0 < ctx.bearing_deg(demand.psi_d_rad) < 135.0
+    # turning to starboard, toward it (the line there begins where that turn ends)
+    assert isinstance(demand, Setpoint) and 35.0 < ctx.bearing_deg(demand.psi_d_rad) < 135.0
     assert mode.clamp_speeds(ctx, 1.0) == ["GUIDED 1.20 -> 1.00", "go-to 1.50 -> 1.00"]
     assert mode.set_heading(ctx, 0.0)[0] and mode.target is None     # a heading replaces it
     assert mode.update(ctx, ctx.state) == Setpoint(0.0, 0.0)
