@@ -69,7 +69,9 @@ NAV_ROWS = (                    # (scenario, metric) of the table, in order
     ("survey", "mission_time_s"), ("transit", "xtrack_rms_m"), ("transit", "turn_xtrack_max_m"),
     ("loiter", "loiter_p95_m"), ("rtl", "home_error_m"), ("rtl", "xtrack_rms_m"),
     ("launch", "release_error_m"), ("launch", "home_error_m"),
-    ("speed-hold", "speed_error_before_mps"), ("speed-hold", "speed_error_after_mps"))
+    ("speed-hold", "speed_error_before_mps"), ("speed-hold", "speed_error_after_mps"),
+    ("speed-hold", "jet_at_limit_after_fraction"))
+JET_LIMIT = 0.98                # a jet applied within 2 % of its full command is at its limit
 TARGETS = {                     # the ratio ArduPilot / ours each row aims at (none: reported only)
     ("survey", "xtrack_rms_m"): 3.0, ("survey", "turn_xtrack_max_m"): 2.0,
     ("transit", "turn_xtrack_max_m"): 2.0, ("loiter", "loiter_p95_m"): 2.0,
@@ -118,11 +120,16 @@ def speed_hold_plant(opt: RunOptions, env, trial, offset_s: float):
 
 def speed_hold_metrics(tr, t_shift_s: float, trial, u_d_m_s: float) -> dict:
     """Mean |u - u_d| (true surge speed over ground, the leg's commanded speed) in the trial's
-    windows before and after its event (trial time = trace time + ``t_shift_s``)."""
-    def window(w):
-        e = [abs(u - u_d_m_s) for t, u in zip(tr.t, tr.u) if w[0] <= t + t_shift_s <= w[1]]
+    windows before and after its event (trial time = trace time + ``t_shift_s``), and the
+    fraction of the window after it with a jet at its limit (the plant's applied command at
+    JET_LIMIT or more): a speed the boat has not the thrust for is no speed loop's to hold."""
+    def window(w, values):
+        e = [x for t, x in zip(tr.t, values) if w[0] <= t + t_shift_s <= w[1]]
         return round(statistics.fmean(e), 4) if e else None
-    return {"speed_error_before_mps": window(trial.before), "speed_error_after_mps": window(trial.after)}
+    limited = [1.0 if max(p, s) >= JET_LIMIT else 0.0 for p, s in zip(tr.port, tr.stbd)]
+    return {"speed_error_before_mps": window(trial.before, [abs(u - u_d_m_s) for u in tr.u]),
+            "speed_error_after_mps": window(trial.after, [abs(u - u_d_m_s) for u in tr.u]),
+            "jet_at_limit_after_fraction": window(trial.after, limited)}
 
 
 def fly_ours(kind: str, opt: RunOptions) -> dict:

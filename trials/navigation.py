@@ -201,6 +201,8 @@ class NavTrace:
     leg: list[int] = field(default_factory=list)          # index into legs, -1: none
     legs: list[tuple] = field(default_factory=list)       # (an, ae, bn, be, speed) sim frame
     mode: list[int] = field(default_factory=list)
+    port: list[float] = field(default_factory=list)       # the plant's applied jet commands, 0..1
+    stbd: list[float] = field(default_factory=list)
 
 
 class _Recorder:
@@ -249,6 +251,8 @@ class _Recorder:
         tr.u_d.append(st.u_d_m_s)
         tr.leg.append(self._leg_index if leg is not None else -1)
         tr.mode.append(int(st.mode))
+        tr.port.append(sim.applied[0])
+        tr.stbd.append(sim.applied[1])
 
 
 def resolve(name: str, opt: RunOptions) -> tuple[NavScenario, Environment]:

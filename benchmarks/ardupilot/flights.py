@@ -219,6 +219,8 @@ def _flight(name: str, sc: nav.NavScenario, rover: Rover, ptr: PhysicsTrace, fra
         tr.u_d.append(u_d)
         tr.leg.append(leg)
         tr.mode.append(mode)
+        tr.port.append(ptr.port[k])
+        tr.stbd.append(ptr.stbd[k])
     events = [{"t": round(t - t0, 3), "kind": "mission", "detail": f"reached item {s}"}
               for t, s in tm.reached if t >= t0 - 1e-9 and s in nav_items]     # it reports DO items too
     events += [{"t": round(t - t0, 3), "kind": "mission", "detail": "Mission Complete"}

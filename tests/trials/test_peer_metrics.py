@@ -134,9 +134,15 @@ def test_the_speed_hold_metric_is_one_function_of_the_trace():
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
     import peer
     trial = SimpleNamespace(before=(50.0, 85.0), after=(105.0, 160.0))
-    tr = SimpleNamespace(t=[k * 0.5 for k in range(400)], u=[])
-    tr.u = [1.0 if t < 87.0 else 0.8 for t in tr.t]
+    t = [k * 0.5 for k in range(400)]
+    # towed from 87 s: the port jet runs into its limit from 120 s (the window after: 105-160 s)
+    tr = SimpleNamespace(t=t, u=[1.0 if x < 87.0 else 0.8 for x in t], port=[1.0 if x >= 120.0 else 0.9 for x in t],
+                         stbd=[0.5] * len(t))
     m = peer.speed_hold_metrics(tr, 0.0, trial, 1.0)
-    assert m == {"speed_error_before_mps": 0.0, "speed_error_after_mps": pytest.approx(0.2)}
-    shifted = SimpleNamespace(t=[t - 10.0 for t in tr.t], u=tr.u)      # a trace 10 s behind the trial
-    assert peer.speed_hold_metrics(shifted, 10.0, trial, 1.0) == m
+    after = [x for x in t if 105.0 <= x <= 160.0]
+    assert m == {"speed_error_before_mps": 0.0, "speed_error_after_mps": pytest.approx(0.2),
+                 "jet_at_limit_after_fraction": round(sum(x >= 120.0 for x in after) / len(after), 4)}
+    tr.stbd = [peer.JET_LIMIT] * len(t)                               # either jet counts
+    assert peer.speed_hold_metrics(tr, 0.0, trial, 1.0)["jet_at_limit_after_fraction"] == 1.0
+    shifted = SimpleNamespace(t=[x - 10.0 for x in t], u=tr.u, port=tr.port, stbd=tr.stbd)   # 10 s behind
+    assert peer.speed_hold_metrics(shifted, 10.0, trial, 1.0) == peer.speed_hold_metrics(tr, 0.0, trial, 1.0)
