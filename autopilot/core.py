@@ -68,13 +68,14 @@ def boat_length_m(config: AutopilotConfig) -> float:
         raise ConfigError(f"{config.path}: [vehicle].vessel_file: {exc}".replace("\n", " ")) from None
 
 
-def hull_sway(config: AutopilotConfig) -> tuple[float, float]:
-    """The hull's sway in turns (``navigation.hull``) on the configured vessel's nominal model."""
+def hull_sway(config: AutopilotConfig) -> tuple[float, ...]:
+    """The hull in turns (``navigation.hull``: its sway, then its surge) on the configured vessel's
+    nominal model."""
     import vessel
-    from autopilot.navigation.hull import turn_sway_coefficients
+    from autopilot.navigation.hull import turn_surge_coefficients, turn_sway_coefficients
     try:
-        vehicle = vessel.load_vehicle(config.vehicle.vessel_file)
-        return turn_sway_coefficients(vessel.hydro_for(vehicle, config.vehicle.condition))
+        hydro = vessel.hydro_for(vessel.load_vehicle(config.vehicle.vessel_file), config.vehicle.condition)
+        return turn_sway_coefficients(hydro) + turn_surge_coefficients(hydro)
     except (TypeError, ValueError, OSError) as exc:
         raise ConfigError(f"{config.path}: [vehicle]: {exc}".replace("\n", " ")) from None
 

@@ -68,12 +68,19 @@ found: the boat brakes into it (TURN_DECEL_M_S2, keeping way on: in a current a 
 drifts less than a slow one), and at the wheel-over point the heading is stepped to the next
 leg's (its crab included).  The point is predicted, not looked up: within ``wheel_over_max_m``
 of the corner each tick rolls the turn forward from the present state (``turn_rollout_m``: the
-heading loop's step response, the speed it is flown at, the crab of the next leg, the drift
-estimate added to the velocity over ground) and the heading is stepped once stepping it now
+heading loop's step response, the speed through the water from the vessel model's one-jet
+turn -- the thrust the yaw rate needs against the hull's drag, ``turn_surge_accel`` -- the
+crab of the next leg, the drift estimate added to the velocity over ground) and the heading is stepped once stepping it now
 would bring the boat onto the next line -- or at ``wheel_over_m``'s point if that comes first
 (the boat keeps closing the new line for T_lag + dchi / (2 r_t) after the step, and the drift
 outward across it adds while it closes; ``PathFollower._wheel_over_now`` says why both).
 ``wheel_over_m`` with that drift added over the whole turn plans the braking into the turn.
+The turn itself is aimed, not only planned: the drift along the line just flown shows in no
+sway on it, so the plan's drift misses it, and the turn learns it as the bow sweeps; every
+TURN_REPLAN_S the rollout is run again from the turning boat, and the heading the turn is
+flown to is the leg's less the LOS angle of where it says the turn will end
+(``PathFollower._turn_aim``): eased toward the line if the turn will end short of it,
+tightened if it will cross it.
 The turn is flown at the turn's speed (off heading, the speed floor of a planned turn, until
 the heading is within 30 deg).  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
@@ -157,6 +164,8 @@ class GuidanceParams:
     arrive_speed_m_s: float = 0.5     # speed at a waypoint where the boat stops
     hull_sway_a_m: float = 0.0        # the hull's sway in a steady turn, v_h^2 = (a u_r + b |r|) |r|
     hull_sway_b_m2: float = 0.0       # (``hull_sway_m_s``; a = b = 0: not modelled, no learning in turns)
+    turn_surge: tuple[float, float, float, float, float] | None = None   # the one-jet turn's surge
+    # (``turn_surge_accel``, ``hull.turn_surge_coefficients``; None: not modelled, NAV_TURN_SPEED)
 
 
 # ---------------------------------------------------------------------------- pure functions
@@ -281,6 +290,18 @@ TURN_ACCEL_RAD_S2 = math.radians(3.0)  # the heading reference's acceleration li
 ROLLOUT_DT_S = 0.25                    # the turn rollout's step (the heading loop's lag is 6.7 s)
 ROLLOUT_HORIZON_S = 60.0               # ... and its longest run (a 110 deg turn settles within 30 s)
 HEADING_SLOW_RAD = math.radians(30.0)  # off heading by more than this the leg's speed is reduced
+TURN_REPLAN_S = 0.5                    # in a turn, the rollout that aims it is run this often
+TURN_AIM_MAX_RAD = math.radians(45.0)  # ... and its aim off the leg's heading at most this
+
+
+def turn_surge_accel(u_r_m_s: float, r_rad_s: float,
+                     coeffs: tuple[float, float, float, float, float]) -> float:
+    """u_r' in a one-jet turn (m/s^2): the thrust the yaw rate r needs less the drag at the speed
+    through the water u_r, (n_u u + n_0) |r| + n_rr r^2 - (d1 u + d2 u^2) (``hull.turn_surge_coefficients``).
+    Zero at the speed a steady turn at r runs at: the thrust that turns the boat pushes it on."""
+    d1, d2, n_u, n_0, n_rr = coeffs
+    u = max(0.0, u_r_m_s)
+    return (n_u * u + n_0) * abs(r_rad_s) + n_rr * r_rad_s * r_rad_s - (d1 * u + d2 * u * u)
 
 
 def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: float,
@@ -302,9 +323,14 @@ def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: floa
       alone: quadratic, u_r' = -u_r^2 / (T_b U_0), matched to NAV_BRAKE_TC's linear law
       (``braking_speed``) at the design speed U_0 = DESIGN_SPEED_M_S (a boat slowing from
       2 m/s loses speed faster than T_b alone says); while the heading still swings by more
-      than 30 deg, toward the turn's speed, u_r' = -(u_r^2 - u_turn^2) / (T_b U_0) (a one-jet
-      turn runs at NAV_TURN_SPEED: turning takes thrust, and the turning jet pushes the boat
-      on as at that speed);
+      than 30 deg, on the vessel model's one-jet turn (``turn_surge_accel``,
+      ``hull.turn_surge_coefficients``): the jet that turns the boat pushes it on, so the
+      turn slows on the hull's drag less the thrust its yaw rate needs, toward the speed that
+      thrust holds -- unless the speed loop asks for more (a turn begun slower).  Without the
+      model (``turn_surge`` None): toward the turn's speed, u_r' = -(u_r^2 - u_turn^2) /
+      (T_b U_0), as if a one-jet turn ran at NAV_TURN_SPEED.  (The coasting law alone slows a
+      turning boat too little from cruise speed: the turns of the navigation envelope's short
+      survey lines ended short of the next line, and their lines were flown off it.);
     * the velocity over ground is u_r h(psi) + c (Fossen's relative velocity plus the
       current), c = ``drift_ne``.
     (``turn_steps``.)  It ends when the boat stops closing the line, or as the heading settles."""
@@ -355,15 +381,19 @@ def turn_steps(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tupl
             u_cmd = min(u_cmd, max(u_turn_m_s, u_leg_m_s * math.cos(min(abs(err), 1.5))))
         u_cmd -= cn * c + ce * s_                      # over ground -> through the water
         u_coast = 0.0                                  # drag alone slows the boat toward this
-        if abs(err) > HEADING_SLOW_RAD:                # turning: one jet pushes as at the turn speed
+        swinging = abs(err) > HEADING_SLOW_RAD
+        if swinging and p.turn_surge is None:          # turning: one jet pushes as at the turn speed
             u_cmd = u_coast = max(u_cmd, u_turn_m_s)
         yield t, err, r, u_r * c + cn, u_r * s_ + ce
         accel = max(-TURN_ACCEL_RAD_S2, min(TURN_ACCEL_RAD_S2, w * w * err - 2.0 * w * r))
         r = max(-p.turn_rate_rad_s, min(p.turn_rate_rad_s, r + dt * accel))
         psi += dt * r
-        u_floor = min(u_coast, u_r)
-        drag = (u_r * u_r - u_floor * u_floor) / (p.brake_tc_s * DESIGN_SPEED_M_S)
-        u_r += dt * max(-drag, (u_cmd - u_r) / SPEED_LOOP_LAG_S)
+        if swinging and p.turn_surge is not None:     # the jet that turns the boat pushes it on
+            u_r += dt * max(turn_surge_accel(u_r, r, p.turn_surge), (u_cmd - u_r) / SPEED_LOOP_LAG_S)
+        else:
+            u_floor = min(u_coast, u_r)
+            drag = (u_r * u_r - u_floor * u_floor) / (p.brake_tc_s * DESIGN_SPEED_M_S)
+            u_r += dt * max(-drag, (u_cmd - u_r) / SPEED_LOOP_LAG_S)
         t += dt
 
 
@@ -490,6 +520,8 @@ class PathFollower:
         self._beta_rate = 0.0
         self._before_line = False
         self._rollout_at_x = -math.inf   # along-track position of the next turn rollout
+        self._aim_rad = 0.0              # in the turn onto this leg: its aim (``_turn_aim``)
+        self._aim_in_s = 0.0             # ... and the time to its next rollout
         self.x_e = self.y_e = self.dist_m = 0.0
         self.psi_d = self.u_d = 0.0
 
@@ -542,6 +574,7 @@ class PathFollower:
         self.adapt_s = 0.0
         self._before_line = False
         self._rollout_at_x = -math.inf
+        self._aim_rad = self._aim_in_s = 0.0
 
     def update(self, n: float, e: float, psi: float, u: float, r: float, dt: float,
                v: float = 0.0) -> bool:
@@ -570,6 +603,8 @@ class PathFollower:
         if leg.length_m < 1e-6 or (x_e >= leg.length_m and not self._before_line):
             # a duplicate waypoint, or one the leg began beyond: head for the point itself
             psi_d = math.atan2(leg.be - e, leg.bn - n) if self.dist_m > 1e-6 else psi
+        if self.turning:
+            psi_d -= self._turn_aim(leg, y_e, psi, u, r, delta, dt)
         if not self.turning and p.lead_s > 0.0:
             # lead for the heading loop's lag: the LOS law's own rate, r_d = -Delta y_e' /
             # (Delta^2 + y_e^2), with y_e' from the velocity over ground (MSS ALOSpsi's r_d)
@@ -606,6 +641,26 @@ class PathFollower:
         self.psi_d = psi_cmd % (2.0 * math.pi)
         self.u_d = speed
         return self._leg_done(x_e, y_e, n, e, psi, u, r)
+
+    def _turn_aim(self, leg: Leg, y_e: float, psi: float, u: float, r: float, delta: float,
+                  dt: float) -> float:
+        """In the turn onto a leg: the LOS angle, atan(y_end / Delta), of y_end, where the turn
+        rollout (``turn_rollout_m`` from the present state, every TURN_REPLAN_S) says the turn
+        will end across the leg's line (+: short of it, on the side it began; -: beyond), at most
+        TURN_AIM_MAX_RAD.  The heading the turn is flown to is the leg's less this angle: a turn
+        that will end short of the line is eased to intercept it (instead of swinging onto the
+        leg's heading first and back to the intercept after), and one that will cross it is
+        tightened.  The wheel-over point planned the turn on the drift estimate it had; the turn
+        itself shows the drift along the line it ends (the component no sway on that line
+        showed), so the turn's end moves from the plan."""
+        self._aim_in_s -= dt
+        if self._aim_in_s <= 0.0:
+            self._aim_in_s = TURN_REPLAN_S
+            d = turn_rollout_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s,
+                               min(leg.speed_m_s, self.p.turn_speed_m_s), self.p)
+            aim = math.atan((d if y_e >= 0.0 else -d) / delta)
+            self._aim_rad = max(-TURN_AIM_MAX_RAD, min(TURN_AIM_MAX_RAD, aim))
+        return self._aim_rad
 
     def _leg_done(self, x_e: float, y_e: float, n: float, e: float, psi: float, u: float,
                   r: float) -> bool:

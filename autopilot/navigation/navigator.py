@@ -63,10 +63,14 @@ class WpParameters:
 
 
 def guidance_params(p: NavParameters, boat_length_m: float,
-                    hull_sway: tuple[float, float] = (0.0, 0.0)) -> GuidanceParams:
+                    hull_sway: tuple[float, ...] = (0.0, 0.0)) -> GuidanceParams:
+    """``hull_sway``: the hull's turn model, (a, b) of its sway (``hull.turn_sway_coefficients``),
+    then, if given, the five of its one-jet turn's surge (``hull.turn_surge_coefficients``)."""
+    surge = hull_sway[2:7]
     return GuidanceParams(
         hull_sway_a_m=hull_sway[0],
         hull_sway_b_m2=hull_sway[1],
+        turn_surge=(surge[0], surge[1], surge[2], surge[3], surge[4]) if len(surge) == 5 else None,
         law=LAWS[p.NAV_GUIDANCE],
         lookahead_m=p.NAV_LOOKAHEAD * boat_length_m,
         lookahead_min_m=boat_length_m,
@@ -89,9 +93,9 @@ class Navigator:
     """Mission, fence and rally stores, home, and the guidance of legs and station keeping."""
 
     def __init__(self, params: ParamRegistry, boat_length_m: float, event: Any,
-                 actions: Any = None, hull_sway: tuple[float, float] = (0.0, 0.0)) -> None:
+                 actions: Any = None, hull_sway: tuple[float, ...] = (0.0, 0.0)) -> None:
         self.boat_length_m = boat_length_m
-        self.hull_sway = hull_sway            # (a, b) of the hull's sway in turns (guidance.hull_sway_m_s)
+        self.hull_sway = hull_sway            # the hull's turn model (``guidance_params``)
         self.actions = actions            # the vehicle: its aux outputs and set_home (DO items)
         self._event = event                   # event(kind, detail)
         self.executor = MissionExecutor()
