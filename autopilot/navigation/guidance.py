@@ -290,8 +290,11 @@ TURN_ACCEL_RAD_S2 = math.radians(3.0)  # the heading reference's acceleration li
 ROLLOUT_DT_S = 0.25                    # the turn rollout's step (the heading loop's lag is 6.7 s)
 ROLLOUT_HORIZON_S = 60.0               # ... and its longest run (a 110 deg turn settles within 30 s)
 HEADING_SLOW_RAD = math.radians(30.0)  # off heading by more than this the leg's speed is reduced
-TURN_REPLAN_S = 0.5                    # in a turn, the rollout that aims it is run this often
-TURN_AIM_MAX_RAD = math.radians(45.0)  # ... and its aim off the leg's heading at most this
+TURN_REPLAN_S = 0.5                    # in a turn, the rollout that aims it is run this often (chosen)
+TURN_AIM_MAX_RAD = math.radians(30.0)  # ... and its aim off the leg's heading at most this
+# (calibrated on the navigation envelope's draws 42 and 62, whose second turns were stepped while
+# the first still swung: a steeper aim ran them across the line; the draws whose first line ran
+# against a current, 4 and 18, keep what the aim gains at it)
 
 
 def turn_surge_accel(u_r_m_s: float, r_rad_s: float,
@@ -603,8 +606,6 @@ class PathFollower:
         if leg.length_m < 1e-6 or (x_e >= leg.length_m and not self._before_line):
             # a duplicate waypoint, or one the leg began beyond: head for the point itself
             psi_d = math.atan2(leg.be - e, leg.bn - n) if self.dist_m > 1e-6 else psi
-        if self.turning:
-            psi_d -= self._turn_aim(leg, y_e, psi, u, r, delta, dt)
         if not self.turning and p.lead_s > 0.0:
             # lead for the heading loop's lag: the LOS law's own rate, r_d = -Delta y_e' /
             # (Delta^2 + y_e^2), with y_e' from the velocity over ground (MSS ALOSpsi's r_d)
@@ -614,6 +615,11 @@ class PathFollower:
             lead = p.lead_s * (r_d - self._beta_rate)
             psi_d += lead if -LEAD_MAX_RAD < lead < LEAD_MAX_RAD else math.copysign(LEAD_MAX_RAD, lead)
         psi_cmd = self.turn.heading(psi_d, psi, r)
+        if self.turning and self.turn.direction == 0:
+            # the turn aimed where it will end (not while committed: the side it turns stays)
+            delta_leg = max(p.lookahead_min_m, p.lookahead_m * leg.speed_m_s / DESIGN_SPEED_M_S)
+            err = wrap_pi(psi_cmd - psi) - self._turn_aim(leg, y_e, psi, u, r, delta_leg, dt)
+            psi_cmd = psi + max(-COMMIT_RAD, min(COMMIT_RAD, err))
         if self.turning:
             if self._turn_side == 0.0:
                 self._turn_side = 1.0 if y_e >= 0.0 else -1.0
@@ -647,7 +653,12 @@ class PathFollower:
         """In the turn onto a leg: the LOS angle, atan(y_end / Delta), of y_end, where the turn
         rollout (``turn_rollout_m`` from the present state, every TURN_REPLAN_S) says the turn
         will end across the leg's line (+: short of it, on the side it began; -: beyond), at most
-        TURN_AIM_MAX_RAD.  The heading the turn is flown to is the leg's less this angle: a turn
+        TURN_AIM_MAX_RAD; Delta is the lookahead at the leg's speed, the one the LOS law takes
+        the leg over with (chosen over the lookahead at the turning boat's own, lower speed: on
+        the envelope's draws 42 and 62 -- a second turn stepped while the first still swung --
+        that aim was so steep that the boat ran at the line at the leg's speed and across it).  The heading the turn is flown to is the leg's less this angle (but
+        never more than COMMIT_RAD from the boat's, and not while ``TurnCommit`` holds a large
+        turn to its side: the aim never changes the side a turn goes round): a turn
         that will end short of the line is eased to intercept it (instead of swinging onto the
         leg's heading first and back to the intercept after), and one that will cross it is
         tightened.  The wheel-over point planned the turn on the drift estimate it had; the turn

@@ -4,8 +4,8 @@ import math
 import pytest
 
 import vessel
-from autopilot.navigation.guidance import (GuidanceParams, PathFollower, alos_heading, make_leg,
-                                           turn_rollout_m, turn_surge_accel)
+from autopilot.navigation.guidance import (TURN_AIM_MAX_RAD, GuidanceParams, PathFollower, alos_heading,
+                                           make_leg, turn_rollout_m, turn_surge_accel)
 from autopilot.navigation.hull import turn_surge_coefficients
 from hal.geodesy import wrap_pi
 from sim.vessel import VesselDynamics
@@ -67,14 +67,14 @@ def turning_follower(drift_ne):
     return f
 
 
-@pytest.mark.parametrize("south_m, drift_north", [(8.0, -0.4), (2.0, 0.4)])
+@pytest.mark.parametrize("south_m, drift_north", [(8.0, -0.4), (2.0, 0.3)])
 def test_a_turn_is_aimed_where_the_rollout_says_it_ends(south_m, drift_north):
-    # half way round (heading 045, turning at 8 deg/s, 1 m/s) onto a leg east, south of its
+    # a fifth of the way round (heading 020, turning at 8 deg/s, 1 m/s) onto a leg east, south of its
     # line: a drift away from the line (south) leaves the turn short of it, and the heading the
     # turn is flown to is eased toward the line (north of the leg's heading less its crab); a
     # drift toward it carries the boat across, and the turn is tightened (south of it)
     f = turning_follower((drift_north, 0.0))
-    psi, r, u = math.radians(45.0), math.radians(8.0), 1.0
+    psi, r, u = math.radians(20.0), math.radians(8.0), 1.0
     d = turn_rollout_m(south_m, psi, r, u, math.pi / 2, f.drift_ne, 1.0, 0.6, f.p)
     assert (d > 1.0) if drift_north < 0.0 else (d < -1.0)
     f.update(-south_m, 0.0, psi, u, r, 0.02)
@@ -84,5 +84,5 @@ def test_a_turn_is_aimed_where_the_rollout_says_it_ends(south_m, drift_north):
     plain = alos_heading(leg.pi_h, 0.0, math.inf, -drift_north, through_water)   # no aim
     aim = wrap_pi(plain - f.psi_d)                                  # + : eased toward the line
     delta = f.p.lookahead_min_m
-    assert aim == pytest.approx(max(-math.radians(45.0), min(math.radians(45.0), math.atan(d / delta))))
+    assert aim == pytest.approx(max(-TURN_AIM_MAX_RAD, min(TURN_AIM_MAX_RAD, math.atan(d / delta))))
     assert abs(aim) > math.radians(10.0)
