@@ -62,8 +62,9 @@ ends at rest), or crosses the line through the waypoint square to the leg (havin
 it during this leg), or -- when the next leg turns -- at the wheel-over point.
 
 Turns with forward-only differential thrust.  Turning takes thrust, and thrust pushes the
-boat on: at the heading loop's 8 deg/s a one-jet turn runs at about 0.6 m/s (NAV_TURN_SPEED,
-the speed turns sharper than 20 deg are flown at), a 4.3 m radius.  So a turn is planned, not
+boat on: turns sharper than 20 deg are commanded at NAV_TURN_SPEED, but at the heading loop's
+8 deg/s a one-jet turn runs as fast as the thrust its yaw rate needs holds it against the
+hull's drag (``turn_surge_accel``, from the vessel model), faster than that.  So a turn is planned, not
 found: the boat brakes into it (TURN_DECEL_M_S2, keeping way on: in a current a brisk turn
 drifts less than a slow one), and at the wheel-over point the heading is stepped to the next
 leg's (its crab included).  The point is predicted, not looked up: within ``wheel_over_max_m``
