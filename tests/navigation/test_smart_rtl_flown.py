@@ -37,7 +37,7 @@ def test_a_fence_breach_with_fence_action_3_retraces_the_way_in(boat):
     assert "AUTO -> SMART_RTL (fence breach)" in modes
     assert any(e.kind == "fence" and e.detail.endswith("-> SMART_RTL") for e in ap.events)
     assert ap.mode == ModeNumber.SMART_RTL
-    stack.run(140.0)
+    stack.run(160.0)          # (the trail back has about a hundred metres of short legs at <= 1 m/s)
     assert ap.active.arrived and abs(sitl.truth.north_m) < 6.0 and abs(sitl.truth.east_m) < 6.0
     assert "reached destination" in [e.detail for e in ap.events]
 
