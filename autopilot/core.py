@@ -46,6 +46,7 @@ from autopilot.modes.auto import Auto
 from autopilot.modes.base import JetDemand, Mode, ModeRequest, Setpoint, entry_problem
 from autopilot.modes.guided import Guided
 from autopilot.modes.hold import Hold
+from autopilot.navigation.hull import HullTurn, hull_turn
 from autopilot.navigation.items import MissionItem
 from autopilot.navigation.navigator import NavState, Navigator
 from autopilot.parameters import default_registry
@@ -68,14 +69,12 @@ def boat_length_m(config: AutopilotConfig) -> float:
         raise ConfigError(f"{config.path}: [vehicle].vessel_file: {exc}".replace("\n", " ")) from None
 
 
-def hull_sway(config: AutopilotConfig) -> tuple[float, ...]:
-    """The hull in turns (``navigation.hull``: its sway, then its surge) on the configured vessel's
+def vessel_hull_turn(config: AutopilotConfig) -> HullTurn:
+    """The hull in turns (``navigation.hull``: its sway and its surge) on the configured vessel's
     nominal model."""
     import vessel
-    from autopilot.navigation.hull import turn_surge_coefficients, turn_sway_coefficients
     try:
-        hydro = vessel.hydro_for(vessel.load_vehicle(config.vehicle.vessel_file), config.vehicle.condition)
-        return turn_sway_coefficients(hydro) + turn_surge_coefficients(hydro)
+        return hull_turn(vessel.hydro_for(vessel.load_vehicle(config.vehicle.vessel_file), config.vehicle.condition))
     except (TypeError, ValueError, OSError) as exc:
         raise ConfigError(f"{config.path}: [vehicle]: {exc}".replace("\n", " ")) from None
 
@@ -113,7 +112,7 @@ class Autopilot:
         self.monitor = FailsafeMonitor(self.params, now)
         self.aux = AuxOutputs(hal)
         self.nav = Navigator(self.params, boat_length_m(config), self._event, actions=self,
-                             hull_sway=hull_sway(config))
+                             hull_turn=vessel_hull_turn(config))
         self.fence = FenceMonitor(self.params, self.nav)
         self.battery = BatteryMonitor(self.params, hal.power, self.monitor, self.disarm)
         self.pilot, self.imu = PilotInput(self.params, self._event), ImuInput(self.params, self._event)

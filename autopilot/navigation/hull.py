@@ -25,6 +25,22 @@ The nominal model is the vessel file's, in the condition the controllers are des
 """
 from __future__ import annotations
 
+from typing import NamedTuple
+
+
+class HullTurn(NamedTuple):
+    """The hull in turns on the nominal model: its sway (``turn_sway_coefficients``) and its
+    one-jet turn's surge (``turn_surge_coefficients``)."""
+
+    sway_a_m: float
+    sway_b_m2: float
+    surge: tuple[float, float, float, float, float]
+
+
+def hull_turn(hydro) -> HullTurn:
+    """The hull in turns for ``hydro`` (a ``vessel.Hydro``)."""
+    return HullTurn(*turn_sway_coefficients(hydro), turn_surge_coefficients(hydro))
+
 
 def turn_sway_coefficients(hydro) -> tuple[float, float]:
     """(a m, b m^2) of v_h^2 = (a u_r + b |r|) |r| for ``hydro`` (a ``vessel.Hydro``)."""

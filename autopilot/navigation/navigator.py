@@ -22,6 +22,7 @@ from autopilot.navigation.fence import FENCE_TYPE_CIRCLE, FENCE_TYPE_POLYGON, Ci
     FenceSet, LocalFence
 from autopilot.navigation.guidance import LAWS, TURN_DONE_RAD, GuidanceParams, NavParameters, PathFollower, \
     make_leg, turn_end_ne
+from autopilot.navigation.hull import HullTurn
 from autopilot.navigation.items import MissionItem
 from autopilot.navigation.loiter import DRIFT_MIN_M_S, LoiterParams, LoitParameters, StationKeeper
 from autopilot.navigation.mission import Mission, MissionError
@@ -63,14 +64,13 @@ class WpParameters:
 
 
 def guidance_params(p: NavParameters, boat_length_m: float,
-                    hull_sway: tuple[float, ...] = (0.0, 0.0)) -> GuidanceParams:
-    """``hull_sway``: the hull's turn model, (a, b) of its sway (``hull.turn_sway_coefficients``),
-    then, if given, the five of its one-jet turn's surge (``hull.turn_surge_coefficients``)."""
-    surge = hull_sway[2:7]
+                    hull: HullTurn | None = None) -> GuidanceParams:
+    """``hull``: the hull's turns (``hull.hull_turn``; None: not modelled: no drift learnt in
+    turns, turns rolled out at NAV_TURN_SPEED)."""
     return GuidanceParams(
-        hull_sway_a_m=hull_sway[0],
-        hull_sway_b_m2=hull_sway[1],
-        turn_surge=(surge[0], surge[1], surge[2], surge[3], surge[4]) if len(surge) == 5 else None,
+        hull_sway_a_m=hull.sway_a_m if hull else 0.0,
+        hull_sway_b_m2=hull.sway_b_m2 if hull else 0.0,
+        turn_surge=hull.surge if hull else None,
         law=LAWS[p.NAV_GUIDANCE],
         lookahead_m=p.NAV_LOOKAHEAD * boat_length_m,
         lookahead_min_m=boat_length_m,
@@ -93,9 +93,9 @@ class Navigator:
     """Mission, fence and rally stores, home, and the guidance of legs and station keeping."""
 
     def __init__(self, params: ParamRegistry, boat_length_m: float, event: Any,
-                 actions: Any = None, hull_sway: tuple[float, ...] = (0.0, 0.0)) -> None:
+                 actions: Any = None, hull_turn: HullTurn | None = None) -> None:
         self.boat_length_m = boat_length_m
-        self.hull_sway = hull_sway            # the hull's turn model (``guidance_params``)
+        self.hull_turn = hull_turn            # the hull in turns (``guidance_params``)
         self.actions = actions            # the vehicle: its aux outputs and set_home (DO items)
         self._event = event                   # event(kind, detail)
         self.executor = MissionExecutor()
@@ -111,7 +111,7 @@ class Navigator:
         self.loit_p = LoitParameters()
         self.fence_p = FenceParameters()
         self.rally_p = RallyParameters()
-        self.follower = PathFollower(guidance_params(self.nav_p, boat_length_m, hull_sway))
+        self.follower = PathFollower(guidance_params(self.nav_p, boat_length_m, hull_turn))
         self.keeper = StationKeeper(loiter_params(self.loit_p, self.nav_p))
         self._local_fence = LocalFence((), ())
         self._mission_ne: dict[int, tuple[float, float]] = {}
@@ -139,7 +139,7 @@ class Navigator:
 
     def _set_nav(self, p: NavParameters) -> None:
         self.nav_p = p
-        self.follower.p = guidance_params(p, self.boat_length_m, self.hull_sway)
+        self.follower.p = guidance_params(p, self.boat_length_m, self.hull_turn)
         self.keeper.p = loiter_params(self.loit_p, p)
 
     def _set_loit(self, p: LoitParameters) -> None:

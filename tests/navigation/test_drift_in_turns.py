@@ -6,7 +6,7 @@ import pytest
 
 import vessel
 from autopilot.config import AutopilotConfig
-from autopilot.core import hull_sway
+from autopilot.core import vessel_hull_turn
 from autopilot.navigation.guidance import (GuidanceParams, PathFollower, drift_across_bow, drift_update,
                                            hull_sway_m_s, make_leg, wheel_over_m)
 from autopilot.navigation.hull import turn_surge_coefficients, turn_sway_coefficients
@@ -110,15 +110,15 @@ def test_the_wheel_over_point_counts_the_drift_while_the_boat_closes_the_line():
 
 
 def test_the_autopilot_knows_its_hull_sway_from_the_vessel_file():
-    hull = hull_sway(AutopilotConfig())
-    a, b = hull[:2]
+    hull = vessel_hull_turn(AutopilotConfig())
+    a, b = hull.sway_a_m, hull.sway_b_m2
     assert (a, b) == (A_M, B_M2) and a > 0.0 and b > 0.0
-    assert hull[2:] == turn_surge_coefficients(HYDRO)     # and the surge of its one-jet turns
-    nav = Navigator(default_registry(), 4.29, lambda kind, detail: None, hull_sway=hull)
+    assert hull.surge == turn_surge_coefficients(HYDRO)     # and the surge of its one-jet turns
+    nav = Navigator(default_registry(), 4.29, lambda kind, detail: None, hull_turn=hull)
     assert (nav.follower.p.hull_sway_a_m, nav.follower.p.hull_sway_b_m2) == (a, b)
-    assert nav.follower.p.turn_surge == hull[2:]
+    assert nav.follower.p.turn_surge == hull.surge
     reg = default_registry()
-    nav = Navigator(reg, 4.29, lambda kind, detail: None, hull_sway=hull)
+    nav = Navigator(reg, 4.29, lambda kind, detail: None, hull_turn=hull)
     reg.set_many({"NAV_TURN_SPEED": 0.7})     # the guidance rebuilt from new parameters keeps it
     assert nav.follower.p.turn_speed_m_s == 0.7 and nav.follower.p.hull_sway_a_m == a
-    assert nav.follower.p.turn_surge == hull[2:]
+    assert nav.follower.p.turn_surge == hull.surge
