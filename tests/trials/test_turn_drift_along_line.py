@@ -18,6 +18,6 @@ def test_turns_planned_without_the_drift_along_the_line_still_end_on_the_next_li
     assert m["mission_complete"]
     # the crossing leg (and the second line) are joined within 2.5 m by the end of the turn
     # region, and the lines flown within 0.6 m RMS (planned on the drift it knew, the first turn
-    # ended over 4 m short of the crossing leg and its line was flown 1 m RMS off)
+    # ended well short of the crossing leg, and the lines were flown beyond both bounds)
     assert m["xtrack_max_m"] < 2.5 and m["xtrack_rms_m"] < 0.6
     assert m["turn_xtrack_max_m"] < 1.0                 # and no overshoot for it
