@@ -72,6 +72,7 @@ NAV_ROWS = (                    # (scenario, metric) of the table, in order
     ("speed-hold", "speed_error_before_mps"), ("speed-hold", "speed_error_after_mps"),
     ("speed-hold", "jet_at_limit_after_fraction"))
 JET_LIMIT = 0.98                # a jet applied within 2 % of its full command is at its limit
+SHARES = {("speed-hold", "jet_at_limit_after_fraction")}   # rows that are no error: no ratio
 TARGETS = {                     # the ratio ArduPilot / ours each row aims at (none: reported only)
     ("survey", "xtrack_rms_m"): 3.0, ("survey", "turn_xtrack_max_m"): 2.0,
     ("transit", "turn_xtrack_max_m"): 2.0, ("loiter", "loiter_p95_m"): 2.0,
@@ -255,7 +256,7 @@ def build(records: list[dict], seeds: int, version: str, params: str, command: s
         mine = [r for r in records if r["kind"] == kind and r["who"] == "ours"]
         theirs = [r for r in records if r["kind"] == kind and r["who"] == "ardupilot"]
         x, y = _mean(mine, metric), _mean(theirs, metric)
-        ratio = round(y / x, 3) if x and y is not None else None
+        ratio = round(y / x, 3) if x and y is not None and (kind, metric) not in SHARES else None
         target = TARGETS.get((kind, metric))
         rows.append({"scenario": kind, "metric": metric, "ours": x, "ardupilot": y, "ratio": ratio,
                      "seeds": list(range(seeds)), "target_ratio": target,

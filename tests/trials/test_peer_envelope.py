@@ -37,6 +37,18 @@ def test_each_autopilot_is_judged_without_its_own_thrust_limited_draws():
     assert "| scenario | metric |" not in text                      # no scenario was flown
 
 
+def test_a_share_is_reported_for_both_without_a_ratio():
+    held = [{"who": who, "kind": "speed-hold", "label": "seed 0", "status": "ok",
+             "speed_error_after_mps": err, "jet_at_limit_after_fraction": share}
+            for who, err, share in (("ours", 0.01, 0.5), ("ardupilot", 0.02, 0.8))]
+    doc = peer.build(held, 1, "v", "params", "command", "commit")
+    rows = {r["metric"]: r for r in doc["rows"]}
+    assert rows["speed_error_after_mps"]["ratio"] == pytest.approx(2.0)
+    share = rows["jet_at_limit_after_fraction"]
+    assert (share["ours"], share["ardupilot"], share["ratio"]) == (0.5, 0.8, None)
+    assert "| speed-hold | `jet_at_limit_after_fraction` | 0.500 | 0.800 | - | - |" in peer.markdown(doc)
+
+
 def test_only_the_envelope_flies_no_scenario_and_only_the_scenarios_no_draw():
     assert {j[1] for j in peer.jobs(0, 2, "ardurover", "p")} == {"envelope"}
     assert len(peer.jobs(0, 2, "ardurover", "p")) == 4               # each draw by both
