@@ -31,6 +31,7 @@ import argparse
 import dataclasses
 import math
 import os
+import signal
 import sys
 import time
 import tomllib
@@ -428,10 +429,13 @@ def main(argv: list[str] | None = None) -> int:
                        lambda: print(status_line(stack, sitl.truth), flush=True), "status")
     wall0 = time.perf_counter()
     status = 0
+
+    def stop(_signum, _frame):          # Ctrl-C, SIGTERM: end after this tick (a flag the loop
+        stack.loop.stop()               # reads, not an exception some library could swallow)
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
     try:
         stack.run(args.duration)
-    except KeyboardInterrupt:
-        pass
     except PhysicsLinkError as exc:       # the jets are off at the physics already
         print(f"usv-sitl: {exc}", file=sys.stderr)
         status = 1

@@ -42,8 +42,10 @@ def test_usv_sitl_fast_flies_guided_and_writes_a_log(tmp_path):
     assert plot.returncode == 0 and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_usv_sitl_runs_in_real_time_by_default():
-    # no option but the link's endpoint (never the default ports a ground station listens on)
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_usv_sitl_runs_in_real_time_by_default(stop):
+    # no option but the link's endpoint (never the default ports a ground station listens on);
+    # Ctrl-C or a SIGTERM (systemd's stop) ends it cleanly at a tick, whatever code it is in
     proc = subprocess.Popen(program("usv-sitl", "apps.sitl_main") + [
         "--mavlink", f"udpout:127.0.0.1:{free_udp_port()}"], stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True, cwd=ROOT)
@@ -54,7 +56,7 @@ def test_usv_sitl_runs_in_real_time_by_default():
         second_t_s = float(re.match(r"t=\s*([\d.]+)s", second).group(1))
         assert second_t_s >= 5.0, second
         assert proc.poll() is None
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(stop)
         out, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
