@@ -127,9 +127,10 @@ def speed_hold_metrics(tr, t_shift_s: float, trial, u_d_m_s: float) -> dict:
     def window(w, values):
         e = [x for t, x in zip(tr.t, values) if w[0] <= t + t_shift_s <= w[1]]
         return round(statistics.fmean(e), 4) if e else None
+    error = [abs(u - u_d_m_s) for u in tr.u]
     limited = [1.0 if max(p, s) >= JET_LIMIT else 0.0 for p, s in zip(tr.port, tr.stbd)]
-    return {"speed_error_before_mps": window(trial.before, [abs(u - u_d_m_s) for u in tr.u]),
-            "speed_error_after_mps": window(trial.after, [abs(u - u_d_m_s) for u in tr.u]),
+    return {"speed_error_before_mps": window(trial.before, error),
+            "speed_error_after_mps": window(trial.after, error),
             "jet_at_limit_after_fraction": window(trial.after, limited)}
 
 

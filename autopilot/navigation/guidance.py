@@ -258,6 +258,12 @@ def drift_update(c_ne: tuple[float, float], info: tuple[float, float, float], ps
     return c_new, (i_nn + add * nn * nn, i_ne + add * nn * ne, i_ee + add * ne * ne)
 
 
+def lookahead_at(speed_m_s: float, p: GuidanceParams) -> float:
+    """Delta at ``speed_m_s``: in proportion to U (NAV_LOOKAHEAD at DESIGN_SPEED_M_S), never under
+    one boat length (module docstring, 2.)."""
+    return max(p.lookahead_min_m, p.lookahead_m * speed_m_s / DESIGN_SPEED_M_S)
+
+
 def turn_speed(turn_rad: float, leg_speed_m_s: float, p: GuidanceParams) -> float:
     """Speed into a turn: the leg's for a gentle one, NAV_TURN_SPEED for a sharp one, the
     lowest speed for a reversal (flown from near rest)."""
@@ -587,7 +593,7 @@ class PathFollower:
         x_e, y_e = path_errors(n, e, leg.an, leg.ae, leg.cos_p, leg.sin_p)
         self.x_e, self.y_e = x_e, y_e
         self.dist_m = math.hypot(leg.bn - n, leg.be - e)
-        delta = max(p.lookahead_min_m, p.lookahead_m * u / DESIGN_SPEED_M_S)
+        delta = lookahead_at(u, p)
         # the turn onto this leg: its heading (crab allowed for) without the LOS term, then LOS
         look = math.inf if self.turning else delta
         if p.law == "alos":
@@ -618,8 +624,8 @@ class PathFollower:
         psi_cmd = self.turn.heading(psi_d, psi, r)
         if self.turning and self.turn.direction == 0:
             # the turn aimed where it will end (not while committed: the side it turns stays)
-            delta_leg = max(p.lookahead_min_m, p.lookahead_m * leg.speed_m_s / DESIGN_SPEED_M_S)
-            err = wrap_pi(psi_cmd - psi) - self._turn_aim(leg, y_e, psi, u, r, delta_leg, dt)
+            aim = self._turn_aim(leg, y_e, psi, u, r, lookahead_at(leg.speed_m_s, p), dt)
+            err = wrap_pi(psi_cmd - psi) - aim
             psi_cmd = psi + max(-COMMIT_RAD, min(COMMIT_RAD, err))
         if self.turning:
             if self._turn_side == 0.0:
