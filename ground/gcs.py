@@ -23,6 +23,8 @@ Commands (``--cmd "mode AUTO; speed 1.0; heading 150"`` runs them and exits; wit
                                  QGroundControl .plan); waits for the vehicle's verdict
     mission start [N]            fly the mission (MISSION_START; from item N)
     mission status               current item, total, state, last item reached
+    mission wait S               wait up to S seconds for the mission to complete, then print
+                                 its status (fails when it has not completed by then)
     mission current N            continue the mission at item N (DO_SET_MISSION_CURRENT)
     mission download [FILE]      print the vehicle's mission, or save it (.plan or WPL)
     mission clear
@@ -407,6 +409,19 @@ class GroundStation:
         reached = "none" if self.reached is None else str(self.reached)
         return f"mission: item {current.seq} of {total}, {state}, last reached {reached}"
 
+    def mission_wait(self, timeout_s: float) -> str:
+        """Listen up to ``timeout_s`` for a MISSION_CURRENT in state COMPLETE (one session, so
+        the last MISSION_ITEM_REACHED, sent once, is heard); the mission's status line then.
+        GcsError when the mission has not completed by then."""
+        if not (math.isfinite(timeout_s) and timeout_s > 0):
+            raise ValueError(f"mission wait: {timeout_s!r} s must be positive")
+        done = self.wait_for("MISSION_CURRENT",
+                             lambda m: m.mission_state == mav.MISSION_STATE_COMPLETE, timeout_s)
+        status = self.mission_status()
+        if done is None:
+            raise GcsError(f"mission wait: not complete after {timeout_s:g} s ({status})")
+        return status
+
     # ------------------------------------------------------------------ RC calibration
     def rc_calibrate(self, duration_s: float = RC_CALIBRATE_S,
                      min_travel: int = RC_MIN_TRAVEL) -> dict[int, tuple[int, int, int]]:
@@ -646,7 +661,7 @@ def run_param(gcs: GroundStation, args: list[str]) -> None:
 
 
 def run_mission(gcs: GroundStation, mission_type: int, args: list[str]) -> None:
-    """mission|fence|rally load/download/clear, mission start/status/current, fence enable."""
+    """mission|fence|rally load/download/clear, mission start/status/wait/current, fence enable."""
     name = item_check.TYPE_NAMES[mission_type]
     action, rest = args[0], args[1:]
     out = gcs.out
@@ -674,6 +689,8 @@ def run_mission(gcs: GroundStation, mission_type: int, args: list[str]) -> None:
         gcs.command(mav.MAV_CMD_MISSION_START, float(rest[0]) if rest else 0.0, 0.0)
     elif name == "mission" and action == "status" and not rest:
         print(gcs.mission_status(), file=out, flush=True)
+    elif name == "mission" and action == "wait" and len(rest) == 1:
+        print(gcs.mission_wait(float(rest[0])), file=out, flush=True)
     elif name == "mission" and action == "current" and len(rest) == 1:
         gcs.command(mav.MAV_CMD_DO_SET_MISSION_CURRENT, float(int(rest[0])), 0.0)
     elif name == "fence" and action in ("enable", "disable") and not rest:

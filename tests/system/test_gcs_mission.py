@@ -32,12 +32,13 @@ def test_usv_gcs_mission_fence_rtl_loiter_and_goto(tmp_path):
         assert re.search(r"^AUTO\s+ARMED", first.stdout, re.M)
         assert saved.exists() and '"plannedHomePosition"' in saved.read_text()
         # one session: MISSION_ITEM_REACHED goes out once per item, so a ground station sees
-        # the last one only if it is listening when the boat gets there (8x: 4 s = 32 s simulated)
-        status = gcs(port, "; ".join(["wait 4; mission status"] * 12), timeout_s=150)
-        assert status.returncode == 0, status.stderr
-        done = [m for m in re.finditer(r"mission: item \d+ of (\d+), (\w+), last reached (\w+)",
-                                       status.stdout) if m.group(2) == "COMPLETE"]
-        assert done and done[0].groups() == (str(count - 1), "COMPLETE", str(count - 1)), \
+        # the last one only if it is listening when the boat gets there
+        early = gcs(port, "mission wait 0.5")
+        assert early.returncode == 1 and "mission wait: not complete after 0.5 s" in early.stderr
+        status = gcs(port, "mission wait 120", timeout_s=150)
+        assert status.returncode == 0, status.stdout + status.stderr
+        done = re.search(r"mission: item \d+ of (\d+), (\w+), last reached (\w+)", status.stdout)
+        assert done and done.groups() == (str(count - 1), "COMPLETE", str(count - 1)), \
             status.stdout
         modes = gcs(port, "rtl; status; loiter; status")
         assert modes.returncode == 0, modes.stderr
