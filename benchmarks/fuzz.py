@@ -23,7 +23,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from hal.maestro import MaestroDecoder, MaestroParseError, PulseLimits, parse_set_target  # noqa: E402
 from hal.nmea import NmeaCompass, NmeaGps, NmeaParseError, parse_nmea  # noqa: E402
-from hal.sbus import SbusParseError, SbusRcInput, parse_sbus  # noqa: E402
+from hal.sbus import US_OF_COUNT, SbusParseError, SbusRcInput, parse_sbus  # noqa: E402
 from hal.serialio import pipe_pair  # noqa: E402
 from hal.xsens import XbusParseError, XsensImuGps, parse_xbus  # noqa: E402
 from tests.fuzz import frames  # noqa: E402
@@ -43,9 +43,9 @@ def _valid(value) -> bool:
     valid = getattr(value, "valid", None)
     if valid is not None:
         return valid
-    channels = getattr(value, "channels", None)            # RcFrame
+    channels = getattr(value, "channels", None)            # RcFrame: pulses [us]
     if channels is not None:
-        return len(channels) == 16 and all(0 <= c <= 2047 for c in channels)
+        return len(channels) == 16 and all(US_OF_COUNT[0] <= c <= US_OF_COUNT[-1] for c in channels)
     return 0 <= value.channel <= 23 and 0.0 <= PulseLimits().command(value.pulse_us) <= 1.0
 
 

@@ -131,3 +131,10 @@ def test_maestro_decoder(rng):
     got = [raw for raw, _ in MaestroDecoder().feed(MAESTRO_A + fuzz + MAESTRO_B)]
     assert got[0] == MAESTRO_A and got[-1] == MAESTRO_B
     assert (fuzz in got) == (target is not None)
+
+
+def test_the_long_fuzz_run_judges_the_drivers_values_in_their_own_units():
+    """benchmarks/fuzz.py's verdict: a driver's RC frame carries pulses in microseconds (not SBUS
+    counts), so valid frames must not be counted as invalid returns."""
+    import benchmarks.fuzz as long_run
+    assert long_run.main(["--frames", "400", "--seed", "7"]) == 0
