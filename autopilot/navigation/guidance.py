@@ -89,7 +89,9 @@ LOS term takes over once the heading is within 15 deg of the leg's or the boat c
 the turn in one direction: a heading change of more than 135 deg is committed to the side it
 started on and fed to the controller as a heading at most 90 deg ahead, until less than 90 deg
 remains, so the controller's wrap never sees an ambiguous +-180 deg: it neither dithers nor
-spins.  Stops (the last waypoint, RTL and GUIDED targets) are braked by the coasting law
+spins.  A turn with more than 90 deg to go when it begins is rolled out round both sides
+(``turn_side_m``) and committed to the long way if that ends clearly nearer the line
+(``PathFollower._choose_side``).  Stops (the last waypoint, RTL and GUIDED targets) are braked by the coasting law
 (``braking_speed``) to the acceptance circle.
 """
 from __future__ import annotations
@@ -299,6 +301,11 @@ ROLLOUT_HORIZON_S = 60.0               # ... and its longest run (a 110 deg turn
 HEADING_SLOW_RAD = math.radians(30.0)  # off heading by more than this the leg's speed is reduced
 TURN_REPLAN_S = 0.5                    # in a turn, the rollout that aims it is run this often (chosen)
 TURN_AIM_MAX_RAD = math.radians(30.0)  # ... and its aim off the leg's heading at most this
+TURN_SIDE_MARGIN_M = 1.0               # a turn goes the long way round only if that ends this much
+# nearer the line (chosen: the long way takes longer, and the rollout is a model)
+TURN_SIDE_SHORT = 0.5                  # ... where ending short of the line counts this much
+# (chosen on the envelope's draw 78, a second turn stepped as the first swung in a current
+# across the next line: the long way round ends short of it, the short way far beyond)
 # (calibrated on the navigation envelope's draws 42 and 62, whose second turns were stepped while
 # the first still swung: a steeper aim ran them across the line; the draws whose first line ran
 # against a current, 4 and 18, keep what the aim gains at it)
@@ -357,6 +364,29 @@ def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: floa
     return d
 
 
+def turn_side_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: float,
+                drift_ne: tuple[float, float], u_leg_m_s: float, u_turn_m_s: float,
+                p: GuidanceParams, side: int) -> float:
+    """How far from the next line a turn begun now and flown round ``side`` (``turn_steps``)
+    leaves the boat: the larger of its farthest excursion beyond the line and TURN_SIDE_SHORT
+    times how far short of the line it ends (the heading within TURN_DONE_RAD of the leg's;
+    the turn's aim, ``PathFollower._turn_aim``, which the rollout leaves out, eases a turn that
+    will end short toward the line, while a boat carried beyond it must come back across the
+    current).  y0 is the boat's cross-track error on the next line.
+    ``PathFollower._choose_side`` compares the two sides with it."""
+    sign = 1.0 if y0_m >= 0.0 else -1.0
+    sin_n, cos_n = math.sin(pi_next), math.cos(pi_next)
+    d = sign * y0_m                      # before the line, on the side the boat is (<0: beyond)
+    beyond = 0.0
+    for _, err, _, vn, ve in turn_steps(psi0, r0, u0, pi_next, drift_ne, u_leg_m_s, u_turn_m_s, p,
+                                        side):
+        if abs(err) < TURN_DONE_RAD:
+            break
+        d += ROLLOUT_DT_S * sign * (-vn * sin_n + ve * cos_n)
+        beyond = max(beyond, -d)
+    return max(beyond, TURN_SIDE_SHORT * d)
+
+
 def turn_end_ne(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tuple[float, float],
                 u_leg_m_s: float, u_turn_m_s: float, p: GuidanceParams) -> tuple[float, float]:
     """Where a turn onto heading ``pi_next`` begun now ends (within TURN_DONE_RAD of the heading
@@ -372,10 +402,14 @@ def turn_end_ne(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tup
 
 
 def turn_steps(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tuple[float, float],
-               u_leg_m_s: float, u_turn_m_s: float, p: GuidanceParams) -> Iterator[tuple[float, float, float, float, float]]:
+               u_leg_m_s: float, u_turn_m_s: float, p: GuidanceParams,
+               side: int = 0) -> Iterator[tuple[float, float, float, float, float]]:
     """The turn rollout's steps (``turn_rollout_m``'s model), every ROLLOUT_DT_S up to
     ROLLOUT_HORIZON_S: (t s, heading error to the leg's heading rad, yaw rate rad/s, velocity
-    over ground north, east m/s) at the start of each step."""
+    over ground north, east m/s) at the start of each step.  ``side`` 0: the heading goes the
+    shorter way round, as the heading loop takes it; +1 / -1: round that side (psi increasing /
+    decreasing), as ``TurnCommit`` flies a committed turn -- the heading loop fed a heading at
+    most CARROT_RAD ahead -- until less than RELEASE_RAD remains."""
     cn, ce = drift_ne
     across = -cn * math.sin(pi_next) + ce * math.cos(pi_next)   # the drift across the next line
     w = 2.0 / p.turn_lag_s
@@ -386,6 +420,11 @@ def turn_steps(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tupl
         c, s_ = math.cos(psi), math.sin(psi)
         psi_t = alos_heading(pi_next, 0.0, math.inf, across, u_r)
         err = wrap_pi(psi_t - psi)
+        if side != 0:
+            if side * err < 0.0:
+                err += side * 2.0 * math.pi            # the long way round
+            if abs(err) < RELEASE_RAD:
+                side = 0                               # released: the shorter way from here
         u_cmd = u_leg_m_s
         if abs(err) > HEADING_SLOW_RAD:
             u_cmd = min(u_cmd, max(u_turn_m_s, u_leg_m_s * math.cos(min(abs(err), 1.5))))
@@ -395,7 +434,8 @@ def turn_steps(psi0: float, r0: float, u0: float, pi_next: float, drift_ne: tupl
         if swinging and p.turn_surge is None:          # turning: one jet pushes as at the turn speed
             u_cmd = u_coast = max(u_cmd, u_turn_m_s)
         yield t, err, r, u_r * c + cn, u_r * s_ + ce
-        accel = max(-TURN_ACCEL_RAD_S2, min(TURN_ACCEL_RAD_S2, w * w * err - 2.0 * w * r))
+        fed = max(-CARROT_RAD, min(CARROT_RAD, err)) if side != 0 else err   # TurnCommit's carrot
+        accel = max(-TURN_ACCEL_RAD_S2, min(TURN_ACCEL_RAD_S2, w * w * fed - 2.0 * w * r))
         r = max(-p.turn_rate_rad_s, min(p.turn_rate_rad_s, r + dt * accel))
         psi += dt * r
         if swinging and p.turn_surge is not None:     # the jet that turns the boat pushes it on
@@ -532,6 +572,7 @@ class PathFollower:
         self._rollout_at_x = -math.inf   # along-track position of the next turn rollout
         self._aim_rad = 0.0              # in the turn onto this leg: its aim (``_turn_aim``)
         self._aim_in_s = 0.0             # ... and the time to its next rollout
+        self._side_chosen = False        # the side the turn onto this leg goes round is chosen
         self.x_e = self.y_e = self.dist_m = 0.0
         self.psi_d = self.u_d = 0.0
 
@@ -585,6 +626,7 @@ class PathFollower:
         self._before_line = False
         self._rollout_at_x = -math.inf
         self._aim_rad = self._aim_in_s = 0.0
+        self._side_chosen = False
 
     def update(self, n: float, e: float, psi: float, u: float, r: float, dt: float,
                v: float = 0.0) -> bool:
@@ -621,6 +663,9 @@ class PathFollower:
             r_d = -delta * y_dot / (delta * delta + y_e * y_e)
             lead = p.lead_s * (r_d - self._beta_rate)
             psi_d += lead if -LEAD_MAX_RAD < lead < LEAD_MAX_RAD else math.copysign(LEAD_MAX_RAD, lead)
+        if self.turning and not self._side_chosen:
+            self._side_chosen = True
+            self._choose_side(leg, y_e, psi_d, psi, u, r)
         psi_cmd = self.turn.heading(psi_d, psi, r)
         if self.turning and self.turn.direction == 0:
             # the turn aimed where it will end (not while committed: the side it turns stays)
@@ -654,6 +699,27 @@ class PathFollower:
         self.psi_d = psi_cmd % (2.0 * math.pi)
         self.u_d = speed
         return self._leg_done(x_e, y_e, n, e, psi, u, r)
+
+    def _choose_side(self, leg: Leg, y_e: float, psi_d: float, psi: float, u: float,
+                     r: float) -> None:
+        """At the start of a turn onto a leg with more than RELEASE_RAD to go: roll the turn out
+        round both sides (``turn_side_m``) and, if the long way ends more than
+        TURN_SIDE_MARGIN_M nearer the line, commit ``TurnCommit`` to it.  A second turn stepped
+        while the first still swings (a short crossing leg) in a current setting the boat
+        across the next line can be carried far beyond it the short way round, where the long
+        way holds the bow up into the current while it turns."""
+        err = wrap_pi(psi_d - psi)
+        if abs(err) <= RELEASE_RAD or self.turn.direction != 0:
+            return
+        short = 1 if err > 0.0 else -1
+        p = self.p
+        u_turn = min(leg.speed_m_s, p.turn_speed_m_s)
+        short_m = turn_side_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s, u_turn, p,
+                              short if abs(err) > COMMIT_RAD else 0)
+        long_m = turn_side_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s, u_turn, p,
+                             -short)
+        if long_m < short_m - TURN_SIDE_MARGIN_M:
+            self.turn.direction = -short
 
     def _turn_aim(self, leg: Leg, y_e: float, psi: float, u: float, r: float, delta: float,
                   dt: float) -> float:

@@ -1,0 +1,57 @@
+"""The side a turn goes round: rolled out both ways when it begins, the long way taken where it
+ends clearly nearer the next line."""
+import math
+
+import vessel
+from autopilot.navigation.guidance import NavParameters, PathFollower, make_leg, turn_side_m
+from autopilot.navigation.hull import hull_turn
+from autopilot.navigation.navigator import guidance_params
+
+P = guidance_params(NavParameters(), 4.29, hull_turn(vessel.hydro_for(vessel.load_vehicle(), "lightship")))
+
+# a lawnmower's 18 m crossing leg east, then the second line south; the boat on the crossing
+# leg 6.5 m after its corner, still swinging to starboard out of the turn onto it (heading
+# 54 deg at 8 deg/s, 1.3 m/s), in 0.56 m/s setting east: across the second line, outward
+CORNER, END, NEXT = (206.0, 0.0), (206.0, 18.3), (0.0, 18.3)
+STATE = dict(n=204.7, e=6.5, psi=math.radians(54.0), u=1.3, r=math.radians(8.3))
+CURRENT = (0.04, 0.55)
+
+
+def second_turn(drift):
+    """The follower at the start of the turn onto the second line; None if the crossing leg
+    did not end (wheel over) at STATE."""
+    f = PathFollower(P)
+    f.set_leg(make_leg(CORNER, END, 1.47, 2.0, NEXT, P, drift))
+    f.drift_ne = drift
+    s = STATE
+    if not f.update(s["n"], s["e"], s["psi"], s["u"], s["r"], 0.02):
+        return None
+    f.set_leg(make_leg(END, NEXT, 1.47, 2.0, None, P, drift))
+    f.update(s["n"], s["e"], s["psi"], s["u"], s["r"], 0.02)
+    return f
+
+
+def test_the_rollout_of_each_side_says_where_the_turn_leaves_the_boat():
+    s, pi_next = STATE, math.pi
+    y0 = END[1] - s["e"]          # short of the line, to starboard of the leg south
+    args = (y0, s["psi"], s["r"], s["u"], pi_next, CURRENT, 1.47, 0.6, P)
+    short, long = turn_side_m(*args, +1), turn_side_m(*args, -1)
+    # to starboard the bow swings through the current's direction: carried metres beyond the
+    # line; to port it is held up into the current, and ends short of the line instead
+    assert short > 5.0 and long < short - 2.0
+    calm = (y0, s["psi"], s["r"], s["u"], pi_next, (0.0, 0.0), 1.47, 0.6, P)
+    assert turn_side_m(*calm, +1) < turn_side_m(*calm, -1)   # in still water the short way is best
+
+
+def test_a_second_turn_swinging_into_a_current_across_the_next_line_goes_the_long_way():
+    f = second_turn(CURRENT)
+    assert f is not None and f.turning
+    # committed to port, the long way round (the short way, 170 deg to starboard, would be
+    # committed to starboard), and fed a heading to port
+    assert f.turn.direction == -1
+    assert math.remainder(f.psi_d - STATE["psi"], math.tau) < -math.radians(45.0)
+
+
+def test_in_still_water_the_turn_goes_the_short_way():
+    f = second_turn((0.0, 0.0))
+    assert f is not None and f.turning and f.turn.direction != -1
