@@ -80,8 +80,8 @@ The turn itself is aimed, not only planned: the drift along the line just flown 
 sway on it, so the plan's drift misses it, and the turn learns it as the bow sweeps; every
 TURN_REPLAN_S the rollout is run again from the turning boat, and the heading the turn is
 flown to is the leg's less the LOS angle of where it says the turn will end
-(``PathFollower._turn_aim``): eased toward the line if the turn will end short of it,
-tightened if it will cross it.
+(``PathFollower._turn_aim``): eased toward the line if the turn will end short of it (by how
+far off the line the LOS law will take the leg over), tightened if it will cross it.
 The turn is flown at the turn's speed (off heading, the speed floor of a planned turn, until
 the heading is within 30 deg).  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
@@ -351,17 +351,30 @@ def turn_rollout_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: floa
     * the velocity over ground is u_r h(psi) + c (Fossen's relative velocity plus the
       current), c = ``drift_ne``.
     (``turn_steps``.)  It ends when the boat stops closing the line, or as the heading settles."""
+    return turn_rollout_ends(y0_m, psi0, r0, u0, pi_next, drift_ne, u_leg_m_s, u_turn_m_s, p)[0]
+
+
+def turn_rollout_ends(y0_m: float, psi0: float, r0: float, u0: float, pi_next: float,
+                      drift_ne: tuple[float, float], u_leg_m_s: float, u_turn_m_s: float,
+                      p: GuidanceParams) -> tuple[float, float]:
+    """``turn_rollout_m``'s least distance before the next line, and the distance before it
+    where the turn ends: where the heading comes within TURN_DONE_RAD of the leg's (there the
+    LOS law takes the leg over), or the least distance if the boat stops closing the line
+    first."""
     side = 1.0 if y0_m >= 0.0 else -1.0
     sin_n, cos_n = math.sin(pi_next), math.cos(pi_next)
     d = side * y0_m
+    d_done: float | None = None
     for t, err, r, vn, ve in turn_steps(psi0, r0, u0, pi_next, drift_ne, u_leg_m_s, u_turn_m_s, p):
+        if d_done is None and abs(err) < TURN_DONE_RAD:
+            d_done = d
         d_dot = side * (-vn * sin_n + ve * cos_n)
         if d_dot >= 0.0 and t > 0.0:                   # no longer closing the line
-            return d
+            break
         if abs(err) < 0.01 and abs(r) < 0.01:          # the heading has settled
-            return d
+            break
         d += ROLLOUT_DT_S * d_dot
-    return d
+    return d, d if d_done is None else d_done
 
 
 def turn_side_m(y0_m: float, psi0: float, r0: float, u0: float, pi_next: float,
@@ -724,9 +737,14 @@ class PathFollower:
     def _turn_aim(self, leg: Leg, y_e: float, psi: float, u: float, r: float, delta: float,
                   dt: float) -> float:
         """In the turn onto a leg: the LOS angle, atan(y_end / Delta), of y_end, where the turn
-        rollout (``turn_rollout_m`` from the present state, every TURN_REPLAN_S) says the turn
+        rollout (``turn_rollout_ends`` from the present state, every TURN_REPLAN_S) says the turn
         will end across the leg's line (+: short of it, on the side it began; -: beyond), at most
-        TURN_AIM_MAX_RAD; Delta is the lookahead at the leg's speed, the one the LOS law takes
+        TURN_AIM_MAX_RAD.  A turn that will cross the line is tightened by how far it will go
+        beyond; one that will end short is eased by how far short it still is where its heading
+        comes round to the leg's and the LOS law takes over (not the least distance it comes to
+        long after, closing at the small angle its heading then makes with the line: at the
+        turn's end the LOS law would ask for the steeper intercept anyway, and a short crossing
+        leg would be flown off its line until its next turn); Delta is the lookahead at the leg's speed, the one the LOS law takes
         the leg over with (chosen over the lookahead at the turning boat's own, lower speed: on
         the envelope's draws 42 and 62 -- a second turn stepped while the first still swung --
         that aim was so steep that the boat ran at the line at the leg's speed and across it).  The heading the turn is flown to is the leg's less this angle (but
@@ -740,8 +758,9 @@ class PathFollower:
         self._aim_in_s -= dt
         if self._aim_in_s <= 0.0:
             self._aim_in_s = TURN_REPLAN_S
-            d = turn_rollout_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s,
-                               min(leg.speed_m_s, self.p.turn_speed_m_s), self.p)
+            closest, done = turn_rollout_ends(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s,
+                                              min(leg.speed_m_s, self.p.turn_speed_m_s), self.p)
+            d = max(closest, done) if closest > 0.0 else closest
             aim = math.atan((d if y_e >= 0.0 else -d) / delta)
             self._aim_rad = max(-TURN_AIM_MAX_RAD, min(TURN_AIM_MAX_RAD, aim))
         return self._aim_rad

@@ -1,9 +1,13 @@
-"""The side a turn goes round: rolled out both ways when it begins, the long way taken where it
-ends clearly nearer the next line."""
+"""The end of a turn, from its rollout: the side it goes round (rolled out both ways when it
+begins, the long way taken where it ends clearly nearer the next line), and its aim at a line
+it will end short of."""
 import math
 
+import pytest
+
 import vessel
-from autopilot.navigation.guidance import NavParameters, PathFollower, make_leg, turn_side_m
+from autopilot.navigation.guidance import (NavParameters, PathFollower, lookahead_at, make_leg,
+                                           turn_rollout_ends, turn_side_m)
 from autopilot.navigation.hull import hull_turn
 from autopilot.navigation.navigator import guidance_params
 
@@ -55,3 +59,35 @@ def test_a_second_turn_swinging_into_a_current_across_the_next_line_goes_the_lon
 def test_in_still_water_the_turn_goes_the_short_way():
     f = second_turn((0.0, 0.0))
     assert f is not None and f.turning and f.turn.direction != -1
+
+
+# the turn onto a 33 m crossing leg east, late: the boat 3.8 m short of the line, 8.8 m past the
+# corner, heading 60 deg and still swinging to starboard at 3.7 deg/s (1.73 m/s), in a current
+# setting back across the line that the turn has only begun to learn
+LATE = dict(y=3.82, along=8.8, psi=math.radians(60.0), u=1.73, r=math.radians(3.7))
+SETBACK = (-0.19, 0.27)
+
+
+def test_the_rollout_says_how_far_off_the_line_the_turn_hands_over_to_the_los_law():
+    s = LATE
+    closest, done = turn_rollout_ends(s["y"], s["psi"], s["r"], s["u"], math.pi / 2, SETBACK,
+                                      1.76, 0.6, P)
+    # swung onto the leg's heading the boat would close the rest only slowly: where the turn
+    # ends it is still well short of the line, far more than the least distance long after
+    assert closest > 0.0 and done > closest + 1.0 and done < s["y"]
+
+
+def test_a_turn_ending_short_is_aimed_at_the_intercept_the_los_law_will_ask_for():
+    f = PathFollower(P)
+    first = make_leg((0.0, 0.0), (180.0, 0.0), 1.76, 2.0, (180.0, 33.0), P, SETBACK)
+    f.set_leg(first)
+    f.drift_ne = SETBACK
+    assert f.update(180.0 - first.wheel_over_m + 0.05, 0.0, 0.0, 1.6, 0.0, 0.02)   # wheel over
+    f.set_leg(make_leg((180.0, 0.0), (180.0, 33.0), 1.76, 2.0, (0.0, 33.0), P, SETBACK))
+    s = LATE
+    f.update(180.0 - s["y"], s["along"], s["psi"], s["u"], s["r"], 0.02)
+    _, done = turn_rollout_ends(s["y"], s["psi"], s["r"], s["u"], math.pi / 2, SETBACK, 1.76, 0.6, P)
+    assert f._aim_rad == pytest.approx(math.atan(done / lookahead_at(1.76, P)))
+    # the boat is held on its intercept (its heading), not swung on toward the leg's heading
+    # (away from the line: the turn aimed at the least distance asked for 16 deg more)
+    assert abs(math.remainder(f.psi_d - s["psi"], math.tau)) < math.radians(5.0)
