@@ -83,7 +83,14 @@ flown to is the leg's less the LOS angle of where it says the turn will end
 (``PathFollower._turn_aim``): eased toward the line if the turn will end short of it (by how
 far off the line the LOS law will take the leg over), tightened if it will cross it.
 The turn is flown at the turn's speed (off heading, the speed floor of a planned turn, until
-the heading is within 30 deg).  The
+the heading is within 30 deg), and the turn and the line capture after it at no more than
+``capture_speed``, the speed below which the lookahead is at its floor, until the boat no
+longer closes the new line (nor runs on across it), then back up to the leg's at
+CAPTURE_ACCEL_M_S2: the heading loop settles a turn in a time (its lag), so the length of line
+a turn onto it takes grows with the speed, and at a fast leg's speed (above all one the jets
+cannot make: the boat then runs at full thrust, still short of it) the boat was still closing
+the line well into it.  The boat gives up speed, never the line.  The rollouts of the
+wheel-over point and of the turn's aim fly the turn at that speed too.  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
 the turn in one direction: a heading change of more than 135 deg is committed to the side it
@@ -115,6 +122,11 @@ WO_MAX_FRACTION = 0.65
 LEAD_MAX_RAD = math.radians(20.0)
 WO_SPEED_MARGIN_M_S = 0.6             # the wheel-over point moves back for a boat this much too fast
 TURN_DECEL_M_S2 = 0.15                # braking into a turn (the drag's deceleration at 1.5 m/s)
+CAPTURE_ACCEL_M_S2 = 0.05             # after a line capture, the speed limit rises this fast to the leg's
+# (calibrated on the navigation envelope's draws 24, 16 and 57, captured at the capture's speed in
+# a current across the line: the crab the current asks for shrinks as the boat speeds up, and a
+# quicker rise ran them off the line on the heading loop's lag; the draws' thrust-limited lines
+# lose no more of their speed than that rise takes)
 SPEED_LOOP_LAG_S = 1.0                # the speed loop's lag: braking starts this much earlier
 CRAB_RATE_FILTER_S = 1.0              # the crab's rate for the lead, filtered this long
 ADAPT_MAX_HEADING_ERR_RAD = math.radians(15.0)   # the adaptation runs only on the commanded heading
@@ -264,6 +276,16 @@ def lookahead_at(speed_m_s: float, p: GuidanceParams) -> float:
     """Delta at ``speed_m_s``: in proportion to U (NAV_LOOKAHEAD at DESIGN_SPEED_M_S), never under
     one boat length (module docstring, 2.)."""
     return max(p.lookahead_min_m, p.lookahead_m * speed_m_s / DESIGN_SPEED_M_S)
+
+
+def capture_speed(leg_speed_m_s: float, p: GuidanceParams) -> float:
+    """The speed over ground of the turn onto a leg and of its line capture (module docstring:
+    turns): the leg's, but no more than the speed below which the lookahead is at its floor,
+    U_c = DESIGN_SPEED_M_S * lookahead_min / lookahead (``lookahead_at``).  Above U_c the LOS
+    law's Delta grows in proportion to U, and so does the length of line the heading loop's
+    lag (a time) takes to settle the turn onto it; at or below it the capture is as short as
+    the law flies it."""
+    return min(leg_speed_m_s, DESIGN_SPEED_M_S * p.lookahead_min_m / p.lookahead_m)
 
 
 def turn_speed(turn_rad: float, leg_speed_m_s: float, p: GuidanceParams) -> float:
@@ -577,6 +599,8 @@ class PathFollower:
         self.adapt_s = 0.0            # time the adaptation ran on this leg
         self.turning = False          # flying the turn onto this leg (heading stepped to it)
         self._planned_turn = False    # ... and not yet within 30 deg of its heading (speed floor)
+        self._capturing = False       # ... and not yet on its line (``capture_speed``)
+        self._speed_cap = math.inf    # the capture's speed limit, m/s (inf: none)
         self._wheeled_over = False    # the leg ended at its wheel-over point
         self._turn_side = 0.0         # side of the new line the turn began on
         self._beta: float | None = None   # ALOS crab of the last tick, and its filtered rate
@@ -623,7 +647,8 @@ class PathFollower:
     def set_leg(self, leg: Leg) -> None:
         self.leg = leg
         self.turning, self._wheeled_over = self._wheeled_over, False
-        self._planned_turn = self.turning
+        self._planned_turn = self._capturing = self.turning
+        self._speed_cap = capture_speed(leg.speed_m_s, self.p) if self.turning else math.inf
         self._turn_side = 0.0
         self._beta, self._beta_rate = None, 0.0
         self.w_hat = 0.0
@@ -668,11 +693,11 @@ class PathFollower:
         if leg.length_m < 1e-6 or (x_e >= leg.length_m and not self._before_line):
             # a duplicate waypoint, or one the leg began beyond: head for the point itself
             psi_d = math.atan2(leg.be - e, leg.bn - n) if self.dist_m > 1e-6 else psi
+        c, s_ = math.cos(psi), math.sin(psi)
+        y_dot = -(u * c - v * s_) * leg.sin_p + (u * s_ + v * c) * leg.cos_p   # over ground
         if not self.turning and p.lead_s > 0.0:
             # lead for the heading loop's lag: the LOS law's own rate, r_d = -Delta y_e' /
             # (Delta^2 + y_e^2), with y_e' from the velocity over ground (MSS ALOSpsi's r_d)
-            c, s_ = math.cos(psi), math.sin(psi)
-            y_dot = -(u * c - v * s_) * leg.sin_p + (u * s_ + v * c) * leg.cos_p
             r_d = -delta * y_dot / (delta * delta + y_e * y_e)
             lead = p.lead_s * (r_d - self._beta_rate)
             psi_d += lead if -LEAD_MAX_RAD < lead < LEAD_MAX_RAD else math.copysign(LEAD_MAX_RAD, lead)
@@ -690,6 +715,12 @@ class PathFollower:
                 self._turn_side = 1.0 if y_e >= 0.0 else -1.0
             if abs(wrap_pi(psi_cmd - psi)) < TURN_DONE_RAD or y_e * self._turn_side <= 0.0:
                 self.turning = False      # on the heading, or across the line: LOS from here
+        if self._capturing and not self.turning and y_dot * self._turn_side >= 0.0:
+            self._capturing = False       # no longer closing the line (nor running on across it)
+        if not self._capturing and self._speed_cap < math.inf:
+            self._speed_cap += dt * CAPTURE_ACCEL_M_S2   # then back up to the leg's speed
+            if self._speed_cap >= leg.speed_m_s:
+                self._speed_cap = math.inf
         if self.turn.direction == 0 and not self.turning and abs(wrap_pi(psi_cmd - psi)) < ADAPT_MAX_HEADING_ERR_RAD \
                 and u > ADAPT_MIN_SPEED_M_S:
             if p.law == "alos":
@@ -698,17 +729,19 @@ class PathFollower:
             elif p.law == "ilos":
                 self.y_int += dt * ilos_integral_rate(y_e, delta, self.y_int, p.sigma)
             self.adapt_s += dt
-        # speed: the leg's, braked toward the turn or the stop, and lower while far off heading
+        # speed: the leg's (the capture's while the turn onto it has not reached its line),
+        # braked toward the turn or the stop, and lower while far off heading
+        u_leg = min(leg.speed_m_s, self._speed_cap)
         to_go = leg.length_m - x_e - (leg.wheel_over_m or leg.radius_m)   # slow by the turn / the circle
         to_go -= u * SPEED_LOOP_LAG_S
-        speed = min(leg.speed_m_s, turn_entry_speed(to_go, leg.end_speed_m_s) if leg.wheel_over_m
+        speed = min(u_leg, turn_entry_speed(to_go, leg.end_speed_m_s) if leg.wheel_over_m
                     else braking_speed(to_go, leg.end_speed_m_s, p.brake_tc_s))
         heading_err = abs(wrap_pi(psi_cmd - psi))
         if heading_err <= HEADING_SLOW_RAD:
             self._planned_turn = False
         if heading_err > math.radians(30.0):    # far off heading: slower (a planned turn: at its speed)
             floor = min(leg.speed_m_s, p.turn_speed_m_s) if self._planned_turn else p.speed_min_m_s
-            speed = min(speed, max(floor, leg.speed_m_s * math.cos(min(heading_err, 1.5))))
+            speed = min(speed, max(floor, u_leg * math.cos(min(heading_err, 1.5))))
         self.psi_d = psi_cmd % (2.0 * math.pi)
         self.u_d = speed
         return self._leg_done(x_e, y_e, n, e, psi, u, r)
@@ -758,7 +791,8 @@ class PathFollower:
         self._aim_in_s -= dt
         if self._aim_in_s <= 0.0:
             self._aim_in_s = TURN_REPLAN_S
-            closest, done = turn_rollout_ends(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s,
+            closest, done = turn_rollout_ends(y_e, psi, r, u, leg.pi_h, self.drift_ne,
+                                              capture_speed(leg.speed_m_s, self.p),
                                               min(leg.speed_m_s, self.p.turn_speed_m_s), self.p)
             d = max(closest, done) if closest > 0.0 else closest
             aim = math.atan((d if y_e >= 0.0 else -d) / delta)
@@ -805,8 +839,8 @@ class PathFollower:
         nn, ne = leg.next_dest
         pi_next = math.atan2(ne - leg.be, nn - leg.bn)
         _, y_next = path_errors(n, e, leg.bn, leg.be, math.cos(pi_next), math.sin(pi_next))
-        short_m = turn_rollout_m(y_next, psi, r, u, pi_next, self.drift_ne, leg.speed_m_s,
-                                 leg.end_speed_m_s, self.p)
+        short_m = turn_rollout_m(y_next, psi, r, u, pi_next, self.drift_ne,
+                                 capture_speed(leg.speed_m_s, self.p), leg.end_speed_m_s, self.p)
         self._rollout_at_x = x_e + 0.5 * short_m / max(0.5, math.sin(leg.turn_rad))
         return short_m <= 0.0
 

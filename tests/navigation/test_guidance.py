@@ -4,7 +4,7 @@ import math
 import pytest
 
 from autopilot.navigation.guidance import (WO_SPEED_MARGIN_M_S, GuidanceParams, PathFollower, TurnCommit,
-                                           alos_drift_rate, alos_heading, drift_across_bow, drift_update,
+                                           alos_drift_rate, capture_speed, alos_heading, drift_across_bow, drift_update,
                                            ilos_heading,
                                            los_heading, make_leg, path_errors, turn_rollout_m,
                                            turn_speed, wheel_over_m)
@@ -14,14 +14,16 @@ P = GuidanceParams()
 
 def rollout_point(leg, u, drift=(0.0, 0.0), p=P):
     """Distance before the corner at which ``turn_rollout_m`` first puts a boat on the leg's
-    line (heading along it, no yaw rate, surge u) onto the next line (bisection)."""
+    line (heading along it, no yaw rate, surge u) onto the next line (bisection), the turn
+    flown at the capture's speed as the follower rolls it out (``capture_speed``)."""
     pi_next = math.atan2(leg.next_dest[1] - leg.be, leg.next_dest[0] - leg.bn)
     lo, hi = 0.0, leg.wheel_over_max_m
     for _ in range(40):
         mid = 0.5 * (lo + hi)
         n, e = leg.bn - mid * leg.cos_p, leg.be - mid * leg.sin_p
         _, y = path_errors(n, e, leg.bn, leg.be, math.cos(pi_next), math.sin(pi_next))
-        if turn_rollout_m(y, leg.pi_h, 0.0, u, pi_next, drift, leg.speed_m_s, leg.end_speed_m_s, p) <= 0.0:
+        if turn_rollout_m(y, leg.pi_h, 0.0, u, pi_next, drift, capture_speed(leg.speed_m_s, p),
+                          leg.end_speed_m_s, p) <= 0.0:
             lo = mid
         else:
             hi = mid
