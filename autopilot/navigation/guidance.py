@@ -84,13 +84,16 @@ flown to is the leg's less the LOS angle of where it says the turn will end
 far off the line the LOS law will take the leg over), tightened if it will cross it.
 The turn is flown at the turn's speed (off heading, the speed floor of a planned turn, until
 the heading is within 30 deg), and the turn and the line capture after it at no more than
-``capture_speed``, the speed below which the lookahead is at its floor, until the boat no
+``capture_speed``, the design speed of the lookahead and the turns, until the boat no
 longer closes the new line (nor runs on across it), then back up to the leg's at
 CAPTURE_ACCEL_M_S2: the heading loop settles a turn in a time (its lag), so the length of line
 a turn onto it takes grows with the speed, and at a fast leg's speed (above all one the jets
 cannot make: the boat then runs at full thrust, still short of it) the boat was still closing
 the line well into it.  The boat gives up speed, never the line.  The rollouts of the
-wheel-over point and of the turn's aim fly the turn at that speed too.  The
+wheel-over point and of the turn's aim fly the turn at that speed too.  So is every leg
+while the drift estimate has not settled (``drift_settled``: the mission's first line, from
+rest): the crab the line needs is being learnt, and at a faster leg's speed the current set the
+boat off the line for longer before it was.  The
 LOS term takes over once the heading is within 15 deg of the leg's or the boat crosses the line.  Beyond
 120 deg (a reversal) the boat slows to NAV_SPEED_MIN at the waypoint and ``TurnCommit`` flies
 the turn in one direction: a heading change of more than 135 deg is committed to the side it
@@ -123,10 +126,10 @@ LEAD_MAX_RAD = math.radians(20.0)
 WO_SPEED_MARGIN_M_S = 0.6             # the wheel-over point moves back for a boat this much too fast
 TURN_DECEL_M_S2 = 0.15                # braking into a turn (the drag's deceleration at 1.5 m/s)
 CAPTURE_ACCEL_M_S2 = 0.05             # after a line capture, the speed limit rises this fast to the leg's
-# (calibrated on the navigation envelope's draws 24, 16 and 57, captured at the capture's speed in
-# a current across the line: the crab the current asks for shrinks as the boat speeds up, and a
-# quicker rise ran them off the line on the heading loop's lag; the draws' thrust-limited lines
-# lose no more of their speed than that rise takes)
+# (calibrated on the navigation envelope's draws 24, 16 and 57, captured in a current across the
+# line -- fitted with the capture at the speed where the lookahead reaches its floor, kept with it
+# at the design speed: the crab the current asks for shrinks as the boat speeds up, and a quicker
+# rise ran them off the line on the heading loop's lag)
 SPEED_LOOP_LAG_S = 1.0                # the speed loop's lag: braking starts this much earlier
 CRAB_RATE_FILTER_S = 1.0              # the crab's rate for the lead, filtered this long
 ADAPT_MAX_HEADING_ERR_RAD = math.radians(15.0)   # the adaptation runs only on the commanded heading
@@ -278,14 +281,16 @@ def lookahead_at(speed_m_s: float, p: GuidanceParams) -> float:
     return max(p.lookahead_min_m, p.lookahead_m * speed_m_s / DESIGN_SPEED_M_S)
 
 
-def capture_speed(leg_speed_m_s: float, p: GuidanceParams) -> float:
+def capture_speed(leg_speed_m_s: float) -> float:
     """The speed over ground of the turn onto a leg and of its line capture (module docstring:
-    turns): the leg's, but no more than the speed below which the lookahead is at its floor,
-    U_c = DESIGN_SPEED_M_S * lookahead_min / lookahead (``lookahead_at``).  Above U_c the LOS
-    law's Delta grows in proportion to U, and so does the length of line the heading loop's
-    lag (a time) takes to settle the turn onto it; at or below it the capture is as short as
-    the law flies it."""
-    return min(leg_speed_m_s, DESIGN_SPEED_M_S * p.lookahead_min_m / p.lookahead_m)
+    turns): the leg's, but no more than DESIGN_SPEED_M_S, the speed the lookahead (NAV_LOOKAHEAD)
+    and the turns' timing (NAV_TURN_LAG, NAV_TURN_RATE) are set for.  Above it the LOS law's
+    Delta grows in proportion to U (``lookahead_at``), and so does the length of line the
+    heading loop's lag, a time, takes to settle a turn onto it.  (Chosen over the speed at
+    which Delta reaches its floor, one boat length: on the navigation benchmark's survey, whose
+    lines are flown at the design speed, a capture below it swung the heading further across
+    the line and back, beyond the yaw the benchmark allows.)"""
+    return min(leg_speed_m_s, DESIGN_SPEED_M_S)
 
 
 def turn_speed(turn_rad: float, leg_speed_m_s: float, p: GuidanceParams) -> float:
@@ -648,7 +653,7 @@ class PathFollower:
         self.leg = leg
         self.turning, self._wheeled_over = self._wheeled_over, False
         self._planned_turn = self._capturing = self.turning
-        self._speed_cap = capture_speed(leg.speed_m_s, self.p) if self.turning else math.inf
+        self._speed_cap = DESIGN_SPEED_M_S if self.turning else math.inf   # (``capture_speed``)
         self._turn_side = 0.0
         self._beta, self._beta_rate = None, 0.0
         self.w_hat = 0.0
@@ -717,7 +722,9 @@ class PathFollower:
                 self.turning = False      # on the heading, or across the line: LOS from here
         if self._capturing and not self.turning and y_dot * self._turn_side >= 0.0:
             self._capturing = False       # no longer closing the line (nor running on across it)
-        if not self._capturing and self._speed_cap < math.inf:
+        if not self.drift_settled:        # the drift (the crab) not known yet: as in a capture
+            self._speed_cap = min(self._speed_cap, DESIGN_SPEED_M_S)
+        elif not self._capturing and self._speed_cap < math.inf:
             self._speed_cap += dt * CAPTURE_ACCEL_M_S2   # then back up to the leg's speed
             if self._speed_cap >= leg.speed_m_s:
                 self._speed_cap = math.inf
@@ -792,7 +799,7 @@ class PathFollower:
         if self._aim_in_s <= 0.0:
             self._aim_in_s = TURN_REPLAN_S
             closest, done = turn_rollout_ends(y_e, psi, r, u, leg.pi_h, self.drift_ne,
-                                              capture_speed(leg.speed_m_s, self.p),
+                                              capture_speed(leg.speed_m_s),
                                               min(leg.speed_m_s, self.p.turn_speed_m_s), self.p)
             d = max(closest, done) if closest > 0.0 else closest
             aim = math.atan((d if y_e >= 0.0 else -d) / delta)
@@ -840,7 +847,7 @@ class PathFollower:
         pi_next = math.atan2(ne - leg.be, nn - leg.bn)
         _, y_next = path_errors(n, e, leg.bn, leg.be, math.cos(pi_next), math.sin(pi_next))
         short_m = turn_rollout_m(y_next, psi, r, u, pi_next, self.drift_ne,
-                                 capture_speed(leg.speed_m_s, self.p), leg.end_speed_m_s, self.p)
+                                 capture_speed(leg.speed_m_s), leg.end_speed_m_s, self.p)
         self._rollout_at_x = x_e + 0.5 * short_m / max(0.5, math.sin(leg.turn_rad))
         return short_m <= 0.0
 

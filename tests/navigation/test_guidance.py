@@ -22,7 +22,7 @@ def rollout_point(leg, u, drift=(0.0, 0.0), p=P):
         mid = 0.5 * (lo + hi)
         n, e = leg.bn - mid * leg.cos_p, leg.be - mid * leg.sin_p
         _, y = path_errors(n, e, leg.bn, leg.be, math.cos(pi_next), math.sin(pi_next))
-        if turn_rollout_m(y, leg.pi_h, 0.0, u, pi_next, drift, capture_speed(leg.speed_m_s, p),
+        if turn_rollout_m(y, leg.pi_h, 0.0, u, pi_next, drift, capture_speed(leg.speed_m_s),
                           leg.end_speed_m_s, p) <= 0.0:
             lo = mid
         else:

@@ -1,6 +1,7 @@
-"""A turn onto a fast leg is flown, and its line captured, at the capture's speed: the speed
-demand stays at ``capture_speed`` until the boat no longer closes the new line, then rises to
-the leg's at CAPTURE_ACCEL_M_S2 (the boat gives up speed, never the line)."""
+"""A turn onto a fast leg is flown, and its line captured, at the capture's speed (the guidance's
+design speed), as is a leg from rest while the drift estimate has not settled: the speed demand
+stays at ``capture_speed`` until the boat no longer closes the new line, then rises to the leg's
+at CAPTURE_ACCEL_M_S2 (the boat gives up speed, never the line)."""
 import math
 
 import pytest
@@ -11,24 +12,24 @@ from autopilot.navigation.guidance import (CAPTURE_ACCEL_M_S2, DESIGN_SPEED_M_S,
 P = GuidanceParams()
 
 
-def test_capture_speed_is_the_speed_at_which_the_lookahead_reaches_its_floor():
-    u_c = DESIGN_SPEED_M_S * P.lookahead_min_m / P.lookahead_m
-    assert capture_speed(2.4, P) == pytest.approx(u_c)
-    assert P.lookahead_m * u_c / DESIGN_SPEED_M_S == pytest.approx(P.lookahead_min_m)
-    assert capture_speed(1.0, P) == 1.0                 # a slower leg keeps its own speed
+def test_capture_speed_is_the_design_speed_of_the_lookahead_and_the_turns():
+    assert capture_speed(2.4) == DESIGN_SPEED_M_S < 2.4
+    assert capture_speed(1.0) == 1.0                    # a slower leg keeps its own speed
 
 
 def fly_corner(speed_m_s: float, dt: float = 0.1):
     """A corner (north 120 m, then east 300 m) flown by a kinematic boat whose heading
     follows the follower's at 0.3 rad/s, within 8 deg/s, and whose speed follows its demand at
-    0.3 m/s^2 at most; returns (t, leg, u_d, y_e, y_dot) of every tick on the second leg."""
+    0.3 m/s^2 at most, in still water (the drift it learns is nil); returns (t, u_d, y_e, y_dot)
+    of every tick on the second leg, and (u_d, drift settled) of every tick on the first."""
     f = PathFollower(P)
     legs = [make_leg((0.0, 0.0), (120.0, 0.0), speed_m_s, 2.0, (120.0, 40.0), P),
             make_leg((120.0, 0.0), (120.0, 300.0), speed_m_s, 2.0, None, P)]
     f.set_leg(legs[0])
     k, n, e, psi, u, r = 0, 0.0, 0.0, 0.0, speed_m_s, 0.0
-    out = []
+    out, first = [], []
     for i in range(int(150.0 / dt)):
+        f.learn_drift(psi, u, 0.0, r, dt)
         if f.update(n, e, psi, u, r, dt):
             k += 1
             if k == len(legs):
@@ -43,13 +44,18 @@ def fly_corner(speed_m_s: float, dt: float = 0.1):
         n, e = n + dt * n_dot, e + dt * e_dot
         if k == 1:
             out.append((i * dt, f.u_d, f.y_e, -n_dot))     # the second leg runs east: y_e' = -n'
-    return out
+        else:
+            first.append((f.u_d, f.drift_settled))
+    return out, first
 
 
 def test_a_fast_leg_is_joined_at_the_capture_speed_and_then_taken_up_gently():
     leg_speed = 2.4
-    u_c = capture_speed(leg_speed, P)
-    samples = fly_corner(leg_speed)
+    u_c = capture_speed(leg_speed)
+    samples, first = fly_corner(leg_speed)
+    # from rest, until the drift estimate has settled, the first leg too is flown at u_c
+    assert max(u_d for u_d, settled in first if not settled) <= u_c + 1e-9
+    assert max(u_d for u_d, _ in first) == pytest.approx(leg_speed)
     side = math.copysign(1.0, samples[0][2])              # the side of the line the turn began on
     # the boat closes the line from the side it began on until the capture ends (y_e' turns)
     captured = next(i for i, s in enumerate(samples) if i > 0 and s[3] * side >= 0.0)
