@@ -68,8 +68,8 @@ def test_lowering_speed_max_clamps_the_missions_speed_and_rtls(sitl_rig):
     assert param_set(rig, "RTL_SPEED", 2.4) == pytest.approx(2.4)
     assert rig.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == mav.MAV_RESULT_ACCEPTED
     assert rig.command(mav.MAV_CMD_MISSION_START, 0, 0).result == mav.MAV_RESULT_ACCEPTED
-    fly(rig, 20.0)
-    assert rig.autopilot.status.mode == ModeNumber.AUTO
+    fly(rig, 40.0)       # (from rest the first line runs at the guidance's design speed until
+    assert rig.autopilot.status.mode == ModeNumber.AUTO   # the drift estimate has settled)
     assert rig.autopilot.status.u_d_m_s == pytest.approx(2.0, abs=0.05)   # DO_CHANGE_SPEED
     rig.drain()
     assert param_set(rig, "SPEED_MAX", 1.2) == pytest.approx(1.2)
