@@ -766,11 +766,10 @@ class PathFollower:
             return
         short = 1 if err > 0.0 else -1
         p = self.p
-        u_turn = min(leg.speed_m_s, p.turn_speed_m_s)
-        short_m = turn_side_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s, u_turn, p,
+        u_leg, u_turn = capture_speed(leg.speed_m_s), min(leg.speed_m_s, p.turn_speed_m_s)
+        short_m = turn_side_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, u_leg, u_turn, p,
                               short if abs(err) > COMMIT_RAD else 0)
-        long_m = turn_side_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, leg.speed_m_s, u_turn, p,
-                             -short)
+        long_m = turn_side_m(y_e, psi, r, u, leg.pi_h, self.drift_ne, u_leg, u_turn, p, -short)
         if long_m < short_m - TURN_SIDE_MARGIN_M:
             self.turn.direction = -short
 
