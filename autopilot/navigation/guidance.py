@@ -39,7 +39,18 @@ How Delta and the gains follow from the boat (parameters NAV_*, autopilot/params
    its own rate by T_l = NAV_TURN_LAG / 2 = 1/omega: psi_cmd = psi_d + T_l (r_d - beta_dot),
    r_d = -Delta y_e' / (Delta^2 + y_e^2) the LOS law's rate (MSS ALOSpsi's r_d, with y_e' from
    the velocity over ground) and beta_dot the crab's rate (it grows as the boat slows).  That
-   cancels one of the two poles: the heading follows omega/(s + omega).
+   cancels one of the two poles: the heading follows omega/(s + omega).  The crab is not in
+   that loop: it is fed forward, and braking to a stop in a current across the line makes it
+   a ramp (asin(w/U) as U falls, steepest at the end) that the remaining pole leaves behind:
+   the boat is set off the line steadily to its end.  So while the boat brakes to a stop the
+   crab is that of the speed the braking plan (``braking_speed``) has where the boat will be
+   BRAKE_CRAB_AHEAD_S ahead.  Calibrated: 1.7 s, about T_l / 2 (with the lead of the crab's
+   rate, most of the ramp's lag), fitted on the current envelope's draws 31, 47, 59 (short last
+   lines braked across a strong current) against 18, 20 and 69 (whose last line is captured
+   while the boat already brakes): leading the crab by the whole remaining lag, T_l, also
+   held the braking on its line, but swung the bow into the crab while the capture still
+   closed the line, and the boat crossed it.  (Braking into a turn is left alone: the
+   wheel-over rollout plans that turn from the heading the boat has.)
 2. Delta from it.  The LOS loop is then (U/Delta)/s * omega/(s + omega), phase margin
    90 deg - atan(U / (Delta omega)); 45 deg (no weaving, as ArduPilot's L1 tuning asks) needs
    U / Delta <= omega: Delta >= U / omega = 5 m at 1.5 m/s.  NAV_LOOKAHEAD = 1.2 boat lengths
@@ -132,6 +143,8 @@ CAPTURE_ACCEL_M_S2 = 0.05             # after a line capture, the speed limit ri
 # rise ran them off the line on the heading loop's lag)
 SPEED_LOOP_LAG_S = 1.0                # the speed loop's lag: braking starts this much earlier
 CRAB_RATE_FILTER_S = 1.0              # the crab's rate for the lead, filtered this long
+BRAKE_CRAB_AHEAD_S = 1.7              # braking to a stop: the crab of the plan's speed this far ahead
+# (calibrated, about half the lead T_l: module docstring, point 1)
 ADAPT_MAX_HEADING_ERR_RAD = math.radians(15.0)   # the adaptation runs only on the commanded heading
 ADAPT_MIN_SPEED_M_S = 0.3
 SPEED_FLOOR_M_S = 0.3                # U in asin(w/U) never below this
@@ -685,6 +698,12 @@ class PathFollower:
             dn, de = self.drift_ne
             across = -dn * leg.sin_p + de * leg.cos_p + self.w_hat
             through_water = u - (dn * math.cos(psi) + de * math.sin(psi))
+            if not self.turning and not leg.wheel_over_m:
+                # braking to a stop: the crab of the speed the plan brings the boat down to
+                # BRAKE_CRAB_AHEAD_S ahead (module docstring, point 1)
+                u_ahead = self._planned_speed(leg, x_e + u * BRAKE_CRAB_AHEAD_S, u)
+                if u_ahead < u:
+                    through_water -= u - u_ahead
             psi_d = alos_heading(leg.pi_h, y_e, look, across, through_water)
             beta = leg.pi_h - alos_heading(leg.pi_h, 0.0, math.inf, across, through_water)
             if self._beta is not None and dt > 0.0:   # the crab's rate (it grows as the boat slows)
@@ -739,10 +758,7 @@ class PathFollower:
         # speed: the leg's (the capture's while the turn onto it has not reached its line),
         # braked toward the turn or the stop, and lower while far off heading
         u_leg = min(leg.speed_m_s, self._speed_cap)
-        to_go = leg.length_m - x_e - (leg.wheel_over_m or leg.radius_m)   # slow by the turn / the circle
-        to_go -= u * SPEED_LOOP_LAG_S
-        speed = min(u_leg, turn_entry_speed(to_go, leg.end_speed_m_s) if leg.wheel_over_m
-                    else braking_speed(to_go, leg.end_speed_m_s, p.brake_tc_s))
+        speed = self._planned_speed(leg, x_e, u)
         heading_err = abs(wrap_pi(psi_cmd - psi))
         if heading_err <= HEADING_SLOW_RAD:
             self._planned_turn = False
@@ -752,6 +768,15 @@ class PathFollower:
         self.psi_d = psi_cmd % (2.0 * math.pi)
         self.u_d = speed
         return self._leg_done(x_e, y_e, n, e, psi, u, r)
+
+    def _planned_speed(self, leg: Leg, x_e: float, u: float) -> float:
+        """The leg's speed (the capture's limit on it) braked toward the turn
+        (``turn_entry_speed``) or the stop (``braking_speed``) at along-track position ``x_e``,
+        the speed loop's lag allowed for."""
+        to_go = leg.length_m - x_e - (leg.wheel_over_m or leg.radius_m)   # slow by the turn / the circle
+        to_go -= u * SPEED_LOOP_LAG_S
+        return min(leg.speed_m_s, self._speed_cap, turn_entry_speed(to_go, leg.end_speed_m_s) if leg.wheel_over_m
+                   else braking_speed(to_go, leg.end_speed_m_s, self.p.brake_tc_s))
 
     def _choose_side(self, leg: Leg, y_e: float, psi_d: float, psi: float, u: float,
                      r: float) -> None:
