@@ -6,8 +6,8 @@ import math
 import pytest
 
 import vessel
-from autopilot.navigation.guidance import (NavParameters, PathFollower, lookahead_at, make_leg,
-                                           turn_rollout_ends, turn_side_m)
+from autopilot.navigation.guidance import (NavParameters, PathFollower, capture_speed, lookahead_at,
+                                           make_leg, turn_rollout_ends, turn_side_m)
 from autopilot.navigation.hull import hull_turn
 from autopilot.navigation.navigator import guidance_params
 
@@ -86,7 +86,8 @@ def test_a_turn_ending_short_is_aimed_at_the_intercept_the_los_law_will_ask_for(
     f.set_leg(make_leg((180.0, 0.0), (180.0, 33.0), 1.76, 2.0, (0.0, 33.0), P, SETBACK))
     s = LATE
     f.update(180.0 - s["y"], s["along"], s["psi"], s["u"], s["r"], 0.02)
-    _, done = turn_rollout_ends(s["y"], s["psi"], s["r"], s["u"], math.pi / 2, SETBACK, 1.76, 0.6, P)
+    _, done = turn_rollout_ends(s["y"], s["psi"], s["r"], s["u"], math.pi / 2, SETBACK,
+                                capture_speed(1.76), 0.6, P)   # (the turn flown at the capture's speed)
     assert f._aim_rad == pytest.approx(math.atan(done / lookahead_at(1.76, P)))
     # the boat is held on its intercept (its heading), not swung on toward the leg's heading
     # (away from the line: the turn aimed at the least distance asked for 16 deg more)
