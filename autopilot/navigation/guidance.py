@@ -100,7 +100,10 @@ longer closes the new line (nor runs on across it), then back up to the leg's at
 CAPTURE_ACCEL_M_S2: the heading loop settles a turn in a time (its lag), so the length of line
 a turn onto it takes grows with the speed, and at a fast leg's speed (above all one the jets
 cannot make: the boat then runs at full thrust, still short of it) the boat was still closing
-the line well into it.  The boat gives up speed, never the line.  The rollouts of the
+the line well into it.  The boat gives up speed, never the line.  During that capture the LOS intercept
+atan(y_e / Delta) is no steeper than ``capture_intercept_rad``, U sin(theta) <= r_t Delta: a turn
+that ends far short of its line would otherwise close it faster than the rate-limited heading
+comes round as the boat gets there.  The rollouts of the
 wheel-over point and of the turn's aim fly the turn at that speed too.  So is every leg
 while the drift estimate has not settled (``drift_settled``: the mission's first line, from
 rest): the crab the line needs is being learnt, and at a faster leg's speed the current set the
@@ -292,6 +295,17 @@ def lookahead_at(speed_m_s: float, p: GuidanceParams) -> float:
     """Delta at ``speed_m_s``: in proportion to U (NAV_LOOKAHEAD at DESIGN_SPEED_M_S), never under
     one boat length (module docstring, 2.)."""
     return max(p.lookahead_min_m, p.lookahead_m * speed_m_s / DESIGN_SPEED_M_S)
+
+
+def capture_intercept_rad(speed_m_s: float, lookahead_m: float, p: GuidanceParams) -> float:
+    """The largest LOS angle atan(y_e / Delta) of a line capture after a turn: the intercept
+    theta whose closing speed U sin(theta) the heading loop's turn rate r_t (NAV_TURN_RATE) takes
+    out within the lookahead, U sin(theta) <= r_t Delta.  The LOS law asks for its angle's rate,
+    Delta y_e' / (Delta^2 + y_e^2), about U sin(theta) / Delta as the boat reaches the line;
+    beyond r_t the rate-limited heading cannot follow, and a boat handed to the LOS law far
+    from its line (a turn that ended short) crossed it at the steep intercept."""
+    ratio = p.turn_rate_rad_s * lookahead_m / max(speed_m_s, SPEED_FLOOR_M_S)
+    return math.asin(ratio) if ratio < 1.0 else 0.5 * math.pi
 
 
 def capture_speed(leg_speed_m_s: float) -> float:
@@ -694,6 +708,12 @@ class PathFollower:
         delta = lookahead_at(u, p)
         # the turn onto this leg: its heading (crab allowed for) without the LOS term, then LOS
         look = math.inf if self.turning else delta
+        y_los = y_e
+        if self._capturing and not self.turning:
+            # the line capture after a turn: an intercept the turn rate can take out
+            # (``capture_intercept_rad``)
+            y_max = delta * math.tan(capture_intercept_rad(u, delta, p))
+            y_los = max(-y_max, min(y_max, y_e))
         if p.law == "alos":
             dn, de = self.drift_ne
             across = -dn * leg.sin_p + de * leg.cos_p + self.w_hat
@@ -704,16 +724,16 @@ class PathFollower:
                 u_ahead = self._planned_speed(leg, x_e + u * BRAKE_CRAB_AHEAD_S, u)
                 if u_ahead < u:
                     through_water -= u - u_ahead
-            psi_d = alos_heading(leg.pi_h, y_e, look, across, through_water)
+            psi_d = alos_heading(leg.pi_h, y_los, look, across, through_water)
             beta = leg.pi_h - alos_heading(leg.pi_h, 0.0, math.inf, across, through_water)
             if self._beta is not None and dt > 0.0:   # the crab's rate (it grows as the boat slows)
                 raw = (beta - self._beta) / dt
                 self._beta_rate += min(1.0, dt / CRAB_RATE_FILTER_S) * (raw - self._beta_rate)
             self._beta = beta
         elif p.law == "ilos":
-            psi_d = ilos_heading(leg.pi_h, y_e, look, self.y_int, p.sigma)
+            psi_d = ilos_heading(leg.pi_h, y_los, look, self.y_int, p.sigma)
         else:
-            psi_d = los_heading(leg.pi_h, y_e, look)
+            psi_d = los_heading(leg.pi_h, y_los, look)
         if leg.length_m < 1e-6 or (x_e >= leg.length_m and not self._before_line):
             # a duplicate waypoint, or one the leg began beyond: head for the point itself
             psi_d = math.atan2(leg.be - e, leg.bn - n) if self.dist_m > 1e-6 else psi
