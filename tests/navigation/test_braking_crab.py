@@ -6,7 +6,8 @@ import math
 import pytest
 
 from autopilot.navigation.guidance import (BRAKE_CRAB_AHEAD_S, SPEED_LOOP_LAG_S, GuidanceParams,
-                                           PathFollower, alos_heading, braking_speed, make_leg)
+                                           PathFollower, alos_heading, braking_speed, make_leg,
+                                           path_errors)
 from trials.cli import parse_run
 from trials.navigation import TURN_REGION_M, run
 
@@ -53,8 +54,9 @@ def test_the_last_line_is_held_to_its_end_while_the_boat_brakes_across_a_current
     an, ae, bn, be, _ = tr.legs[last]
     length = math.hypot(bn - an, be - ae)
     cos_p, sin_p = (bn - an) / length, (be - ae) / length
-    off = [abs(-(n - an) * sin_p + (e - ae) * cos_p) for n, e, k in zip(tr.north, tr.east, tr.leg)
-           if k == last and (n - an) * cos_p + (e - ae) * sin_p >= TURN_REGION_M]
+    errors = [path_errors(n, e, an, ae, cos_p, sin_p) for n, e, k in zip(tr.north, tr.east, tr.leg)
+              if k == last]
+    off = [abs(y_e) for x_e, y_e in errors if x_e >= TURN_REGION_M]
     # (with the crab of the present speed, the heading fell behind the growing crab and the
     # boat was set off the line steadily to its end, beyond 1 m)
     assert off and max(off) < 0.6
