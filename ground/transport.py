@@ -113,8 +113,9 @@ class _UdpTransport:
     """Non-blocking UDP socket.  ``udpout`` sends to a fixed peer, ``udpin`` to the peers heard."""
 
     def __init__(self, spec: EndpointSpec):
+        # No SO_REUSEADDR: with it Linux lets a second socket bind a port already held (even
+        # an ephemeral one, bind(0)), and the datagrams sent there reach only one of the two.
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
         except OSError:
