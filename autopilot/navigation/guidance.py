@@ -78,9 +78,10 @@ boat on: turns sharper than 20 deg are commanded at NAV_TURN_SPEED, but at the h
 hull's drag (``turn_surge_accel``, from the vessel model), faster than that.  So a turn is planned, not
 found: the boat brakes into it (TURN_DECEL_M_S2, keeping way on: in a current a brisk turn
 drifts less than a slow one), and at the wheel-over point the heading is stepped to the next
-leg's (its crab included).  The point is predicted, not looked up: within ``wheel_over_max_m``
-of the corner each tick rolls the turn forward from the present state (``turn_rollout_m``: the
-heading loop's step response, the speed through the water from the vessel model's one-jet
+leg's (its crab included).  The point is predicted, not looked up: within ``rollout_max_m``
+of the corner (WO_ROLLOUT_FRACTION of the shorter leg: on a short crossing leg the two turns
+merge into one, the second stepped while the first still swings) each tick rolls the turn
+forward from the present state (``turn_rollout_m``: the heading loop's step response, the speed through the water from the vessel model's one-jet
 turn -- the thrust the yaw rate needs against the hull's drag, ``turn_surge_accel`` -- the
 crab of the next leg, the drift estimate added to the velocity over ground) and the heading is stepped once stepping it now
 would bring the boat onto the next line -- or at ``wheel_over_m``'s point if that comes first
@@ -135,7 +136,14 @@ CARROT_RAD = math.radians(90.0)      # heading fed to the controller while commi
 REVERSAL_RAD = math.radians(120.0)   # a turn sharper than this is flown from (near) rest
 GENTLE_TURN_RAD = math.radians(20.0)  # a turn gentler than this is flown at the leg's speed
 TURN_DONE_RAD = math.radians(15.0)    # the turn onto a leg ends within this of its heading
-WO_MAX_FRACTION = 0.65
+WO_MAX_FRACTION = 0.65                # the wheel-over formula's point, within this of the shorter leg
+WO_ROLLOUT_FRACTION = 0.9             # the wheel-over rollout, within this of the shorter leg
+# (calibrated on the current envelope's draw 17, a crossing leg of 15 m in a current along the
+# lines: held to the formula's fraction the second turn's step waited until the first turn's
+# swing had been stopped, and the boat ran across the next line; 0.8 and 0.9 tried, 0.9 kept.
+# Not the whole leg: there the rollout first runs while the bow still points along the line
+# before, the shorter way round to the next leg's heading is against the planned turn, and the
+# rollout it schedules next comes too late)
 LEAD_MAX_RAD = math.radians(20.0)
 WO_SPEED_MARGIN_M_S = 0.6             # the wheel-over point moves back for a boat this much too fast
 TURN_DECEL_M_S2 = 0.15                # braking into a turn (the drag's deceleration at 1.5 m/s)
@@ -579,7 +587,8 @@ class Leg:
     next_dest: tuple[float, float] | None
     turn_rad: float = 0.0      # the turn onto the next leg
     drift_out_m_s: float = 0.0 # drift across the next line, outward
-    wheel_over_max_m: float = 0.0
+    wheel_over_max_m: float = 0.0   # the formula's point and the braking plan: at most this
+    rollout_max_m: float = 0.0      # the rollout's window before the corner
 
 
 def make_leg(origin: tuple[float, float], dest: tuple[float, float], speed_m_s: float,
@@ -591,7 +600,7 @@ def make_leg(origin: tuple[float, float], dest: tuple[float, float], speed_m_s: 
     length = math.hypot(dn, de)
     pi_h = math.atan2(de, dn) if length > 1e-6 else 0.0
     wo, end_speed = 0.0, min(speed_m_s, p.arrive_speed_m_s)
-    turn = drift_out = wo_max = 0.0
+    turn = drift_out = wo_max = rollout_max = 0.0
     if next_dest is not None:
         nn, ne = next_dest[0] - bn, next_dest[1] - be
         next_length = math.hypot(nn, ne)
@@ -606,9 +615,10 @@ def make_leg(origin: tuple[float, float], dest: tuple[float, float], speed_m_s: 
             norm = math.hypot(on, oe)
             drift_out = (drift_ne[0] * on + drift_ne[1] * oe) / norm if norm > 1e-6 else 0.0
             wo_max = WO_MAX_FRACTION * min(length, next_length)
+            rollout_max = WO_ROLLOUT_FRACTION * min(length, next_length)
             wo = min(wheel_over_m(turn, end_speed, drift_out, p), wo_max)
     return Leg(an, ae, bn, be, speed_m_s, radius_m, pi_h, math.cos(pi_h), math.sin(pi_h), length,
-               wo, end_speed, next_dest, turn, drift_out, wo_max)
+               wo, end_speed, next_dest, turn, drift_out, wo_max, rollout_max)
 
 
 class PathFollower:
@@ -868,7 +878,7 @@ class PathFollower:
                         y_e: float, x_e: float) -> bool:
         """Wheel over when stepping the heading now would bring the boat onto the next line:
         ``turn_rollout_m`` from the present state and the drift estimate, within
-        ``wheel_over_max_m`` of the corner -- or at the formula's point (``_wheel_over_formula``)
+        ``rollout_max_m`` of the corner -- or at the formula's point (``_wheel_over_formula``)
         if that comes first.  The rollout alone turns later than the formula where it
         under-predicts the advance (the one-jet turn runs faster through the water than
         NAV_TURN_SPEED): on the default survey's short crossing legs the heading then swings
@@ -879,7 +889,7 @@ class PathFollower:
         A rollout that leaves the boat d short of the line is run again once the boat has come
         half that much closer (so about ten per turn, the last within a tick of the point)."""
         to_corner = leg.length_m - x_e
-        if to_corner > leg.wheel_over_max_m or abs(y_e) > leg.wheel_over_max_m + leg.radius_m:
+        if to_corner > leg.rollout_max_m or abs(y_e) > leg.rollout_max_m + leg.radius_m:
             return False
         wo = self._wheel_over_formula(leg, to_corner, u)
         if to_corner <= wo and abs(y_e) <= wo + leg.radius_m:
