@@ -95,8 +95,11 @@ DRIFT_STEER_RAD = math.radians(20.0)     # drifting back: the heading is steered
 DRIFT_SETTLED_RAD = math.radians(5.0)    # ... until within this
 STOPPED_M_S = 0.25              # the sense phase measures from when the boat is this slow
 COAST_M_S = 0.35                # faster than this, the keeper does not turn the boat yet
-DRIFT_STEADY_FRACTION = 0.15    # the drift is measured once the speed falls less than this
-DRIFT_STEADY_M_S = 0.01
+DRIFT_GLIDE_SHARE = 0.5         # the drift is measured once the speed falls, from the first half
+DRIFT_STEADY_M_S = 0.005        # of the sense time to the second, less than this share of what a
+# glide loses (u' = -u / NAV_BRAKE_TC) and this: so small that a glide faster than DRIFT_MIN_M_S
+# shows, (1 - share) x its loss above it (chosen: the EKF's velocity, averaged over half the
+# sense time, wanders less)
 DRIFT_MIN_M_S = 0.08            # a drift slower than this is none (calm water; the EKF velocity is noisy)
 DRIFT_PATIENCE_S = 20.0         # drifting back without getting DRIFT_PROGRESS_M nearer this long: sense again
 DRIFT_PROGRESS_M = 0.3
@@ -276,7 +279,8 @@ class StationKeeper:
         s1, s2 = math.hypot(*first), math.hypot(*second)
         turned_back = (first[0] * second[0] + first[1] * second[1] < 0.0
                        and math.hypot(second[0] - first[0], second[1] - first[1]) > DRIFT_MIN_M_S)
-        if s1 - s2 > DRIFT_STEADY_FRACTION * s1 + DRIFT_STEADY_M_S or turned_back:
+        glide_loss = 1.0 - math.exp(-0.5 * p.sense_time_s / p.brake_tc_s)   # between the halves
+        if s1 - s2 > DRIFT_GLIDE_SHARE * glide_loss * s1 + DRIFT_STEADY_M_S or turned_back:
             # still slowing down, or its own way dying out against the drift (arrived bow into
             # it, the boat stops, then goes back: the halves' mean would be no drift): measure again
             self._sense_from = [t, 0.0, 0.0, 0.0, 0.0, 0]

@@ -22,3 +22,20 @@ def test_arriving_bow_into_the_current_the_current_is_sensed_not_calm():
         t += DT
     assert CALM not in phases and k.phase == KEEP
     assert math.degrees(k.psi_up) % 360.0 == pytest.approx(180.0, abs=5.0)   # bow into it
+
+
+def test_a_boat_still_gliding_on_its_own_way_in_calm_water_is_not_taken_for_a_drift():
+    # arrived at 0.25 m/s, jets idle, no current: its way dies out as u' = -u / NAV_BRAKE_TC.
+    # Taken for a drift, the keeper would turn the bow round "into" it (astern of the boat)
+    # and run a loop a turning circle wide about the point it has reached
+    p = LoiterParams()
+    k = StationKeeper(p)
+    k.start((0.0, 0.0), 0.0, 0.0, 0.0, 0.25, (0.0, 0.0))
+    t, n, u = 0.0, 0.0, 0.24
+    while k.phase == SENSE and t < 60.0:
+        k.update(t, n, 0.0, 0.0, u, 0.0, 0.0, DT)
+        n += u * DT
+        u -= DT * u / p.brake_tc_s
+        t += DT
+    assert k.phase == CALM
+    assert u < 0.1                                  # (sensed once its own way had died out)
