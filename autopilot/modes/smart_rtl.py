@@ -5,7 +5,9 @@ where the vehicle armed, then a point every SRTL_ACCURACY, simplified, loops pru
 entry the trail is cleaned up and its recording paused; the mode flies it backwards, leg by
 leg on the same guidance as the mission's legs (each leg planned with the next, as a
 mission's), at RTL_SPEED (0: the waypoint speed), each point dropped from the trail once
-reached.  At the trail's first point it does what RTL does at home: RTL_DONE_BEHAVE, keep
+reached.  The first leg is joined as RTL's and GUIDED's are (``Navigator.join_point``): the boat
+enters the mode wherever it is, often pointing away from the trail's last point, so that leg
+begins where the turn onto it ends, not where the boat stood.  At the trail's first point it does what RTL does at home: RTL_DONE_BEHAVE, keep
 station there or HOLD (jets idle).  Left before home, the trail keeps the points not yet
 reached and recording goes on from there.
 
@@ -43,6 +45,7 @@ class SmartRtl(Mode):
         self._handed_over = False           # RTL was asked for
         self._origin = (0.0, 0.0)           # where the present leg starts
         self._leg = 0                       # counts the legs flown (the navigator's leg key)
+        self._entry_leg = 0                 # the leg flown first after entry (joined)
         self._plan = ""                     # what the trail is, at entry
 
     def _configure(self, p: RtlParameters) -> None:
@@ -62,6 +65,7 @@ class SmartRtl(Mode):
             trail.begin_retrace()
             self._origin = nav.position_ne()
             self._leg += 1
+            self._entry_leg = self._leg
             self._plan = f"home along the trail: {len(trail.points)} points, {trail.length_m():.0f} m"
         return True, ""
 
@@ -88,7 +92,7 @@ class SmartRtl(Mode):
             target = points[-1]
             reached = nav.fly_leg(self._origin, target, self.p.RTL_SPEED or nav.default_speed(),
                                   nav.wp_radius(), points[-2] if len(points) > 1 else None,
-                                  ("smart_rtl", id(self), self._leg))
+                                  ("smart_rtl", id(self), self._leg), join=self._leg == self._entry_leg)
             if reached and len(points) > 1:       # on to the next point back
                 trail.pop()
                 self._origin = target

@@ -103,3 +103,22 @@ def test_it_is_refused_without_home_and_left_half_way_keeps_what_is_not_yet_reac
     assert ctx.nav.trail.points == TRAIL[:2]                         # the corner is still to come
     ctx.nav.trail.record(10.02, ctx.at(10.02, 15.0, 30.0), True)
     assert ctx.nav.trail.points == [*TRAIL[:2], (15.0, 30.0)]        # recording goes on from there
+
+
+def test_the_first_leg_is_joined_where_the_turn_onto_it_ends_and_the_next_begins_at_its_point(ctx):
+    # the boat enters SMART_RTL 20 m north of the trail's newest point, still heading north at
+    # 1.5 m/s: the line back begins where its turn round ends (``Navigator.join_point``), off
+    # to the side of the boat, not where the boat stood pointing away from it
+    lay(ctx, TRAIL)
+    mode = SmartRtl(ctx.params)
+    ctx.at(3.0, 50.0, 30.0, u_m_s=1.5)
+    assert mode.enter(ctx)[0]
+    mode.update(ctx, ctx.at(3.02, 50.0, 30.0, u_m_s=1.5))
+    leg = ctx.nav.follower.leg
+    assert (leg.bn, leg.be) == (30.0, 30.0)
+    assert abs(leg.ae - 30.0) > 3.0                     # about a turning diameter to the side
+    assert leg.pi_h == pytest.approx(math.atan2(30.0 - leg.ae, 30.0 - leg.an))
+    mode.update(ctx, ctx.at(30.0, 30.5, 30.0, psi_rad=math.pi))     # the point reached
+    mode.update(ctx, ctx.at(30.02, 30.5, 30.0, psi_rad=math.pi))
+    leg = ctx.nav.follower.leg
+    assert (leg.an, leg.ae) == (30.0, 30.0) and (leg.bn, leg.be) == (0.0, 30.0)   # not joined
