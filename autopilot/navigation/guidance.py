@@ -137,10 +137,12 @@ REVERSAL_RAD = math.radians(120.0)   # a turn sharper than this is flown from (n
 GENTLE_TURN_RAD = math.radians(20.0)  # a turn gentler than this is flown at the leg's speed
 TURN_DONE_RAD = math.radians(15.0)    # the turn onto a leg ends within this of its heading
 WO_MAX_FRACTION = 0.65                # the wheel-over formula's point, within this of the shorter leg
-WO_ROLLOUT_FRACTION = 0.9             # the wheel-over rollout, within this of the shorter leg
+WO_ROLLOUT_FRACTION = 0.8             # the wheel-over rollout, within this of the shorter leg
 # (calibrated on the current envelope's draw 17, a crossing leg of 15 m in a current along the
 # lines: held to the formula's fraction the second turn's step waited until the first turn's
-# swing had been stopped, and the boat ran across the next line; 0.8 and 0.9 tried, 0.9 kept.
+# swing had been stopped, and the boat ran across the next line.  0.8 and 0.9 tried, on it, the
+# envelope and the navigation benchmark; 0.8 kept: at 0.9 the default survey's turn onto its
+# third line was stepped so early that the boat was still closing the line at its 15 m mark.
 # Not the whole leg: there the rollout first runs while the bow still points along the line
 # before, the shorter way round to the next leg's heading is against the planned turn, and the
 # rollout it schedules next comes too late)

@@ -259,25 +259,25 @@ def test_the_dataclass_defaults_are_the_parameters_defaults_for_the_wamv():
 
 
 def test_on_a_short_crossing_leg_the_second_turn_is_stepped_while_the_first_still_swings():
-    # a 15 m crossing leg east between two lines, the next one south: the boat 12 m before its
+    # a 16 m crossing leg east between two lines, the next one south: the boat 12 m before its
     # corner, still swinging out of the first turn (45 deg, 8 deg/s, 1 m/s).  Stepping the
     # heading now brings it onto the next line, 12 m away -- beyond the formula's cap
     # (WO_MAX_FRACTION of the leg) but within the rollout's window: it wheels over there
     # instead of stopping the swing and starting it again 2 m on, across the line by then
-    leg = make_leg((100.0, 0.0), (100.0, 15.0), 1.3, 2.0, (0.0, 15.0), P)
-    assert leg.wheel_over_max_m < 12.0 < 13.0 < leg.rollout_max_m < 14.0
-    swinging = (math.radians(45.0), 1.0, P.turn_rate_rad_s)
+    leg = make_leg((100.0, 0.0), (100.0, 16.0), 1.3, 2.0, (0.0, 16.0), P)
+    assert leg.wheel_over_max_m < 12.0 < leg.rollout_max_m < 13.0
 
-    def wheels_over(to_corner_m, psi, u, r):
+    def wheels_over(to_corner_m, psi_deg, u=1.0):
         f = PathFollower(P)
         f.set_leg(leg)
-        return f.update(100.0, 15.0 - to_corner_m, psi, u, r, 0.02)
+        return f.update(100.0, 16.0 - to_corner_m, math.radians(psi_deg), u, P.turn_rate_rad_s, 0.02)
 
-    assert wheels_over(12.0, *swinging)
-    assert not wheels_over(13.0, *swinging)            # stepped there, it would end short of it
+    def rollout(to_corner_m, psi_deg, u=1.0):
+        _, y_next = path_errors(100.0, 16.0 - to_corner_m, 100.0, 16.0, -1.0, 0.0)
+        return turn_rollout_m(y_next, math.radians(psi_deg), P.turn_rate_rad_s, u, math.pi, (0.0, 0.0),
+                              capture_speed(1.3), leg.end_speed_m_s, P)
+
+    assert rollout(12.0, 45.0) < 0.0 and wheels_over(12.0, 45.0)
+    assert rollout(12.5, 60.0) > 0.0 and not wheels_over(12.5, 60.0)   # it would end short
     # beyond the window the rollout is not run, even where it would step
-    far = (math.radians(20.0), 1.3, P.turn_rate_rad_s)
-    _, y_next = path_errors(100.0, 1.0, 100.0, 15.0, -1.0, 0.0)
-    assert turn_rollout_m(y_next, far[0], far[2], far[1], math.pi, (0.0, 0.0), capture_speed(1.3),
-                          leg.end_speed_m_s, P) <= 0.0
-    assert not wheels_over(14.0, *far)
+    assert rollout(13.5, 20.0, 1.3) < 0.0 and not wheels_over(13.5, 20.0, 1.3)
