@@ -5,9 +5,10 @@ where the vehicle armed, then a point every SRTL_ACCURACY, simplified, loops pru
 entry the trail is cleaned up and its recording paused; the mode flies it backwards, leg by
 leg on the same guidance as the mission's legs (each leg planned with the next, as a
 mission's), at RTL_SPEED (0: the waypoint speed), each point dropped from the trail once
-reached.  The first leg is joined as RTL's and GUIDED's are (``Navigator.join_point``): the boat
-enters the mode wherever it is, often pointing away from the trail's last point, so that leg
-begins where the turn onto it ends, not where the boat stood.  At the trail's first point it does what RTL does at home: RTL_DONE_BEHAVE, keep
+reached.  The first leg is joined as RTL's and GUIDED's are (``Navigator.join_point``): the
+boat enters the mode wherever it is, often pointing away from the trail's last point, so that
+leg begins where the turn onto it ends, not where the boat stood.  At the trail's first point
+it does what RTL does at home: RTL_DONE_BEHAVE, keep
 station there or HOLD (jets idle).  Left before home, the trail keeps the points not yet
 reached and recording goes on from there.
 

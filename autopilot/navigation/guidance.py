@@ -81,7 +81,8 @@ drifts less than a slow one), and at the wheel-over point the heading is stepped
 leg's (its crab included).  The point is predicted, not looked up: within ``rollout_max_m``
 of the corner (WO_ROLLOUT_FRACTION of the shorter leg: on a short crossing leg the two turns
 merge into one, the second stepped while the first still swings) each tick rolls the turn
-forward from the present state (``turn_rollout_m``: the heading loop's step response, the speed through the water from the vessel model's one-jet
+forward from the present state (``turn_rollout_m``: the heading loop's step response, the
+speed through the water from the vessel model's one-jet
 turn -- the thrust the yaw rate needs against the hull's drag, ``turn_surge_accel`` -- the
 crab of the next leg, the drift estimate added to the velocity over ground) and the heading is stepped once stepping it now
 would bring the boat onto the next line -- or at ``wheel_over_m``'s point if that comes first
