@@ -9,7 +9,8 @@ b_ay the accelerometer x/y biases.  The accelerometer biases are added to the mi
 state of the issue because an uncompensated bias of a few cm/s^2 integrates straight into
 the surge speed between GPS velocity fixes; GPS velocity makes them observable.
 
-Prediction (every control tick) uses the latest IMU sample as the input: r = gyro_z - b_g,
+Prediction (every control tick) uses the tick's IMU sample as the input (the autopilot hands
+it the mean of the tick's samples, ``autopilot.inputs.tick_mean``): r = gyro_z - b_g,
 u_dot = a_x - b_ax + v r and v_dot = a_y - b_ay - u r (the IMU measures a_x = u_dot - v r,
 a_y = v_dot + u r plus gravity, removed with the MTi's roll and pitch), and the kinematics
 of eq. (4)-(6).  Without a fresh IMU sample the rates are held constant and the covariance

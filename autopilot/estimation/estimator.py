@@ -60,7 +60,7 @@ class Estimator:
         ekf = self.ekf
         if ekf is None:
             return False
-        if imu is not None:   # the latest sample holds over the tick (IMU rate >= loop rate)
+        if imu is not None:   # the tick's sample (inputs.tick_mean) holds over it
             ekf.predict(imu.t_s, imu)
         else:
             ekf.predict(now, None)

@@ -46,8 +46,8 @@ def test_the_imu_input_hands_the_ekf_the_sample_itself_at_the_defaults():
     params = default_registry()
     imu_input = ImuInput(params, lambda kind, detail: None)
     assert is_identity(params.view(AccelParameters))
-    first, newest, bad = sample(0.1, 0.2, -9.7, 1.0), sample(0.1, 0.2, -9.7, 1.01), sample(math.nan, 0, -9.8, 1.02)
-    assert imu_input.take([first, newest, bad], [], 1.02) is newest     # newest valid, unchanged
+    one, bad = sample(0.1, 0.2, -9.7, 1.01), sample(math.nan, 0, -9.8, 1.02)
+    assert imu_input.take([one, bad], [], 1.02) is one                  # the one valid, unchanged
     assert imu_input.take([bad], [], 1.03) is None
 
 

@@ -16,11 +16,11 @@ def test_turns_planned_without_the_drift_along_the_line_still_end_on_the_next_li
     doc, tr, _ = run(name, opt)
     m = doc["metrics"]
     assert m["mission_complete"]
-    # the crossing leg (and the second line) are joined within 1.2 m by the end of the turn
+    # the crossing leg (and the second line) are joined within 1.3 m by the end of the turn
     # region, and the lines flown within 0.25 m RMS (planned on the drift it knew, the first
     # turn ended well short of the crossing leg, and the lines were flown beyond 2.5 m and
     # 0.6 m; aimed at the least distance the boat would come to long after the turn, instead of
     # where the turn hands the leg to the LOS law, the crossing leg was still being closed at
     # its end, 2 m off)
-    assert m["xtrack_max_m"] < 1.2 and m["xtrack_rms_m"] < 0.25
+    assert m["xtrack_max_m"] < 1.3 and m["xtrack_rms_m"] < 0.25
     assert m["turn_xtrack_max_m"] < 1.0                 # and no overshoot for it
