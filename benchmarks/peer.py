@@ -15,6 +15,9 @@ through ``speed_hold_metrics`` here):
 * speed-hold: the mass-drop-tow trial's plant and events (full displacement, the payload drops
   and is towed, 84 N at 1 m/s, at its event time), flown in AUTO along a straight leg at the
   trial's speed and heading by both; the speed error (mean |u - u_d|, true u) before and after;
+  and by ours once more with a noiseless gyro and accelerometer (``IDEAL_IMU``), as ArduPilot's
+  SITL IMU is: the rows ``speed-hold-ideal-imu`` set that beside ArduPilot's same speed-hold
+  runs, and show what of ours is the gyro's noise and what the thrust limit;
 * the envelope (``campaigns/envelope.toml``: currents 0-0.6 m/s from any direction, wind 0-8 m/s,
   speeds 1.0-2.5 m/s, lines 20-300 m), the same draws for both, summarised by
   ``trials.envelope.envelope_stats``.
@@ -61,6 +64,7 @@ from ardupilot.rover_sitl import rover_defaults  # noqa: E402
 TUNED = ROOT / "benchmarks" / "ardupilot" / "wamv-twinjet-tuned.parm"
 ENVELOPE_SPEC = ROOT / "campaigns" / "envelope.toml"
 IDEAL_GPS = ("--plant", "gps-error-scale=0")
+IDEAL_IMU = ("--plant", "imu-noise-scale=0")
 SENSORS = {"SIM_GPS1_NOISE": 0, "SIM_GPS1_GLTCH_X": 0, "SIM_GPS1_GLTCH_Y": 0, "SIM_GPS1_GLTCH_Z": 0}
 SPEED_HOLD_TRIAL = "mass-drop-tow"
 SPEED_HOLD_LEG_M = 220.0        # the straight leg: the trial's after-window (to 160 s at 1 m/s) on it
@@ -70,9 +74,12 @@ NAV_ROWS = (                    # (scenario, metric) of the table, in order
     ("loiter", "loiter_p95_m"), ("rtl", "home_error_m"), ("rtl", "xtrack_rms_m"),
     ("launch", "release_error_m"), ("launch", "home_error_m"),
     ("speed-hold", "speed_error_before_mps"), ("speed-hold", "speed_error_after_mps"),
-    ("speed-hold", "jet_at_limit_after_fraction"))
+    ("speed-hold", "jet_at_limit_after_fraction"),
+    ("speed-hold-ideal-imu", "speed_error_after_mps"), ("speed-hold-ideal-imu", "jet_at_limit_after_fraction"))
+OURS_ONLY = {"speed-hold-ideal-imu": ("speed-hold", IDEAL_IMU)}   # kind -> (ArduPilot's runs, our extra options)
 JET_LIMIT = 0.98                # a jet applied within 2 % of its full command is at its limit
-SHARES = {("speed-hold", "jet_at_limit_after_fraction")}   # rows that are no error: no ratio
+SHARES = {("speed-hold", "jet_at_limit_after_fraction"),   # rows that are no error: no ratio
+          ("speed-hold-ideal-imu", "jet_at_limit_after_fraction")}
 TARGETS = {                     # the ratio ArduPilot / ours each row aims at (none: reported only)
     ("survey", "xtrack_rms_m"): 3.0, ("survey", "turn_xtrack_max_m"): 2.0,
     ("transit", "turn_xtrack_max_m"): 2.0, ("loiter", "loiter_p95_m"): 2.0,
@@ -176,7 +183,7 @@ def task(job: tuple) -> dict:
     wall0 = time.perf_counter()
     from trials.cli import parse_run
     scenario, opt = parse_run(argv)
-    flown = "speed-hold" if kind == "speed-hold" else scenario        # the envelope: its survey
+    flown = "speed-hold" if kind.startswith("speed-hold") else scenario   # the envelope: its survey
     drawn = conditions(scenario, opt, argv) if kind == "envelope" else {}
     attempts = 2 if who == "ardupilot" else 1        # a port taken between picking and binding
     for attempt in range(attempts):
@@ -234,9 +241,10 @@ def jobs(seeds: int, envelope_runs: int, binary: str, params: str) -> list[tuple
     kinds = sorted({k for k, _ in NAV_ROWS}, key=lambda k: [k for k, _ in NAV_ROWS].index(k))
     for kind in kinds if seeds else ():
         for seed in range(seeds):
-            scenario = "transit" if kind == "speed-hold" else kind
-            argv = (scenario, "--seed", str(seed), *IDEAL_GPS)
-            for who in ("ardupilot", "ours"):
+            scenario = "transit" if kind.startswith("speed-hold") else kind
+            extra = OURS_ONLY[kind][1] if kind in OURS_ONLY else ()
+            argv = (scenario, "--seed", str(seed), *IDEAL_GPS, *extra)
+            for who in ("ours",) if kind in OURS_ONLY else ("ardupilot", "ours"):
                 out.append((who, kind, f"seed {seed}", argv, binary, params))
     for draw, argv in enumerate(envelope_argvs(envelope_runs) if envelope_runs else ()):
         for who in ("ardupilot", "ours"):
@@ -255,7 +263,8 @@ def build(records: list[dict], seeds: int, version: str, params: str, command: s
     rows = []
     for kind, metric in NAV_ROWS:
         mine = [r for r in records if r["kind"] == kind and r["who"] == "ours"]
-        theirs = [r for r in records if r["kind"] == kind and r["who"] == "ardupilot"]
+        peer_kind = OURS_ONLY.get(kind, (kind,))[0]
+        theirs = [r for r in records if r["kind"] == peer_kind and r["who"] == "ardupilot"]
         x, y = _mean(mine, metric), _mean(theirs, metric)
         ratio = round(y / x, 3) if x and y is not None and (kind, metric) not in SHARES else None
         target = TARGETS.get((kind, metric))
@@ -272,7 +281,8 @@ def build(records: list[dict], seeds: int, version: str, params: str, command: s
     failed = [{k: r.get(k) for k in ("who", "kind", "label", "error")} for r in records if r["status"] != "ok"]
     return {"command": command, "commit": commit,
             "ardupilot": {"commit": version, "params": params},
-            "sensors": {"ours": " ".join(IDEAL_GPS), "ardupilot": SENSORS},
+            "sensors": {"ours": " ".join(IDEAL_GPS), "ours_ideal_imu": " ".join((*IDEAL_GPS, *IDEAL_IMU)),
+                        "ardupilot": SENSORS},
             "rows": rows, "envelope": env, "envelope_report": reports,
             "envelope_draws": {who: draw_figures(drawn[who]) for who in drawn},
             "envelope_targets": {k: {"ours": f"{op} {v}", "met": met[k]} for k, (op, v) in ENVELOPE_TARGETS.items()},

@@ -58,6 +58,7 @@ class _NoVariation:
 
     sensor_latency_s: float = 0.0
     gps_error_scale: float = 1.0
+    imu_noise_scale: float = 1.0
 
 
 def parse_physics(spec: str) -> tuple[str, int]:

@@ -63,7 +63,11 @@ uncertainty"): each GPS epoch and compass sentence is sampled on schedule but de
 that much later, so the drivers stamp it on arrival as a late receiver makes them do.
 GPS error scale (``plant.gps_error_scale``, ``--plant gps-error-scale=K``): the GPS model's
 position (Gauss-Markov and white) and velocity errors times K; 0 is an ideal receiver (the
-same random draws are made, so every other noise keeps its sequence).
+same random draws are made, so every other noise keeps its sequence).  IMU noise scale
+(``plant.imu_noise_scale``, ``--plant imu-noise-scale=K``): the XSENS's gyro and accelerometer
+white noise times K (their biases, the quantisation and the attitude noise kept; the same
+draws are made); 0 is a noiseless gyro and accelerometer, as ArduPilot's SITL IMU is at its
+defaults.
 """
 from __future__ import annotations
 
@@ -266,6 +270,9 @@ class _SensorTiming(Protocol):
     @property
     def gps_error_scale(self) -> float: ...
 
+    @property
+    def imu_noise_scale(self) -> float: ...
+
 
 class Physics(Protocol):
     """What ``SitlHal`` steps and reads: ``sim.simulator.Simulator`` in process, or an
@@ -347,6 +354,10 @@ class SitlHal:
             model = replace(model, gps_markov_sigma_m=k * model.gps_markov_sigma_m,
                             gps_white_sigma_m=k * model.gps_white_sigma_m,
                             gps_vel_sigma_m_s=k * model.gps_vel_sigma_m_s)
+        k = simulator.plant.imu_noise_scale
+        if k != 1.0:
+            model = replace(model, gyro_noise_deg_s=k * model.gyro_noise_deg_s,
+                            accel_noise_m_s2=k * model.accel_noise_m_s2)
         self.model = model
         self.errors = SensorErrors(self.model, np.random.default_rng(seed), accel_bias_m_s2)
         if imu_attitude_deg is not None and not (len(imu_attitude_deg) == 2 and all(

@@ -16,6 +16,7 @@ campaign ``[vary]`` keys ``plant.KEY``):
 | `jet-asymmetry`     | jet_asymmetry       | port thrust x (1 + a), starboard x (1 - a)              | -0.5..0.5 |
 | `sensor-latency`    | sensor_latency_s    | GPS and compass delivered late by this, s (hal.sitl)    | 0..1      |
 | `gps-error-scale`   | gps_error_scale     | the SITL GPS's position and velocity errors x this (hal.sitl; 0: an ideal receiver) | 0..5 |
+| `imu-noise-scale`   | imu_noise_scale     | the SITL XSENS's gyro and accelerometer white noise x this (hal.sitl; 0: noiseless) | 0..5 |
 
 The scales apply to every displacement condition (the payload events keep switching the
 nominal coefficients, each scaled the same way).
@@ -39,6 +40,7 @@ PLANT_KEYS: dict[str, tuple[str, float, float]] = {
     "jet-asymmetry": ("jet_asymmetry", -0.5, 0.5),
     "sensor-latency": ("sensor_latency_s", 0.0, 1.0),
     "gps-error-scale": ("gps_error_scale", 0.0, 5.0),
+    "imu-noise-scale": ("imu_noise_scale", 0.0, 5.0),
 }
 _KEY_OF = {name: key for key, (name, _, _) in PLANT_KEYS.items()}
 
@@ -56,6 +58,7 @@ class PlantVariation:
     jet_asymmetry: float = 0.0
     sensor_latency_s: float = 0.0
     gps_error_scale: float = 1.0
+    imu_noise_scale: float = 1.0
 
     def __post_init__(self) -> None:
         for key, (name, lo, hi) in PLANT_KEYS.items():

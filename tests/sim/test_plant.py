@@ -6,6 +6,7 @@ import pytest
 from hal.geodesy import wrap_pi
 from hal.interfaces import MotorCommand
 from hal.sitl import SitlHal
+from hal.sitl_sensors import SensorModel
 from sim.environment import Environment
 from sim.plant import PLANT_KEYS, PlantVariation, parse_plant, parse_plant_option
 from sim.simulator import Simulator
@@ -184,6 +185,28 @@ def test_gps_error_scale_zero_is_an_ideal_receiver_and_leaves_the_other_noise_al
         parse_plant_option("gps-error-scale=-1")
 
 
+def test_imu_noise_scale_zero_is_a_noiseless_gyro_and_leaves_the_other_noise_alone():
+    """imu-noise-scale=0: every gyro sample is the true yaw rate plus the constant bias
+    (quantised), while the GPS and the compass draw the same noise as at the full model."""
+    def hal_for(scale):
+        return SitlHal(Simulator(env=Environment(), seed=3, plant=PlantVariation(imu_noise_scale=scale)), seed=3)
+
+    got = {scale: fly(hal_for(scale), 6.0, cmd=MotorCommand(0.8, 0.5), dt_s=0.01) for scale in (0.0, 1.0)}
+    truth = {round(s.t_s, 2): s for s in got[0.0].truth}
+    bias = hal_for(0.0).errors.gyro_bias_rad_s[2]
+
+    def gyro_error(run):
+        return [abs(i.gyro_z_rad_s - truth[round(i.t_s, 2)].r_rad_s - bias) for i in run.imu
+                if round(i.t_s, 2) in truth]
+    step = math.radians(SensorModel().gyro_resolution_deg_s)
+    assert max(gyro_error(got[0.0])) <= step / 2 + 1e-12 < max(gyro_error(got[1.0]))
+    assert [h.heading_rad for h in got[0.0].headings] == [h.heading_rad for h in got[1.0].headings]
+    assert [f.lat_deg for f in got[0.0].fixes] == [f.lat_deg for f in got[1.0].fixes]
+    assert parse_plant(["imu-noise-scale=0"]).options() == {"imu-noise-scale": 0.0}
+    with pytest.raises(ValueError, match="outside"):
+        parse_plant_option("imu-noise-scale=6")
+
+
 @pytest.mark.parametrize("text, needle", [
     ("motor-lag", "KEY=VALUE"), ("motor-lag=slow", "not a number"), ("mass=2", "unknown plant option"),
     ("drag-scale=0", "outside"), ("jet-asymmetry=0.9", "outside"), ("sensor-latency=-1", "outside"),
@@ -202,7 +225,7 @@ def test_parse_plant_and_options_round_trip():
     assert p.jet_scales() == pytest.approx((1.0 * 0.9, 1.0 * 1.1))
     assert set(PLANT_KEYS) == {"motor-lag", "drag-scale", "yaw-damping-scale", "inertia-scale",
                                "added-mass-scale", "thrust-scale", "jet-asymmetry", "sensor-latency",
-                               "gps-error-scale"}
+                               "gps-error-scale", "imu-noise-scale"}
     with pytest.raises(ValueError, match="given twice"):
         parse_plant(["motor-lag=0.4", "motor-lag=0.5"])
     with pytest.raises(ValueError, match="not a number"):

@@ -42,11 +42,28 @@ def test_a_share_is_reported_for_both_without_a_ratio():
              "speed_error_after_mps": err, "jet_at_limit_after_fraction": share}
             for who, err, share in (("ours", 0.01, 0.5), ("ardupilot", 0.02, 0.8))]
     doc = peer.build(held, 1, "v", "params", "command", "commit")
-    rows = {r["metric"]: r for r in doc["rows"]}
+    rows = {r["metric"]: r for r in doc["rows"] if r["scenario"] == "speed-hold"}
     assert rows["speed_error_after_mps"]["ratio"] == pytest.approx(2.0)
     share = rows["jet_at_limit_after_fraction"]
     assert (share["ours"], share["ardupilot"], share["ratio"]) == (0.5, 0.8, None)
     assert "| speed-hold | `jet_at_limit_after_fraction` | 0.500 | 0.800 | - | - |" in peer.markdown(doc)
+
+
+def test_the_ideal_imu_speed_hold_is_flown_by_ours_alone_and_set_beside_ardupilots_speed_hold():
+    todo = [j for j in peer.jobs(1, 0, "ardurover", "p") if j[1].startswith("speed-hold")]
+    assert sorted((j[0], j[1]) for j in todo) == [("ardupilot", "speed-hold"), ("ours", "speed-hold"),
+                                                   ("ours", "speed-hold-ideal-imu")]
+    ideal = next(j for j in todo if j[1] == "speed-hold-ideal-imu")[3]
+    plain = next(j for j in todo if j[1] == "speed-hold" and j[0] == "ours")[3]
+    assert ideal == (*plain, "--plant", "imu-noise-scale=0")       # the same run, the gyro's noise off
+    held = [{"who": who, "kind": kind, "label": "seed 0", "status": "ok", "speed_error_after_mps": err,
+             "jet_at_limit_after_fraction": 0.5}
+            for who, kind, err in (("ours", "speed-hold", 0.01), ("ardupilot", "speed-hold", 0.02),
+                                   ("ours", "speed-hold-ideal-imu", 0.008))]
+    rows = {(r["scenario"], r["metric"]): r for r in peer.build(held, 1, "v", "params", "command", "commit")["rows"]}
+    row = rows[("speed-hold-ideal-imu", "speed_error_after_mps")]
+    assert (row["ours"], row["ardupilot"], row["ratio"], row["target_ratio"]) == (0.008, 0.02, 2.5, None)
+    assert rows[("speed-hold", "speed_error_after_mps")]["ratio"] == pytest.approx(2.0)
 
 
 def test_only_the_envelope_flies_no_scenario_and_only_the_scenarios_no_draw():
