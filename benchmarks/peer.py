@@ -141,6 +141,11 @@ def speed_hold_metrics(tr, t_shift_s: float, trial, u_d_m_s: float) -> dict:
             "jet_at_limit_after_fraction": window(trial.after, limited)}
 
 
+def base_kind(kind: str) -> str:
+    """The kind a row's runs are of: a kind flown by ours alone (``OURS_ONLY``) is its base's."""
+    return OURS_ONLY[kind][0] if kind in OURS_ONLY else kind
+
+
 def fly_ours(kind: str, opt: RunOptions) -> dict:
     """Our autopilot: a navigation scenario (``usv-sim run``) or the speed hold; its metrics."""
     if kind != "speed-hold":
@@ -183,7 +188,7 @@ def task(job: tuple) -> dict:
     wall0 = time.perf_counter()
     from trials.cli import parse_run
     scenario, opt = parse_run(argv)
-    flown = "speed-hold" if kind.startswith("speed-hold") else scenario   # the envelope: its survey
+    flown = "speed-hold" if base_kind(kind) == "speed-hold" else scenario   # the envelope: its survey
     drawn = conditions(scenario, opt, argv) if kind == "envelope" else {}
     attempts = 2 if who == "ardupilot" else 1        # a port taken between picking and binding
     for attempt in range(attempts):
@@ -241,7 +246,7 @@ def jobs(seeds: int, envelope_runs: int, binary: str, params: str) -> list[tuple
     kinds = sorted({k for k, _ in NAV_ROWS}, key=lambda k: [k for k, _ in NAV_ROWS].index(k))
     for kind in kinds if seeds else ():
         for seed in range(seeds):
-            scenario = "transit" if kind.startswith("speed-hold") else kind
+            scenario = "transit" if base_kind(kind) == "speed-hold" else kind
             extra = OURS_ONLY[kind][1] if kind in OURS_ONLY else ()
             argv = (scenario, "--seed", str(seed), *IDEAL_GPS, *extra)
             for who in ("ours",) if kind in OURS_ONLY else ("ardupilot", "ours"):
@@ -263,8 +268,7 @@ def build(records: list[dict], seeds: int, version: str, params: str, command: s
     rows = []
     for kind, metric in NAV_ROWS:
         mine = [r for r in records if r["kind"] == kind and r["who"] == "ours"]
-        peer_kind = OURS_ONLY.get(kind, (kind,))[0]
-        theirs = [r for r in records if r["kind"] == peer_kind and r["who"] == "ardupilot"]
+        theirs = [r for r in records if r["kind"] == base_kind(kind) and r["who"] == "ardupilot"]
         x, y = _mean(mine, metric), _mean(theirs, metric)
         ratio = round(y / x, 3) if x and y is not None and (kind, metric) not in SHARES else None
         target = TARGETS.get((kind, metric))

@@ -274,6 +274,20 @@ class _SensorTiming(Protocol):
     def imu_noise_scale(self) -> float: ...
 
 
+# the plant's sensor scales (``--plant gps-error-scale``, ``imu-noise-scale``) -> what each scales
+NOISE_SCALES = {"gps_error_scale": ("gps_markov_sigma_m", "gps_white_sigma_m", "gps_vel_sigma_m_s"),
+                "imu_noise_scale": ("gyro_noise_deg_s", "accel_noise_m_s2")}
+
+
+def scaled_sensors(model: SensorModel, plant: _SensorTiming) -> SensorModel:
+    """``model`` with each of the plant's sensor scales applied to the errors it scales."""
+    for scale, names in NOISE_SCALES.items():
+        k = getattr(plant, scale)
+        if k != 1.0:
+            model = replace(model, **{name: k * getattr(model, name) for name in names})
+    return model
+
+
 class Physics(Protocol):
     """What ``SitlHal`` steps and reads: ``sim.simulator.Simulator`` in process, or an
     external physics with the same members (``hal.remote_physics.JsonPhysics``)."""
@@ -348,17 +362,7 @@ class SitlHal:
         if not nmea_gps and any(f.kind == "gps-unplug" for f in self.faults):
             raise ValueError("fault gps-unplug needs the NMEA GPS (nmea_gps=True, usv-sitl --nmea-gps)")
         self.frame = LocalFrame(*origin)
-        model = sensors or SensorModel()
-        k = simulator.plant.gps_error_scale
-        if k != 1.0:
-            model = replace(model, gps_markov_sigma_m=k * model.gps_markov_sigma_m,
-                            gps_white_sigma_m=k * model.gps_white_sigma_m,
-                            gps_vel_sigma_m_s=k * model.gps_vel_sigma_m_s)
-        k = simulator.plant.imu_noise_scale
-        if k != 1.0:
-            model = replace(model, gyro_noise_deg_s=k * model.gyro_noise_deg_s,
-                            accel_noise_m_s2=k * model.accel_noise_m_s2)
-        self.model = model
+        self.model = scaled_sensors(sensors or SensorModel(), simulator.plant)
         self.errors = SensorErrors(self.model, np.random.default_rng(seed), accel_bias_m_s2)
         if imu_attitude_deg is not None and not (len(imu_attitude_deg) == 2 and all(
                 math.isfinite(a) and abs(a) < 90.0 for a in imu_attitude_deg)):
